@@ -1,0 +1,77 @@
+//! Long-run evaluation of a policy: the engine behind `/v1/stability`, and the independent check
+//! of every solver result.
+
+use thiserror::Error;
+
+use super::{
+    RateTransitions, StationaryError, rate_state_chain, required_lambda_bar,
+    required_lambda_bar_one_norm, stationary,
+};
+use crate::model::{Policy, Spec};
+
+/// What a stationary policy does in the long run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Stationary distribution of (rate, state), index `r * S + s`.
+    pub stationary: Vec<f64>,
+    /// The rate transition matrix `Pbar` of the policy.
+    pub pbar: RateTransitions,
+    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1).
+    pub required_lambda_bar: f64,
+    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4).
+    pub required_lambda_bar_one_norm: f64,
+    /// Long-run average communication cost per transmission, `E[c(r, s, p)]`.
+    pub communication_cost: f64,
+    /// Long-run average control cost per transmission, `E[c_m(s, a)]`.
+    pub control_cost: f64,
+}
+
+/// Why a policy could not be evaluated.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum EvaluationError {
+    /// Several closed classes of (rate, state) pairs, listed as `(r, s)` index pairs.
+    #[error("the (rate, state) chain under this policy has several closed classes")]
+    MultipleStationary(Vec<Vec<(usize, usize)>>),
+    /// The stationary equations could not be solved accurately.
+    #[error("the stationary equations could not be solved accurately")]
+    Numerical,
+}
+
+/// Evaluates `policy` on `spec`: stationary distribution, `Pbar`, stability levels and costs.
+pub fn evaluate(spec: &Spec, policy: &Policy) -> Result<Evaluation, EvaluationError> {
+    let (ns, na, np) = (spec.n_states(), spec.n_actions(), spec.n_powers());
+    let pi = stationary(&rate_state_chain(spec, policy)).map_err(|e| match e {
+        StationaryError::MultipleClosedClasses(classes) => EvaluationError::MultipleStationary(
+            classes
+                .into_iter()
+                .map(|c| c.into_iter().map(|i| (i / ns, i % ns)).collect())
+                .collect(),
+        ),
+        StationaryError::Numerical => EvaluationError::Numerical,
+    })?;
+
+    let mut rate_state_power = vec![0.0; pi.len() * np];
+    let (mut communication_cost, mut control_cost) = (0.0, 0.0);
+    for (rs, weight) in pi.iter().enumerate() {
+        let (r, s) = (rs / ns, rs % ns);
+        let row = policy.row(r, s);
+        for a in 0..na {
+            for p in 0..np {
+                let mass = weight * row[a * np + p];
+                rate_state_power[rs * np + p] += mass;
+                communication_cost += mass * spec.comm_cost(r, s, p);
+                control_cost += mass * spec.control_cost(s, a);
+            }
+        }
+    }
+    let pbar = RateTransitions::from_joint(spec, &rate_state_power);
+    let lambdas = spec.lambdas();
+    Ok(Evaluation {
+        stationary: pi,
+        required_lambda_bar: required_lambda_bar(&lambdas, &pbar),
+        required_lambda_bar_one_norm: required_lambda_bar_one_norm(&lambdas, &pbar),
+        pbar,
+        communication_cost,
+        control_cost,
+    })
+}

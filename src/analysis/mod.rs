@@ -1,0 +1,19 @@
+//! Stability analysis: the MATI bound of Theorem 1, the rate transition matrix `Pbar` of a
+//! policy, the infinity- and one-norm stability conditions, and the long-run evaluation of a
+//! policy (stationary distribution, costs).
+
+mod chain;
+mod conditions;
+mod evaluate;
+mod mati;
+mod params;
+mod pbar;
+mod stationary;
+
+pub use chain::rate_state_chain;
+pub use conditions::{required_lambda_bar, required_lambda_bar_one_norm};
+pub use evaluate::{Evaluation, EvaluationError, evaluate};
+pub use mati::{Regime, largest_lambda_bar, mati, regime};
+pub use params::{StabilityParams, check_lambda_bar, lambda_bar_for_interval};
+pub use pbar::RateTransitions;
+pub use stationary::{StationaryError, closed_classes, stationary};

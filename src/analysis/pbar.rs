@@ -1,0 +1,58 @@
+use crate::model::Spec;
+
+/// The rate transition matrix `Pbar` of a policy (SPEC section 1), stored from -> to:
+/// `from_to(j)[i] = Pbar[i][j] = sum_{s,p} P(r_i | r_j, s, p) P(s, p | r_j)`.
+///
+/// A rate with no stationary mass has no conditional `P(s, p | r_j)`; its row is `None` and it is
+/// left out of the stability conditions (the rate never occurs, so its column of `Pbar` never
+/// multiplies anything in the mean-square recursion).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateTransitions {
+    rows: Vec<Option<Vec<f64>>>,
+}
+
+impl RateTransitions {
+    /// `Pbar` of the joint distribution `x[(r * S + s) * P + p]` of (rate, state, power), e.g. an
+    /// occupation measure. Uses the corrected Bayes identity `P(s, p | r_j) = X(r_j, s, p) / X(r_j)`.
+    pub fn from_joint(spec: &Spec, x: &[f64]) -> Self {
+        let (m, ns, np) = (spec.n_rates(), spec.n_states(), spec.n_powers());
+        let channel = spec.channel();
+        let rows = (0..m)
+            .map(|j| {
+                let block = &x[j * ns * np..(j + 1) * ns * np];
+                let mass: f64 = block.iter().sum();
+                if mass <= 0.0 {
+                    return None;
+                }
+                let mut row = vec![0.0; m];
+                for s in 0..ns {
+                    for p in 0..np {
+                        let weight = block[s * np + p] / mass;
+                        for (to, prob) in channel.next_rate(j, s, p).iter().enumerate() {
+                            row[to] += prob * weight;
+                        }
+                    }
+                }
+                let sum: f64 = row.iter().sum();
+                row.iter_mut().for_each(|v| *v /= sum);
+                Some(row)
+            })
+            .collect();
+        Self { rows }
+    }
+
+    /// Rows given directly, from -> to (`None` for a rate that never occurs).
+    pub fn from_rows(rows: Vec<Option<Vec<f64>>>) -> Self {
+        Self { rows }
+    }
+
+    /// `P(R_{k+1} = . | R_k = from)` over the next rate, if `from` occurs.
+    pub fn row(&self, from: usize) -> Option<&[f64]> {
+        self.rows[from].as_deref()
+    }
+
+    /// Number of rates.
+    pub fn n_rates(&self) -> usize {
+        self.rows.len()
+    }
+}

@@ -1,0 +1,5 @@
+//! Channels derived from radio physics.
+
+mod rayleigh;
+
+pub use rayleigh::{RayleighChannel, RayleighParams, rayleigh_channel};

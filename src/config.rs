@@ -1,0 +1,139 @@
+//! Service settings: one typed struct, loaded once from the environment (`SDMC_*`) and flags.
+
+use std::net::SocketAddr;
+
+use crate::model::SizeLimits;
+
+/// Everything the service can be configured with. Each field documents its default and the
+/// environment variable that sets it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Address to listen on. Default `127.0.0.1:8080`; `SDMC_ADDR` or `serve --addr`.
+    pub addr: SocketAddr,
+    /// Largest accepted request body, in bytes. Default 1 MiB; `SDMC_BODY_LIMIT_BYTES`.
+    pub body_limit_bytes: usize,
+    /// Computations run at once in the blocking pool; more are answered 503. Default: the number
+    /// of cores; `SDMC_MAX_CONCURRENT`.
+    pub max_concurrent: usize,
+    /// Origins allowed by CORS, exact matches such as `https://dashboard.plant.example`. Default
+    /// none; `SDMC_CORS_ORIGINS`, comma separated.
+    pub cors_origins: Vec<String>,
+    /// Instance size caps. `SDMC_MAX_RATES` (16), `SDMC_MAX_STATES` (64), `SDMC_MAX_ACTIONS` (16),
+    /// `SDMC_MAX_POWERS` (16), `SDMC_MAX_OCCUPATION` (4096).
+    pub limits: SizeLimits,
+    /// Log lines as JSON instead of text. Default false; `SDMC_LOG_JSON=1`. The level comes from
+    /// `RUST_LOG` (default `info`).
+    pub log_json: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            body_limit_bytes: 1 << 20,
+            max_concurrent: std::thread::available_parallelism().map_or(2, |n| n.get()),
+            cors_origins: Vec::new(),
+            limits: SizeLimits::default(),
+            log_json: false,
+        }
+    }
+}
+
+impl Settings {
+    /// Defaults overridden by the `SDMC_*` variables that `var` returns.
+    pub fn from_env_with(var: impl Fn(&str) -> Option<String>) -> Result<Self, String> {
+        let mut s = Self::default();
+        let number = |name: &str, default: usize| -> Result<usize, String> {
+            match var(name) {
+                None => Ok(default),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map_err(|_| format!("{name} must be a non-negative integer, got {v:?}")),
+            }
+        };
+        if let Some(addr) = var("SDMC_ADDR") {
+            s.addr = parse_addr(&addr)?;
+        }
+        s.body_limit_bytes = number("SDMC_BODY_LIMIT_BYTES", s.body_limit_bytes)?;
+        s.max_concurrent = number("SDMC_MAX_CONCURRENT", s.max_concurrent)?;
+        s.limits = SizeLimits {
+            max_rates: number("SDMC_MAX_RATES", s.limits.max_rates)?,
+            max_states: number("SDMC_MAX_STATES", s.limits.max_states)?,
+            max_actions: number("SDMC_MAX_ACTIONS", s.limits.max_actions)?,
+            max_powers: number("SDMC_MAX_POWERS", s.limits.max_powers)?,
+            max_occupation: number("SDMC_MAX_OCCUPATION", s.limits.max_occupation)?,
+        };
+        if let Some(origins) = var("SDMC_CORS_ORIGINS") {
+            s.cors_origins = origins
+                .split(',')
+                .map(str::trim)
+                .filter(|o| !o.is_empty())
+                .map(String::from)
+                .collect();
+        }
+        s.log_json = matches!(var("SDMC_LOG_JSON").as_deref(), Some("1" | "true"));
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Defaults overridden by the process environment.
+    pub fn from_env() -> Result<Self, String> {
+        Self::from_env_with(|name| std::env::var(name).ok())
+    }
+
+    /// Checks the settings for values the service cannot run with.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.body_limit_bytes == 0 {
+            return Err("SDMC_BODY_LIMIT_BYTES must be at least 1".into());
+        }
+        if self.max_concurrent == 0 {
+            return Err("SDMC_MAX_CONCURRENT must be at least 1".into());
+        }
+        for origin in &self.cors_origins {
+            if !origin.bytes().all(|b| b.is_ascii_graphic()) || !origin.contains("://") {
+                return Err(format!(
+                    "SDMC_CORS_ORIGINS: {origin:?} is not an origin like https://host:port"
+                ));
+            }
+        }
+        self.limits.validate()
+    }
+}
+
+/// Parses `HOST:PORT`, e.g. `0.0.0.0:8080` or `[::1]:8080`.
+pub fn parse_addr(addr: &str) -> Result<SocketAddr, String> {
+    addr.trim()
+        .parse()
+        .map_err(|_| format!("{addr:?} is not an address like 127.0.0.1:8080"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn environment_overrides_defaults() {
+        let s = Settings::from_env_with(|name| match name {
+            "SDMC_ADDR" => Some("0.0.0.0:9000".into()),
+            "SDMC_MAX_STATES" => Some("8".into()),
+            "SDMC_CORS_ORIGINS" => Some("http://a.example, http://b.example:3000".into()),
+            _ => None,
+        })
+        .unwrap();
+        assert_eq!(s.addr.port(), 9000);
+        assert_eq!(s.limits.max_states, 8);
+        assert_eq!(
+            s.cors_origins,
+            ["http://a.example", "http://b.example:3000"]
+        );
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let err = Settings::from_env_with(|n| (n == "SDMC_MAX_CONCURRENT").then(|| "0".into()));
+        assert_eq!(err.unwrap_err(), "SDMC_MAX_CONCURRENT must be at least 1");
+        let err = Settings::from_env_with(|n| (n == "SDMC_MAX_RATES").then(|| "x".into()));
+        assert!(err.unwrap_err().starts_with("SDMC_MAX_RATES must be"));
+    }
+}

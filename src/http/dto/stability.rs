@@ -1,0 +1,146 @@
+//! `POST /v1/stability`: long-run evaluation of a given policy.
+
+use indexmap::IndexMap;
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use super::policy::PolicyDto;
+use super::spec::spec_request;
+use super::tables::{Table2, named};
+use crate::analysis::{Evaluation, EvaluationError, RateTransitions, StabilityParams};
+use crate::model::Spec;
+
+spec_request! {
+    /// A co-design instance and the policy to evaluate. Other fields (such as `model` and
+    /// `method` of a `/v1/codesign` request) are ignored.
+    pub struct StabilityRequest {
+        /// The policy to evaluate.
+        pub policy: PolicyDto,
+    }
+}
+
+/// Long-run averages per transmission.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CostDto {
+    /// `E[c(r, s, p)]`.
+    pub communication: f64,
+    /// `E[c_m(s, a)]`.
+    pub control: f64,
+    /// Their sum.
+    pub total: f64,
+}
+
+/// What the policy does in the long run, and whether it meets the stability condition.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct StabilityResponse {
+    /// `stationary[r][s]`: stationary probability of rate `r` and state `s`.
+    pub stationary: IndexMap<String, IndexMap<String, f64>>,
+    /// `pbar[from][to]`: the rate transition matrix under the policy. Rates with no stationary
+    /// mass have no row (see `unvisited_rates`).
+    pub pbar: IndexMap<String, IndexMap<String, f64>>,
+    /// Rates the chain never visits in the long run; they are left out of both conditions.
+    pub unvisited_rates: Vec<String>,
+    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1).
+    pub required_lambda_bar: f64,
+    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4).
+    pub required_lambda_bar_one_norm: f64,
+    /// The contraction level asked about (from `stability`), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_bar: Option<f64>,
+    /// `required_lambda_bar <= lambda_bar` (within 1e-12), when `lambda_bar` is known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub satisfied: Option<bool>,
+    /// `required_lambda_bar_one_norm <= lambda_bar` (within 1e-12), when `lambda_bar` is known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub satisfied_one_norm: Option<bool>,
+    /// MATI bound in seconds at `lambda_bar`, when `L` and `zeta` are known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mati_s: Option<f64>,
+    /// The longest MATI this policy certifies: the bound at `required_lambda_bar`, when `L` and
+    /// `zeta` are known and `required_lambda_bar < 1`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mati_at_required_s: Option<f64>,
+    /// Long-run average costs.
+    pub cost: CostDto,
+}
+
+/// Slack allowed when comparing a required level with the one asked for.
+const LEVEL_SLACK: f64 = 1e-12;
+
+impl StabilityResponse {
+    /// The response for `eval` of a policy on `spec` under `params`.
+    pub fn new(spec: &Spec, params: &StabilityParams, eval: &Evaluation) -> Self {
+        let (rates, states) = (spec.rate_names(), spec.environment().states());
+        let ns = states.len();
+        let stationary = named(
+            rates,
+            (0..rates.len()).map(|r| named(states, eval.stationary[r * ns..(r + 1) * ns].to_vec())),
+        );
+        let lambda_bar = params.lambda_bar;
+        Self {
+            stationary,
+            pbar: pbar_table(spec, &eval.pbar),
+            unvisited_rates: (0..rates.len())
+                .filter(|&r| eval.pbar.row(r).is_none())
+                .map(|r| rates.name(r).to_string())
+                .collect(),
+            required_lambda_bar: eval.required_lambda_bar,
+            required_lambda_bar_one_norm: eval.required_lambda_bar_one_norm,
+            lambda_bar,
+            satisfied: lambda_bar.map(|lb| eval.required_lambda_bar <= lb + LEVEL_SLACK),
+            satisfied_one_norm: lambda_bar
+                .map(|lb| eval.required_lambda_bar_one_norm <= lb + LEVEL_SLACK),
+            mati_s: lambda_bar.and_then(|lb| params.mati_at(lb)),
+            mati_at_required_s: params.mati_at(eval.required_lambda_bar),
+            cost: CostDto {
+                communication: eval.communication_cost,
+                control: eval.control_cost,
+                total: eval.communication_cost + eval.control_cost,
+            },
+        }
+    }
+}
+
+/// `Pbar` as `{from: {to: p}}`, rows of unvisited rates left out.
+pub fn pbar_table(spec: &Spec, pbar: &RateTransitions) -> Table2 {
+    let rates = spec.rate_names();
+    (0..rates.len())
+        .filter_map(|j| {
+            pbar.row(j)
+                .map(|row| (rates.name(j).to_string(), named(rates, row.to_vec())))
+        })
+        .collect()
+}
+
+/// Words for an evaluation that has no single answer.
+pub fn evaluation_problem(spec: &Spec, err: &EvaluationError) -> (String, &'static str) {
+    match err {
+        EvaluationError::MultipleStationary(classes) => {
+            let (rates, states) = (spec.rate_names(), spec.environment().states());
+            let listed: Vec<String> = classes
+                .iter()
+                .map(|class| {
+                    let pairs: Vec<String> = class
+                        .iter()
+                        .map(|(r, s)| format!("({}, {})", rates.name(*r), states.name(*s)))
+                        .collect();
+                    format!("{{{}}}", pairs.join(", "))
+                })
+                .collect();
+            (
+                format!(
+                    "under this policy the (rate, state) chain has {} closed classes, {}; each has \
+                     its own stationary distribution and the long-run behaviour depends on the \
+                     initial rate and state, so no single answer exists",
+                    classes.len(),
+                    listed.join(" and ")
+                ),
+                "multiple-stationary-distributions",
+            )
+        }
+        EvaluationError::Numerical => (
+            "the stationary equations of this policy could not be solved accurately".into(),
+            "numerical-error",
+        ),
+    }
+}

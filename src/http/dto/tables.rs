@@ -1,0 +1,81 @@
+//! Reading the name-keyed JSON tables (`channel.r1.s1.L.r2`) into index-ordered vectors.
+
+use indexmap::IndexMap;
+
+use crate::model::{Distribution, Names, ValidationError, non_negative};
+
+/// `{name: number}`.
+pub type Table1 = IndexMap<String, f64>;
+/// `{name: {name: number}}`.
+pub type Table2 = IndexMap<String, Table1>;
+/// Three levels of names, e.g. `comm_cost[rate][state][power]`.
+pub type Table3 = IndexMap<String, Table2>;
+/// Four levels of names, e.g. `channel[from][state][power][to]`.
+pub type Table4 = IndexMap<String, Table3>;
+
+/// The entries of `map` in the order of `names`, `None` where a name is absent. A key that is not
+/// one of `names` is an error at `field.key`.
+pub fn by_name<'a, V>(
+    field: &str,
+    map: &'a IndexMap<String, V>,
+    names: &Names,
+    what: &str,
+) -> Result<Vec<Option<&'a V>>, ValidationError> {
+    let mut out = vec![None; names.len()];
+    for (key, value) in map {
+        let index = names.index_of(key).ok_or_else(|| {
+            ValidationError::new(
+                format!("{field}.{key}"),
+                format!(
+                    "unknown {what} {key:?}; the {what}s are {}",
+                    names.as_slice().join(", ")
+                ),
+            )
+        })?;
+        out[index] = Some(value);
+    }
+    Ok(out)
+}
+
+/// A distribution over `names` given as `{name: probability}`; absent names have probability 0,
+/// an absent table is an error.
+pub fn distribution(
+    field: &str,
+    map: Option<&IndexMap<String, f64>>,
+    names: &Names,
+    what: &str,
+) -> Result<Distribution, ValidationError> {
+    let map = map.ok_or_else(|| {
+        ValidationError::new(
+            field,
+            format!("missing: give a distribution over the {what}s"),
+        )
+    })?;
+    let probs = by_name(field, map, names, what)?
+        .into_iter()
+        .map(|p| p.copied().unwrap_or(0.0))
+        .collect();
+    Distribution::parse(field, probs)
+}
+
+/// Non-negative numbers (costs) over `names`, 0 where absent.
+pub fn numbers(
+    field: &str,
+    map: Option<&IndexMap<String, f64>>,
+    names: &Names,
+    what: &str,
+) -> Result<Vec<f64>, ValidationError> {
+    let Some(map) = map else {
+        return Ok(vec![0.0; names.len()]);
+    };
+    by_name(field, map, names, what)?
+        .into_iter()
+        .zip(names.as_slice())
+        .map(|(v, name)| non_negative(&format!("{field}.{name}"), v.copied().unwrap_or(0.0)))
+        .collect()
+}
+
+/// A name-keyed table of `values` in the order of `names`.
+pub fn named<T: Clone>(names: &Names, values: impl IntoIterator<Item = T>) -> IndexMap<String, T> {
+    names.as_slice().iter().cloned().zip(values).collect()
+}

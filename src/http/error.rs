@@ -1,0 +1,151 @@
+//! The one place that turns failures into HTTP status codes and problem documents.
+
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+
+use super::problem::problem_response;
+use crate::model::ValidationError;
+
+/// Every way a request can fail. Each variant maps to one status and problem type.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ApiError {
+    /// A value that does not describe a valid model (422), naming the field.
+    InvalidField(ValidationError),
+    /// The body is JSON of the wrong shape: a missing field or a wrong type (422).
+    InvalidBody {
+        /// Path of the offending field, when serde knows it.
+        field: Option<String>,
+        /// serde's description.
+        message: String,
+    },
+    /// A well-formed request that has no answer, e.g. no stationary distribution to pick (422).
+    Unanswerable {
+        /// The problem type's slug.
+        slug: &'static str,
+        /// What is missing, in words.
+        detail: String,
+        /// The field at fault, if one is.
+        field: Option<String>,
+    },
+    /// The body is not valid JSON (400).
+    MalformedJson(String),
+    /// The body is not JSON at all (415).
+    UnsupportedMediaType(String),
+    /// The body is larger than the configured limit (413).
+    PayloadTooLarge(usize),
+    /// Every computation slot is taken (503, with `Retry-After`).
+    Busy,
+    /// No such route (404).
+    NotFound(String),
+    /// The route exists but not with this method (405).
+    MethodNotAllowed,
+    /// A bug or a failed computation (500). The text is logged, never sent.
+    Internal(String),
+}
+
+impl From<ValidationError> for ApiError {
+    fn from(err: ValidationError) -> Self {
+        ApiError::InvalidField(err)
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        use StatusCode as S;
+        match self {
+            ApiError::InvalidField(e) => problem_response(
+                S::UNPROCESSABLE_ENTITY,
+                "invalid-field",
+                "Invalid field",
+                format!("{}: {}", e.field, e.message),
+                Some(e.field),
+                None,
+            ),
+            ApiError::InvalidBody { field, message } => problem_response(
+                S::UNPROCESSABLE_ENTITY,
+                "invalid-body",
+                "Request body does not match the schema",
+                match &field {
+                    Some(f) => format!("{f}: {message}"),
+                    None => message,
+                },
+                field,
+                None,
+            ),
+            ApiError::Unanswerable {
+                slug,
+                detail,
+                field,
+            } => problem_response(
+                S::UNPROCESSABLE_ENTITY,
+                slug,
+                "No answer for this input",
+                detail,
+                field,
+                None,
+            ),
+            ApiError::MalformedJson(message) => problem_response(
+                S::BAD_REQUEST,
+                "malformed-json",
+                "Malformed JSON",
+                message,
+                None,
+                None,
+            ),
+            ApiError::UnsupportedMediaType(found) => problem_response(
+                S::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported-media-type",
+                "Unsupported media type",
+                format!("send the body as application/json, got content-type {found}"),
+                None,
+                None,
+            ),
+            ApiError::PayloadTooLarge(limit) => problem_response(
+                S::PAYLOAD_TOO_LARGE,
+                "payload-too-large",
+                "Payload too large",
+                format!("the request body exceeds this service's limit of {limit} bytes"),
+                None,
+                None,
+            ),
+            ApiError::Busy => problem_response(
+                S::SERVICE_UNAVAILABLE,
+                "busy",
+                "Service busy",
+                "every computation slot is in use; retry after the number of seconds in \
+                 Retry-After"
+                    .into(),
+                None,
+                Some(1),
+            ),
+            ApiError::NotFound(path) => problem_response(
+                S::NOT_FOUND,
+                "not-found",
+                "Not found",
+                format!("no route {path}; see /openapi.json or /docs"),
+                None,
+                None,
+            ),
+            ApiError::MethodNotAllowed => problem_response(
+                S::METHOD_NOT_ALLOWED,
+                "method-not-allowed",
+                "Method not allowed",
+                "this route does not accept that method; see /openapi.json".into(),
+                None,
+                None,
+            ),
+            ApiError::Internal(message) => {
+                tracing::error!(%message, "internal error");
+                problem_response(
+                    S::INTERNAL_SERVER_ERROR,
+                    "internal",
+                    "Internal error",
+                    "the service failed on this request; it has been logged with the request id"
+                        .into(),
+                    None,
+                    None,
+                )
+            }
+        }
+    }
+}

@@ -1,0 +1,6 @@
+//! One module per resource; each handler extracts, hands the work to the core and maps the result.
+
+pub mod channels;
+pub mod health;
+pub mod mati;
+pub mod stability;

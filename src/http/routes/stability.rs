@@ -1,0 +1,45 @@
+use axum::Json;
+use axum::extract::State;
+
+use crate::analysis::evaluate;
+use crate::http::dto::stability::{StabilityRequest, StabilityResponse, evaluation_problem};
+use crate::http::{ApiError, ApiJson, AppState, Problem};
+
+/// Evaluates a policy: stationary distribution, `Pbar`, the stability levels it needs, whether
+/// it meets `lambda_bar`, its MATI and its long-run costs.
+///
+/// The policy is joint (`policy.joint`) or decentralised (`policy.control` with
+/// `policy.power_by_state` or `policy.power`). When the (rate, state) chain under the policy has
+/// several closed classes there is no single stationary distribution: the answer is a 422 naming
+/// the classes.
+#[utoipa::path(post, path = "/v1/stability", tag = "analysis", request_body = StabilityRequest,
+    responses(
+        (status = 200, description = "The evaluation", body = StabilityResponse),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field, or no unique stationary distribution", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn stability(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<StabilityRequest>,
+) -> Result<Json<StabilityResponse>, ApiError> {
+    let limits = state.settings.limits;
+    let out = crate::http::run_blocking(&state, move || {
+        let spec = req.to_spec(&limits)?;
+        let params = req.stability_params()?;
+        let policy = req.policy.to_policy(&spec)?;
+        let eval = evaluate(&spec, &policy).map_err(|err| {
+            let (detail, slug) = evaluation_problem(&spec, &err);
+            ApiError::Unanswerable {
+                slug,
+                detail,
+                field: Some("policy".into()),
+            }
+        })?;
+        Ok(StabilityResponse::new(&spec, &params, &eval))
+    })
+    .await?;
+    Ok(Json(out))
+}

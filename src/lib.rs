@@ -1,0 +1,12 @@
+//! `sdmc-codesign`: co-design of the control policy of an environment MDP and the transmission
+//! power policy of a radio link modelled as a state-dependent Markov channel (Hu & Tamba), served
+//! over HTTP.
+//!
+//! The numerical core (`model`, `analysis`, `channel`) knows nothing of HTTP; `http` is a thin
+//! layer over it, and `config` holds the service settings.
+
+pub mod analysis;
+pub mod channel;
+pub mod config;
+pub mod http;
+pub mod model;

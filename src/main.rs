@@ -1,0 +1,106 @@
+//! The `sdmc-codesign` binary: `serve` (the default) runs the service, `openapi` prints its spec.
+
+use anyhow::{Context, bail};
+use sdmc_codesign::config::{Settings, parse_addr};
+use sdmc_codesign::http::{AppState, app, openapi};
+use tracing_subscriber::EnvFilter;
+
+const USAGE: &str = "\
+usage: sdmc-codesign [serve] [--addr HOST:PORT]   run the service (default 127.0.0.1:8080, env SDMC_ADDR)
+       sdmc-codesign openapi                      print the OpenAPI document
+       sdmc-codesign --help | --version";
+
+enum Command {
+    Serve(Option<String>),
+    OpenApi,
+    Help,
+    Version,
+}
+
+fn parse_args(args: &[String]) -> anyhow::Result<Command> {
+    let mut rest = args;
+    let sub = rest.first().map(String::as_str);
+    match sub {
+        Some("openapi") if rest.len() == 1 => return Ok(Command::OpenApi),
+        Some("-h" | "--help" | "help") => return Ok(Command::Help),
+        Some("-V" | "--version") => return Ok(Command::Version),
+        Some("serve") => rest = &rest[1..],
+        _ => {}
+    }
+    match rest {
+        [] => Ok(Command::Serve(None)),
+        [flag, addr] if flag == "--addr" => Ok(Command::Serve(Some(addr.clone()))),
+        [flag] if flag.starts_with("--addr=") => {
+            Ok(Command::Serve(Some(flag["--addr=".len()..].to_string())))
+        }
+        _ => bail!("unexpected arguments {rest:?}\n{USAGE}"),
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match parse_args(&args)? {
+        Command::Help => println!("{USAGE}"),
+        Command::Version => println!("sdmc-codesign {}", env!("CARGO_PKG_VERSION")),
+        Command::OpenApi => println!("{}", openapi().to_pretty_json()?),
+        Command::Serve(addr) => {
+            let mut settings = Settings::from_env().map_err(anyhow::Error::msg)?;
+            if let Some(addr) = addr {
+                settings.addr = parse_addr(&addr).map_err(anyhow::Error::msg)?;
+            }
+            serve(settings)?;
+        }
+    }
+    Ok(())
+}
+
+fn serve(settings: Settings) -> anyhow::Result<()> {
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    if settings.log_json {
+        tracing_subscriber::fmt()
+            .json()
+            .with_env_filter(filter)
+            .init();
+    } else {
+        tracing_subscriber::fmt().with_env_filter(filter).init();
+    }
+    let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
+    runtime.block_on(async move {
+        let listener = tokio::net::TcpListener::bind(settings.addr)
+            .await
+            .with_context(|| format!("binding {}", settings.addr))?;
+        tracing::info!(addr = %listener.local_addr()?, "listening");
+        let state = AppState::new(settings);
+        let draining = state.clone();
+        axum::serve(listener, app(state))
+            .with_graceful_shutdown(async move {
+                shutdown_signal().await;
+                draining.set_draining();
+                tracing::info!("shutting down: finishing requests in flight");
+            })
+            .await
+            .context("serving")
+    })
+}
+
+/// Resolves on Ctrl-C or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = term => {},
+    }
+}

@@ -1,0 +1,74 @@
+use super::error::{ValidationError, non_negative};
+
+/// How far from 1 the sum of a client-supplied distribution may be.
+pub const SUM_TOLERANCE: f64 = 1e-9;
+
+/// A probability distribution over `0..len()`: every entry finite and non-negative, the entries
+/// summing to 1 within [`SUM_TOLERANCE`]. The field is private so that no unchecked vector can pose
+/// as one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Distribution(Vec<f64>);
+
+impl Distribution {
+    /// Checks `probs` as the distribution found at `field` of the request.
+    pub fn parse(field: &str, probs: Vec<f64>) -> Result<Self, ValidationError> {
+        for p in &probs {
+            non_negative(field, *p)?;
+        }
+        let sum: f64 = probs.iter().sum();
+        if (sum - 1.0).abs() > SUM_TOLERANCE {
+            return Err(ValidationError::new(
+                field,
+                format!("probabilities must sum to 1 (within {SUM_TOLERANCE:e}), got {sum}"),
+            ));
+        }
+        Ok(Self(probs))
+    }
+
+    /// The point mass on `index` out of `len` outcomes.
+    pub fn point(len: usize, index: usize) -> Self {
+        let mut probs = vec![0.0; len];
+        probs[index] = 1.0;
+        Self(probs)
+    }
+
+    /// The probabilities, indexed by outcome.
+    pub fn probs(&self) -> &[f64] {
+        &self.0
+    }
+
+    /// Number of outcomes.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// True when there are no outcomes (never the case for a parsed distribution).
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn accepts_sums_within_tolerance() {
+        let d = Distribution::parse("x", vec![0.3, 0.7 + 5e-10]).unwrap();
+        assert_eq!(d.len(), 2);
+    }
+
+    #[test]
+    fn rejects_the_papers_misprinted_row() {
+        let err = Distribution::parse("channel.r1.s1.L", vec![0.8, 0.1]).unwrap_err();
+        assert_eq!(err.field, "channel.r1.s1.L");
+        assert!(err.message.contains("got 0.9"), "{}", err.message);
+    }
+
+    #[test]
+    fn rejects_negative_and_non_finite_entries() {
+        assert!(Distribution::parse("x", vec![-0.1, 1.1]).is_err());
+        assert!(Distribution::parse("x", vec![f64::NAN, 1.0]).is_err());
+        assert!(Distribution::parse("x", vec![f64::INFINITY]).is_err());
+    }
+}

@@ -1,0 +1,61 @@
+use super::{Distribution, Names};
+
+/// The environment MDP: states, actions, transitions `q(s' | s, a)` and control cost `c_m(s, a)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Environment {
+    states: Names,
+    actions: Names,
+    /// `q(. | s, a)` at index `s * n_actions + a`.
+    transitions: Vec<Distribution>,
+    /// `c_m(s, a)` at index `s * n_actions + a`, each finite and `>= 0`.
+    cost: Vec<f64>,
+}
+
+impl Environment {
+    /// Assembles the MDP from validated parts, indexed `s * actions.len() + a`.
+    ///
+    /// # Panics
+    /// When the parts disagree on their dimensions.
+    pub fn new(
+        states: Names,
+        actions: Names,
+        transitions: Vec<Distribution>,
+        cost: Vec<f64>,
+    ) -> Self {
+        let pairs = states.len() * actions.len();
+        assert_eq!(transitions.len(), pairs, "environment transitions");
+        assert!(transitions.iter().all(|d| d.len() == states.len()));
+        assert_eq!(cost.len(), pairs, "environment costs");
+        Self {
+            states,
+            actions,
+            transitions,
+            cost,
+        }
+    }
+
+    /// The states' names.
+    pub fn states(&self) -> &Names {
+        &self.states
+    }
+    /// The actions' names.
+    pub fn actions(&self) -> &Names {
+        &self.actions
+    }
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.states.len()
+    }
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.actions.len()
+    }
+    /// `q(. | s, a)` over the next state.
+    pub fn next_state(&self, s: usize, a: usize) -> &[f64] {
+        self.transitions[s * self.n_actions() + a].probs()
+    }
+    /// Control cost `c_m(s, a)`.
+    pub fn cost(&self, s: usize, a: usize) -> f64 {
+        self.cost[s * self.n_actions() + a]
+    }
+}

@@ -1,0 +1,20 @@
+//! Validated domain types: the SD-MC channel, the environment MDP, costs and policies.
+//!
+//! Everything here is built once from client input (see `crate::http::dto`), with names resolved to
+//! indices and every distribution checked. The analysis and solver code trusts these types.
+
+mod distribution;
+mod environment;
+mod error;
+mod limits;
+mod names;
+mod policy;
+mod spec;
+
+pub use distribution::{Distribution, SUM_TOLERANCE};
+pub use environment::Environment;
+pub use error::{ValidationError, non_negative, positive};
+pub use limits::SizeLimits;
+pub use names::Names;
+pub use policy::{Policy, PowerRule};
+pub use spec::{Channel, Power, Rate, Spec};

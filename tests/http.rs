@@ -1,0 +1,212 @@
+//! Service behaviour around the handlers: limits, busy answers, CORS, request ids, docs.
+
+mod support;
+
+use sdmc_codesign::config::Settings;
+use sdmc_codesign::http::{AppState, app, openapi};
+use serde_json::json;
+use support::{default_app, post_json, send};
+
+#[tokio::test]
+async fn body_over_the_limit_is_413_problem() {
+    let settings = Settings {
+        body_limit_bytes: 1024,
+        ..Settings::default()
+    };
+    let big = json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5, "pad": "x".repeat(2000)});
+    let reply = post_json(app(AppState::new(settings)), "/v1/mati", &big).await;
+    assert_eq!(reply.status, 413);
+    assert_eq!(reply.headers["content-type"], "application/problem+json");
+    assert_eq!(
+        reply.body["detail"],
+        "the request body exceeds this service's limit of 1024 bytes"
+    );
+}
+
+#[tokio::test]
+async fn default_limit_is_one_mebibyte() {
+    let pad = "x".repeat((1 << 20) + 1);
+    let body = format!(r#"{{"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5, "pad": "{pad}"}}"#);
+    let reply = send(
+        default_app(),
+        "POST",
+        "/v1/mati",
+        Some("application/json"),
+        body.into_bytes(),
+    )
+    .await;
+    assert_eq!(reply.status, 413);
+}
+
+#[tokio::test]
+async fn full_pool_answers_503_with_retry_after() {
+    let state = AppState::new(Settings {
+        max_concurrent: 1,
+        ..Settings::default()
+    });
+    let _held = state.slots.clone().try_acquire_owned().unwrap();
+    let reply = post_json(
+        app(state.clone()),
+        "/v1/mati",
+        &json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5}),
+    )
+    .await;
+    assert_eq!(reply.status, 503);
+    assert_eq!(reply.headers["retry-after"], "1");
+    assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:busy");
+    drop(_held);
+    let reply = post_json(
+        app(state),
+        "/v1/mati",
+        &json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5}),
+    )
+    .await;
+    assert_eq!(reply.status, 200);
+}
+
+#[tokio::test]
+async fn draining_service_is_not_ready() {
+    let state = AppState::new(Settings::default());
+    state.set_draining();
+    let reply = send(app(state), "GET", "/readyz", None, Vec::new()).await;
+    assert_eq!(reply.status, 503);
+    assert_eq!(reply.body, json!({"status": "draining"}));
+}
+
+#[tokio::test]
+async fn request_ids_are_propagated_or_generated() {
+    let req = axum::http::Request::builder()
+        .uri("/healthz")
+        .header("x-request-id", "plant-7")
+        .body(axum::body::Body::empty())
+        .unwrap();
+    let response = tower::ServiceExt::oneshot(default_app(), req)
+        .await
+        .unwrap();
+    assert_eq!(response.headers()["x-request-id"], "plant-7");
+    let reply = send(default_app(), "GET", "/healthz", None, Vec::new()).await;
+    assert_eq!(
+        reply.headers["x-request-id"].len(),
+        36,
+        "a UUID is generated"
+    );
+}
+
+#[tokio::test]
+async fn cors_allows_only_listed_origins() {
+    let settings = Settings {
+        cors_origins: vec!["http://dashboard.example".into()],
+        ..Settings::default()
+    };
+    for (origin, allowed) in [
+        ("http://dashboard.example", true),
+        ("http://other.example", false),
+    ] {
+        let req = axum::http::Request::builder()
+            .method("OPTIONS")
+            .uri("/v1/mati")
+            .header("origin", origin)
+            .header("access-control-request-method", "POST")
+            .body(axum::body::Body::empty())
+            .unwrap();
+        let response = tower::ServiceExt::oneshot(app(AppState::new(settings.clone())), req)
+            .await
+            .unwrap();
+        let header = response.headers().get("access-control-allow-origin");
+        assert_eq!(header.is_some(), allowed, "{origin}");
+    }
+    // No origins configured: no CORS headers at all.
+    let req = axum::http::Request::builder()
+        .uri("/healthz")
+        .header("origin", "http://dashboard.example")
+        .body(axum::body::Body::empty())
+        .unwrap();
+    let response = tower::ServiceExt::oneshot(default_app(), req)
+        .await
+        .unwrap();
+    assert!(
+        response
+            .headers()
+            .get("access-control-allow-origin")
+            .is_none()
+    );
+}
+
+#[tokio::test]
+async fn served_openapi_is_the_generated_one() {
+    let reply = send(default_app(), "GET", "/openapi.json", None, Vec::new()).await;
+    assert_eq!(reply.status, 200);
+    assert_eq!(reply.body, serde_json::to_value(openapi()).unwrap());
+}
+
+#[tokio::test]
+async fn swagger_ui_is_served_with_embedded_assets() {
+    let reply = send(default_app(), "GET", "/docs/", None, Vec::new()).await;
+    assert_eq!(reply.status, 200);
+    assert!(
+        reply.text.contains("swagger-ui"),
+        "{}",
+        &reply.text[..reply.text.len().min(200)]
+    );
+    let reply = send(
+        default_app(),
+        "GET",
+        "/docs/swagger-ui-bundle.js",
+        None,
+        Vec::new(),
+    )
+    .await;
+    assert_eq!(reply.status, 200);
+    assert!(
+        reply.text.len() > 100_000,
+        "the bundle is embedded, not fetched from a CDN"
+    );
+}
+
+#[tokio::test]
+async fn missing_content_type_is_415() {
+    let reply = send(default_app(), "POST", "/v1/mati", None, b"{}".to_vec()).await;
+    assert_eq!(reply.status, 415);
+    assert_eq!(
+        reply.body["detail"],
+        "send the body as application/json, got content-type (none)"
+    );
+}
+
+#[tokio::test]
+async fn trailing_garbage_is_malformed() {
+    let body = br#"{"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5} x"#.to_vec();
+    let reply = send(
+        default_app(),
+        "POST",
+        "/v1/mati",
+        Some("application/json"),
+        body,
+    )
+    .await;
+    assert_eq!(reply.status, 400);
+    assert_eq!(
+        reply.body["type"],
+        "urn:sdmc-codesign:problem:malformed-json"
+    );
+}
+
+#[tokio::test]
+async fn non_finite_numbers_cannot_be_sent() {
+    // JSON has no NaN or infinity; an overflowing literal is rejected by the parser.
+    let body = br#"{"L": 1e999, "zeta": 2.0, "lambda_bar": 0.5}"#.to_vec();
+    let reply = send(
+        default_app(),
+        "POST",
+        "/v1/mati",
+        Some("application/json"),
+        body,
+    )
+    .await;
+    assert!(
+        reply.status == 400 || reply.status == 422,
+        "{}",
+        reply.status
+    );
+    assert_eq!(reply.headers["content-type"], "application/problem+json");
+}

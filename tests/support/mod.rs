@@ -1,0 +1,100 @@
+//! Helpers shared by the integration tests: the in-process app, request helpers, fixtures and a
+//! small deterministic random generator.
+
+#![allow(dead_code)]
+
+pub mod golden;
+
+use axum::Router;
+use axum::body::Body;
+use axum::http::{HeaderMap, Request, StatusCode};
+use http_body_util::BodyExt;
+use sdmc_codesign::config::Settings;
+use sdmc_codesign::http::{AppState, app};
+use serde_json::Value;
+use tower::ServiceExt;
+
+/// The app with default settings.
+pub fn default_app() -> Router {
+    app(AppState::new(Settings::default()))
+}
+
+/// A response as the tests see it.
+pub struct Reply {
+    pub status: StatusCode,
+    pub headers: HeaderMap,
+    pub body: Value,
+    pub text: String,
+}
+
+/// Sends one request in-process.
+pub async fn send(
+    app: Router,
+    method: &str,
+    path: &str,
+    content_type: Option<&str>,
+    body: Vec<u8>,
+) -> Reply {
+    let mut req = Request::builder().method(method).uri(path);
+    if let Some(ct) = content_type {
+        req = req.header("content-type", ct);
+    }
+    let response = app
+        .oneshot(req.body(Body::from(body)).unwrap())
+        .await
+        .unwrap();
+    let status = response.status();
+    let headers = response.headers().clone();
+    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    let body = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
+    Reply {
+        status,
+        headers,
+        body,
+        text,
+    }
+}
+
+/// POSTs a JSON body in-process.
+pub async fn post_json(app: Router, path: &str, body: &Value) -> Reply {
+    send(
+        app,
+        "POST",
+        path,
+        Some("application/json"),
+        serde_json::to_vec(body).unwrap(),
+    )
+    .await
+}
+
+/// The paper's worked instance (SPEC section 8) as a request body.
+pub fn worked_instance() -> Value {
+    let text = include_str!("../fixtures/worked-instance.json");
+    serde_json::from_str(text).unwrap()
+}
+
+/// SplitMix64: a tiny reproducible generator for random test instances.
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A random distribution over `n` outcomes, each entry at least `floor / n`.
+    pub fn distribution(&mut self, n: usize, floor: f64) -> Vec<f64> {
+        let raw: Vec<f64> = (0..n).map(|_| floor / n as f64 + self.uniform()).collect();
+        let sum: f64 = raw.iter().sum();
+        raw.iter().map(|v| v / sum).collect()
+    }
+}
