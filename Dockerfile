@@ -1,0 +1,22 @@
+# Multi-stage build: a release binary built with the same install script CI runs, on a slim,
+# non-root runtime image.
+FROM rust:1.95-bookworm AS build
+WORKDIR /src
+COPY scripts/install-deps.sh scripts/install-deps.sh
+RUN scripts/install-deps.sh build
+COPY . .
+RUN cargo build --release --locked --bin sdmc-codesign
+
+FROM debian:bookworm-slim
+COPY scripts/install-deps.sh /usr/local/lib/sdmc-codesign/install-deps.sh
+RUN /usr/local/lib/sdmc-codesign/install-deps.sh runtime && rm -rf /var/lib/apt/lists/* \
+    && useradd --system --uid 10001 --no-create-home sdmc
+COPY --from=build /src/target/release/sdmc-codesign /usr/local/bin/sdmc-codesign
+USER sdmc
+ENV SDMC_ADDR=0.0.0.0:8080 \
+    SDMC_LOG_JSON=1
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \
+    CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+ENTRYPOINT ["sdmc-codesign"]
+CMD ["serve"]

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs the Debian packages the project needs that a bare machine lacks.
+#   scripts/install-deps.sh build     what building and testing need (used by .ci/run and the
+#                                     Dockerfile's build stage)
+#   scripts/install-deps.sh runtime   what the release binary needs at run time (the Dockerfile's
+#                                     runtime stage)
+# Installs only what is missing, so a second run does nothing.
+set -euo pipefail
+
+case "${1:-build}" in
+  build) packages=(curl ca-certificates) ;;
+  runtime) packages=(curl ca-certificates) ;;
+  *) echo "usage: $0 build|runtime" >&2; exit 2 ;;
+esac
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+if [ "${1:-build}" = build ] && ! command -v cargo >/dev/null 2>&1; then
+  echo "cargo is not installed: install a Rust toolchain, 1.89 or newer (rustup)" >&2
+  exit 1
+fi
