@@ -14,7 +14,8 @@ RUN /usr/local/lib/sdmc-codesign/install-deps.sh runtime && rm -rf /var/lib/apt/
 COPY --from=build /src/target/release/sdmc-codesign /usr/local/bin/sdmc-codesign
 USER sdmc
 ENV SDMC_ADDR=0.0.0.0:8080 \
-    SDMC_LOG_JSON=1
+    SDMC_LOG_JSON=1 \
+    OPENBLAS_NUM_THREADS=1
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \
     CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1

@@ -7,9 +7,11 @@
 # Installs only what is missing, so a second run does nothing.
 set -euo pipefail
 
+# clarabel's PSD cone (the sdp method) links Debian's OpenBLAS; .cargo/config.toml tells cargo to
+# use it instead of building OpenBLAS from a download.
 case "${1:-build}" in
-  build) packages=(curl ca-certificates) ;;
-  runtime) packages=(curl ca-certificates) ;;
+  build) packages=(curl ca-certificates libopenblas-dev) ;;
+  runtime) packages=(curl ca-certificates libopenblas0-pthread libgfortran5) ;;
   *) echo "usage: $0 build|runtime" >&2; exit 2 ;;
 esac
 

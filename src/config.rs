@@ -21,6 +21,12 @@ pub struct Settings {
     /// Instance size caps. `SDMC_MAX_RATES` (16), `SDMC_MAX_STATES` (64), `SDMC_MAX_ACTIONS` (16),
     /// `SDMC_MAX_POWERS` (16), `SDMC_MAX_OCCUPATION` (4096).
     pub limits: SizeLimits,
+    /// Largest `options.time_limit_ms` a co-design request may ask for. Default 60000;
+    /// `SDMC_MAX_TIME_LIMIT_MS`.
+    pub max_time_limit_ms: u64,
+    /// Largest `runs x steps` one simulation (or one probe of the MATI search) may ask for.
+    /// Default 50,000,000; `SDMC_MAX_SIM_STEPS`.
+    pub max_sim_steps: u64,
     /// Log lines as JSON instead of text. Default false; `SDMC_LOG_JSON=1`. The level comes from
     /// `RUST_LOG` (default `info`).
     pub log_json: bool,
@@ -34,6 +40,8 @@ impl Default for Settings {
             max_concurrent: std::thread::available_parallelism().map_or(2, |n| n.get()),
             cors_origins: Vec::new(),
             limits: SizeLimits::default(),
+            max_time_limit_ms: 60_000,
+            max_sim_steps: 50_000_000,
             log_json: false,
         }
     }
@@ -64,6 +72,9 @@ impl Settings {
             max_powers: number("SDMC_MAX_POWERS", s.limits.max_powers)?,
             max_occupation: number("SDMC_MAX_OCCUPATION", s.limits.max_occupation)?,
         };
+        s.max_time_limit_ms =
+            number("SDMC_MAX_TIME_LIMIT_MS", s.max_time_limit_ms as usize)? as u64;
+        s.max_sim_steps = number("SDMC_MAX_SIM_STEPS", s.max_sim_steps as usize)? as u64;
         if let Some(origins) = var("SDMC_CORS_ORIGINS") {
             s.cors_origins = origins
                 .split(',')
@@ -86,6 +97,12 @@ impl Settings {
     pub fn validate(&self) -> Result<(), String> {
         if self.body_limit_bytes == 0 {
             return Err("SDMC_BODY_LIMIT_BYTES must be at least 1".into());
+        }
+        if self.max_sim_steps == 0 {
+            return Err("SDMC_MAX_SIM_STEPS must be at least 1".into());
+        }
+        if self.max_time_limit_ms == 0 {
+            return Err("SDMC_MAX_TIME_LIMIT_MS must be at least 1".into());
         }
         if self.max_concurrent == 0 {
             return Err("SDMC_MAX_CONCURRENT must be at least 1".into());

@@ -10,3 +10,5 @@ pub mod channel;
 pub mod config;
 pub mod http;
 pub mod model;
+pub mod sim;
+pub mod solve;

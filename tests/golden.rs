@@ -4,7 +4,7 @@
 
 mod support;
 
-use support::golden::{GoldenResponse, diff, essence, load_cases};
+use support::golden::{GoldenResponse, diff, essence, load_cases, mask_volatile};
 use support::{default_app, send};
 
 #[tokio::test]
@@ -42,6 +42,8 @@ async fn golden_cases_replay() {
         };
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         if record {
+            let mut actual = actual;
+            mask_volatile(&mut actual.body);
             case.response = Some(actual);
             let text = serde_json::to_string_pretty(&case).unwrap() + "\n";
             std::fs::write(&path, text).unwrap();

@@ -1,6 +1,10 @@
 //! Stability analysis: the MATI bound of Theorem 1, the rate transition matrix `Pbar` of a
 //! policy, the infinity- and one-norm stability conditions, and the long-run evaluation of a
 //! policy (stationary distribution, costs).
+//!
+//! Loops run over indices: the kernels index several parallel arrays (rates, states, actions,
+//! powers) at once, which iterators would only obscure.
+#![allow(clippy::needless_range_loop)]
 
 mod chain;
 mod conditions;

@@ -41,6 +41,9 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::mati::mati))
         .routes(routes!(routes::stability::stability))
         .routes(routes!(routes::channels::rayleigh))
+        .routes(routes!(routes::codesign::codesign_handler))
+        .routes(routes!(routes::simulate::simulate_handler))
+        .routes(routes!(routes::simulate::simulate_mati_handler))
         .split_for_parts()
 }
 

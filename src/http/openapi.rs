@@ -13,7 +13,9 @@ use super::Problem;
     ),
     components(schemas(Problem)),
     tags(
+        (name = "codesign", description = "Optimal control and power policies with stability certificates"),
         (name = "analysis", description = "MATI bounds and stability of given policies"),
+        (name = "simulation", description = "Monte Carlo validation of policies and MATI bounds"),
         (name = "channels", description = "Channels derived from radio physics"),
         (name = "service", description = "Liveness and readiness"),
     )

@@ -12,6 +12,29 @@ use serde_json::Value;
 /// Relative tolerance for numbers.
 pub const REL_TOL: f64 = 1e-9;
 
+/// A recorded value that matches anything: timings, which differ on every run.
+pub const ANY: &str = "{{any}}";
+
+/// Fields recorded as [`ANY`].
+const VOLATILE: &[&str] = &["elapsed_ms"];
+
+/// Replaces the volatile fields of a recorded body by [`ANY`].
+pub fn mask_volatile(value: &mut Value) {
+    match value {
+        Value::Object(map) => {
+            for (k, v) in map.iter_mut() {
+                if VOLATILE.contains(&k.as_str()) {
+                    *v = Value::String(ANY.into());
+                } else {
+                    mask_volatile(v);
+                }
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(mask_volatile),
+        _ => {}
+    }
+}
+
 /// One recorded exchange.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Case {
@@ -109,6 +132,7 @@ pub fn diff(expected: &GoldenResponse, actual: &GoldenResponse) -> Vec<String> {
 
 fn diff_values(path: &str, expected: &Value, actual: &Value, out: &mut Vec<String>) {
     match (expected, actual) {
+        (Value::String(s), _) if s == ANY => {}
         (Value::Number(e), Value::Number(a)) => {
             let (e, a) = (
                 e.as_f64().unwrap_or(f64::NAN),

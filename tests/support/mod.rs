@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod golden;
+pub mod instances;
 
 use axum::Router;
 use axum::body::Body;

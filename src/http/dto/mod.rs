@@ -4,9 +4,11 @@
 //! utoipa describes a field from its literal type, and an alias would become a bogus schema.
 #![allow(clippy::type_complexity)]
 
+pub mod codesign;
 pub mod mati;
 pub mod policy;
 pub mod rayleigh;
+pub mod simulate;
 pub mod spec;
 pub mod stability;
 pub mod tables;

@@ -1,6 +1,8 @@
 //! One module per resource; each handler extracts, hands the work to the core and maps the result.
 
 pub mod channels;
+pub mod codesign;
 pub mod health;
 pub mod mati;
+pub mod simulate;
 pub mod stability;

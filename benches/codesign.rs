@@ -1,0 +1,91 @@
+//! Co-design solve times. `cargo bench --bench codesign`; figures are quoted in the README.
+//!
+//! - the worked instance (SPEC section 8), `exact` on both models, with the service's engine and
+//!   with each LP engine alone (simplex vs interior point), and the other methods;
+//! - a random joint instance with 4 rates, 6 states, 3 actions and 4 powers (288 occupation
+//!   variables), certified to 1e-6.
+
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sdmc_codesign::model::Spec;
+use sdmc_codesign::solve::{
+    Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex, SolveOptions, Status,
+    codesign,
+};
+
+fn run(
+    spec: &Spec,
+    model: Model,
+    method: Method,
+    lambda_bar: f64,
+    engine: &dyn LpEngine,
+) -> Status {
+    let control = Control::with_time_limit(Duration::from_secs(60));
+    let out = codesign(
+        spec,
+        model,
+        method,
+        lambda_bar,
+        &SolveOptions::default(),
+        &control,
+        engine,
+    )
+    .expect("supported method");
+    black_box(out.status)
+}
+
+fn worked_instance(c: &mut Criterion) {
+    let spec = support::instances::parse(&support::worked_instance());
+    let mut group = c.benchmark_group("worked_instance");
+    for (name, model) in [("joint", Model::Joint), ("paper", Model::Paper)] {
+        group.bench_function(format!("exact_{name}"), |b| {
+            b.iter(|| run(&spec, model, Method::Exact, 0.9, &DefaultEngine::default()))
+        });
+        group.bench_function(format!("exact_{name}_simplex_only"), |b| {
+            b.iter(|| run(&spec, model, Method::Exact, 0.9, &Simplex))
+        });
+        group.bench_function(format!("exact_{name}_interior_point_only"), |b| {
+            b.iter(|| run(&spec, model, Method::Exact, 0.9, &InteriorPoint))
+        });
+    }
+    for (name, method) in [
+        ("lp", Method::Lp),
+        ("sdp", Method::Sdp),
+        ("separation", Method::Separation),
+    ] {
+        group.bench_function(format!("{name}_joint"), |b| {
+            b.iter(|| run(&spec, Model::Joint, method, 0.9, &DefaultEngine::default()))
+        });
+    }
+    group.finish();
+}
+
+fn random_288(c: &mut Criterion) {
+    // Instance 1 of seed 11 at lambda_bar 0.9: feasible, with the stability condition active.
+    let mut rng = support::SplitMix(11);
+    let _ = support::instances::random_instance(&mut rng, 4, 6, 3, 4);
+    let (json, _) = support::instances::random_instance(&mut rng, 4, 6, 3, 4);
+    let spec = support::instances::parse(&json);
+    let mut group = c.benchmark_group("random_288");
+    group.sample_size(10);
+    group.bench_function("exact_joint", |b| {
+        b.iter(|| {
+            run(
+                &spec,
+                Model::Joint,
+                Method::Exact,
+                0.9,
+                &DefaultEngine::default(),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, worked_instance, random_288);
+criterion_main!(benches);

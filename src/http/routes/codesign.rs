@@ -1,0 +1,58 @@
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use axum::Json;
+use axum::extract::State;
+
+use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
+use crate::http::{ApiError, ApiJson, AppState, Problem};
+use crate::solve::{CancelOnDrop, Control, DefaultEngine, SolveError, codesign};
+
+/// Co-designs the control and transmission-power policies (SPEC sections 4 and 5).
+///
+/// `model` is `joint` (default) or `paper`; `method` is `exact` (default, certified global optimum
+/// of the infinity-norm program), `lp` (one-norm LP), `sdp` (two-rate relaxation) or `separation`
+/// (the paper's baseline). Infeasible and time- or node-limited solves are 200 answers with that
+/// `status`. A client that disconnects stops its solve.
+#[utoipa::path(post, path = "/v1/codesign", tag = "codesign", request_body = CodesignRequest,
+    responses(
+        (status = 200, description = "The answer, whatever its status", body = CodesignResponse),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field, or a method this instance does not support", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn codesign_handler(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<CodesignRequest>,
+) -> Result<Json<CodesignResponse>, ApiError> {
+    let settings = state.settings.clone();
+    let cancel = Arc::new(AtomicBool::new(false));
+    let _stop_if_dropped = CancelOnDrop(cancel.clone());
+    let out = crate::http::run_blocking(&state, move || {
+        let max_time = Duration::from_millis(settings.max_time_limit_ms);
+        let input = req.to_input(&settings.limits, max_time)?;
+        let control = Control::new(cancel, input.options.time_limit);
+        let solved = codesign(
+            &input.spec,
+            input.model,
+            input.method,
+            input.lambda_bar,
+            &input.options,
+            &control,
+            &DefaultEngine::default(),
+        )
+        .map_err(|e: SolveError| ApiError::Unanswerable {
+            slug: "unsupported-method",
+            detail: format!("method: {e}"),
+            field: Some("method".into()),
+        })?;
+        Ok(CodesignResponse::new(
+            &input, req.method, req.model, &solved,
+        ))
+    })
+    .await?;
+    Ok(Json(out))
+}

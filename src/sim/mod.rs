@@ -1,0 +1,20 @@
+//! Monte Carlo validation of a loop closed over the SD-MC channel (SPEC section 7): the plant,
+//! its exact discretisation, the box quantizer, and the runs.
+//!
+//! Loops run over indices: the kernels index several parallel arrays (rates, states, actions,
+//! powers) at once, which iterators would only obscure.
+#![allow(clippy::needless_range_loop)]
+
+mod plant;
+mod quantizer;
+mod rng;
+mod run;
+mod search;
+mod simulate;
+
+pub use plant::Plant;
+pub use quantizer::BoxQuantizer;
+pub use rng::Xoshiro;
+pub use run::{RateLaw, RunSetup};
+pub use search::{MatiSearch, SearchStatus, empirical_mati};
+pub use simulate::{Envelope, Estimate, SimConfig, SimReport, simulate};

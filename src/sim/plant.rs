@@ -1,0 +1,145 @@
+//! The linear plant `x' = A x + B u` with state feedback `u = K xhat`.
+
+use nalgebra::DMatrix;
+
+use crate::model::ValidationError;
+
+/// Largest state dimension accepted.
+pub const MAX_STATE_DIM: usize = 32;
+
+/// A validated plant: `A` (n x n), `B` (n x m), `K` (m x n).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    /// State matrix.
+    pub a: DMatrix<f64>,
+    /// Input matrix.
+    pub b: DMatrix<f64>,
+    /// Feedback gain.
+    pub k: DMatrix<f64>,
+}
+
+fn matrix(
+    field: &str,
+    rows: &[Vec<f64>],
+    cols: Option<usize>,
+) -> Result<DMatrix<f64>, ValidationError> {
+    let r = rows.len();
+    let c = cols.or_else(|| rows.first().map(Vec::len)).unwrap_or(0);
+    if r == 0 || c == 0 {
+        return Err(ValidationError::new(
+            field,
+            "must be a non-empty matrix (rows of numbers)",
+        ));
+    }
+    for (i, row) in rows.iter().enumerate() {
+        if row.len() != c {
+            return Err(ValidationError::new(
+                format!("{field}[{i}]"),
+                format!("has {} entries, expected {c}", row.len()),
+            ));
+        }
+        if let Some(v) = row.iter().find(|v| !v.is_finite()) {
+            return Err(ValidationError::new(
+                format!("{field}[{i}]"),
+                format!("{v} is not finite"),
+            ));
+        }
+    }
+    Ok(DMatrix::from_fn(r, c, |i, j| rows[i][j]))
+}
+
+impl Plant {
+    /// Checks the matrices (row-major) found at `plant.A`, `plant.B`, `plant.K`.
+    pub fn parse(a: &[Vec<f64>], b: &[Vec<f64>], k: &[Vec<f64>]) -> Result<Self, ValidationError> {
+        let a = matrix("plant.A", a, None)?;
+        let n = a.nrows();
+        if a.ncols() != n {
+            return Err(ValidationError::new(
+                "plant.A",
+                format!("must be square, got {n} x {}", a.ncols()),
+            ));
+        }
+        if n > MAX_STATE_DIM {
+            return Err(ValidationError::new(
+                "plant.A",
+                format!("state dimension {n} exceeds this service's limit of {MAX_STATE_DIM}"),
+            ));
+        }
+        let b = matrix("plant.B", b, None)?;
+        if b.nrows() != n {
+            return Err(ValidationError::new(
+                "plant.B",
+                format!("must have {n} rows, got {}", b.nrows()),
+            ));
+        }
+        let k = matrix("plant.K", k, Some(n))?;
+        if k.nrows() != b.ncols() {
+            return Err(ValidationError::new(
+                "plant.K",
+                format!(
+                    "must have {} rows (the columns of B), got {}",
+                    b.ncols(),
+                    k.nrows()
+                ),
+            ));
+        }
+        Ok(Self { a, b, k })
+    }
+
+    /// State dimension `n`.
+    pub fn dim(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// `||A||_inf`, the largest absolute row sum: the `L` of Assumption 1 for this plant.
+    pub fn a_inf_norm(&self) -> f64 {
+        self.a
+            .row_iter()
+            .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    /// `expm([[A, BK], [0, A + BK]] T)`, which advances `(x, xhat)` exactly over an interval `T`
+    /// between transmissions. Row-major, `2n x 2n`.
+    pub fn transition(&self, interval_s: f64) -> Vec<f64> {
+        let n = self.dim();
+        let bk = &self.b * &self.k;
+        let mut block = DMatrix::zeros(2 * n, 2 * n);
+        block.view_mut((0, 0), (n, n)).copy_from(&self.a);
+        block.view_mut((0, n), (n, n)).copy_from(&bk);
+        block.view_mut((n, n), (n, n)).copy_from(&(&self.a + &bk));
+        let phi = (block * interval_s).exp();
+        (0..2 * n)
+            .flat_map(|i| (0..2 * n).map(move |j| (i, j)))
+            .map(|(i, j)| phi[(i, j)])
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn discretisation_of_a_scalar_loop() {
+        // x' = a x + b k xhat; xhat' = (a + b k) xhat.
+        let plant = Plant::parse(&[vec![0.5]], &[vec![1.0]], &[vec![-2.0]]).unwrap();
+        let phi = plant.transition(0.1);
+        let (a, bk) = (0.5_f64, -2.0_f64);
+        assert!((phi[0] - (a * 0.1).exp()).abs() < 1e-14);
+        assert!(phi[2].abs() < 1e-15);
+        assert!((phi[3] - ((a + bk) * 0.1).exp()).abs() < 1e-14);
+        // The off-diagonal term: bk (e^{(a+bk)T} - e^{aT}) / bk.
+        let expected = ((a + bk) * 0.1).exp() - (a * 0.1).exp();
+        assert!((phi[1] - expected).abs() < 1e-14);
+    }
+
+    #[test]
+    fn rejects_mismatched_shapes() {
+        let err =
+            Plant::parse(&[vec![1.0, 0.0], vec![0.0]], &[vec![1.0]], &[vec![1.0]]).unwrap_err();
+        assert_eq!(err.field, "plant.A[1]");
+        let err = Plant::parse(&[vec![1.0]], &[vec![1.0], vec![2.0]], &[vec![1.0]]).unwrap_err();
+        assert_eq!(err.field, "plant.B");
+    }
+}

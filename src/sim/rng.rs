@@ -1,0 +1,81 @@
+//! xoshiro256++ (Blackman & Vigna), seeded by SplitMix64: one independent stream per run, so that
+//! results do not depend on how runs are spread over threads.
+
+/// A xoshiro256++ generator.
+#[derive(Debug, Clone)]
+pub struct Xoshiro([u64; 4]);
+
+impl Xoshiro {
+    /// The stream of run `run` under `seed`.
+    pub fn for_run(seed: u64, run: u64) -> Self {
+        let mut sm = seed ^ run.wrapping_mul(0xD1B5_4A32_D192_ED03);
+        let mut next = || {
+            sm = sm.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = sm;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        };
+        Self([next(), next(), next(), next()])
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        let s = &mut self.0;
+        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
+        let t = s[1] << 17;
+        s[2] ^= s[0];
+        s[3] ^= s[1];
+        s[1] ^= s[2];
+        s[0] ^= s[3];
+        s[2] ^= t;
+        s[3] = s[3].rotate_left(45);
+        result
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// An index drawn from `probs` (which sum to 1).
+    pub fn pick(&mut self, probs: &[f64]) -> usize {
+        let u = self.uniform();
+        let mut acc = 0.0;
+        for (i, p) in probs.iter().enumerate() {
+            acc += p;
+            if u < acc {
+                return i;
+            }
+        }
+        // Round-off left the sum just under 1: the last outcome with positive probability.
+        probs.iter().rposition(|p| *p > 0.0).unwrap_or(0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_are_reproducible_and_distinct() {
+        let a: Vec<u64> = (0..3).map(|_| Xoshiro::for_run(1, 0).next_u64()).collect();
+        assert!(a.windows(2).all(|w| w[0] == w[1]));
+        assert_ne!(
+            Xoshiro::for_run(1, 0).next_u64(),
+            Xoshiro::for_run(1, 1).next_u64()
+        );
+    }
+
+    #[test]
+    fn pick_follows_the_distribution() {
+        let mut rng = Xoshiro::for_run(7, 0);
+        let n = 100_000;
+        let hits = (0..n).filter(|_| rng.pick(&[0.2, 0.8]) == 0).count();
+        let freq = hits as f64 / n as f64;
+        assert!(
+            (freq - 0.2).abs() < 4.0 * (0.2 * 0.8 / n as f64).sqrt(),
+            "{freq}"
+        );
+    }
+}

@@ -1,0 +1,156 @@
+//! One Monte Carlo run of the loop (SPEC section 7).
+
+use super::quantizer::BoxQuantizer;
+use super::rng::Xoshiro;
+use crate::model::{Policy, Spec};
+
+/// How the rate of each transmission is drawn.
+#[derive(Debug, Clone)]
+pub enum RateLaw {
+    /// The SD-MC channel under a policy: `(p, a)` from the policy given `(R_k, s_k)`, then
+    /// `R_{k+1} ~ P(. | R_k, s_k, p)` and `s_{k+1} ~ q(. | s_k, a)`.
+    Channel {
+        /// The instance.
+        spec: Box<Spec>,
+        /// The policy.
+        policy: Box<Policy>,
+    },
+    /// Each rate drawn afresh from this distribution (the paper's Fig. 3).
+    Iid(Vec<f64>),
+}
+
+/// Everything a run needs, shared read-only by all runs.
+#[derive(Debug, Clone)]
+pub struct RunSetup {
+    /// State dimension `n`.
+    pub n: usize,
+    /// `expm([[A, BK], [0, A+BK]] T)`, row-major `2n x 2n`.
+    pub phi: Vec<f64>,
+    /// `exp(||A||_inf T)`, the growth of the quantizer box over an interval.
+    pub growth: f64,
+    /// Bits per state dimension of each rate.
+    pub bits: Vec<u32>,
+    /// How rates are drawn.
+    pub law: RateLaw,
+    /// Initial plant state.
+    pub x0: Vec<f64>,
+    /// Initial estimate.
+    pub xhat0: Vec<f64>,
+    /// Initial half-size of the quantizer box (contains `x0`).
+    pub xi0: f64,
+    /// Transmissions per run.
+    pub steps: usize,
+    /// Steps (0..=steps) at which `x` is sampled, ascending.
+    pub sample_steps: Vec<usize>,
+    /// A run diverges when `||x||_inf` exceeds this or stops being finite.
+    pub divergence_threshold: f64,
+    /// Initial rate index.
+    pub initial_rate: usize,
+    /// Initial environment state index.
+    pub initial_state: usize,
+}
+
+/// What one run saw.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// `||x||_inf` at each sample (NaN once diverged).
+    pub norms: Vec<f64>,
+    /// `x` at each sample, `sample * n + i` (NaN once diverged).
+    pub states: Vec<f64>,
+    /// Whether the run diverged.
+    pub diverged: bool,
+    /// `||x||_inf` at the end (infinite when diverged).
+    pub final_norm: f64,
+    /// Transmissions at each rate.
+    pub rate_counts: Vec<u64>,
+    /// Transmissions in each environment state.
+    pub state_counts: Vec<u64>,
+    /// Sum of `c(R_k, s_k, p_k) + c_m(s_k, a_k)`.
+    pub cost_sum: f64,
+    /// Transmissions made.
+    pub transmissions: u64,
+    /// Whether the quantizer box held `x` at every transmission (up to round-off).
+    pub contained: bool,
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Runs the loop once with the random stream `rng`.
+pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
+    let n = setup.n;
+    let n_states = match &setup.law {
+        RateLaw::Channel { spec, .. } => spec.n_states(),
+        RateLaw::Iid(_) => 1,
+    };
+    let mut out = RunResult {
+        norms: vec![f64::NAN; setup.sample_steps.len()],
+        states: vec![f64::NAN; setup.sample_steps.len() * n],
+        diverged: false,
+        final_norm: f64::INFINITY,
+        rate_counts: vec![0; setup.bits.len()],
+        state_counts: vec![0; n_states],
+        cost_sum: 0.0,
+        transmissions: 0,
+        contained: true,
+    };
+    let mut z = [setup.x0.clone(), setup.xhat0.clone()].concat();
+    let mut next = vec![0.0; 2 * n];
+    let mut quantizer = BoxQuantizer { xi: setup.xi0 };
+    let (mut r, mut s) = (setup.initial_rate, setup.initial_state);
+    let mut sample = 0;
+    for k in 0..=setup.steps {
+        let (x, xhat) = z.split_at_mut(n);
+        while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
+            out.norms[sample] = inf_norm(x);
+            out.states[sample * n..(sample + 1) * n].copy_from_slice(x);
+            sample += 1;
+        }
+        if k == setup.steps {
+            out.final_norm = inf_norm(x);
+            break;
+        }
+        // Transmission k: the packet at rate R_k updates the estimate, the cost accrues, and the
+        // channel and environment move on.
+        quantizer.transmit(x, xhat, setup.bits[r]);
+        let error = x
+            .iter()
+            .zip(xhat.iter())
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if error > quantizer.xi * (1.0 + 1e-9) + 4.0 * f64::EPSILON * scale
+            && quantizer.xi < f64::MAX
+        {
+            out.contained = false;
+        }
+        out.rate_counts[r] += 1;
+        out.state_counts[s] += 1;
+        out.transmissions += 1;
+        match &setup.law {
+            RateLaw::Channel { spec, policy } => {
+                let np = spec.n_powers();
+                let choice = rng.pick(policy.row(r, s));
+                let (a, p) = (choice / np, choice % np);
+                out.cost_sum += spec.comm_cost(r, s, p) + spec.control_cost(s, a);
+                let r2 = rng.pick(spec.channel().next_rate(r, s, p));
+                s = rng.pick(spec.environment().next_state(s, a));
+                r = r2;
+            }
+            RateLaw::Iid(probs) => r = rng.pick(probs),
+        }
+        // Between transmissions: (x, xhat) advance exactly, the box grows.
+        for (i, slot) in next.iter_mut().enumerate() {
+            let row = &setup.phi[i * 2 * n..(i + 1) * 2 * n];
+            *slot = row.iter().zip(&z).map(|(a, b)| a * b).sum();
+        }
+        std::mem::swap(&mut z, &mut next);
+        quantizer.grow(setup.growth);
+        let norm = inf_norm(&z[..n]);
+        if norm.is_nan() || norm > setup.divergence_threshold {
+            out.diverged = true;
+            break;
+        }
+    }
+    out
+}

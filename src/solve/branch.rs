@@ -1,0 +1,292 @@
+//! `exact`: spatial branch-and-bound over the rate marginals (SPEC section 5). At fixed marginals
+//! the infinity-norm program is an LP; over a box of marginals its McCormick relaxation is an LP
+//! that bounds it from below.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use super::control::Progress;
+use super::fixed::fixed_marginal_lp;
+use super::lp::{LinearProgram, LpOutcome};
+use super::one_norm::one_norm_lp;
+use super::options::SolveOptions;
+use super::outcome::{MethodResult, Solver, Status};
+use super::program::{OccupationProgram, eval};
+use super::relaxation::{SearchBox, Split, relaxation};
+
+/// Boxes narrower than this in every marginal are not split further.
+const MIN_WIDTH: f64 = 1e-10;
+
+/// An open node: its box, and the bound and solution of its relaxation.
+struct Node {
+    bound: f64,
+    bx: SearchBox,
+    marginals: Vec<f64>,
+    /// `t` of the relaxation's solution, `[j][i]`.
+    t: Vec<Vec<f64>>,
+    /// `lambda_i^2 |w_ij / m_j - t_ij|` at the relaxation's solution, `[j][i]`.
+    violation: Vec<Vec<f64>>,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, other: &Self) -> bool {
+        self.bound == other.bound
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Node {
+    /// Reversed, so that the max-heap pops the lowest bound first.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.bound.total_cmp(&self.bound)
+    }
+}
+
+/// Whether a node with this bound cannot hold a solution better than `upper` by more than the
+/// gap.
+fn prunable(bound: f64, upper: f64, gap: f64) -> bool {
+    upper.is_finite() && bound >= upper - gap * upper.abs()
+}
+
+/// Relative gap between an upper and a lower bound.
+pub fn relative_gap(upper: f64, lower: f64) -> f64 {
+    ((upper - lower) / upper.abs().max(1e-12)).max(0.0)
+}
+
+struct Search<'p, 's, 'a> {
+    program: &'p OccupationProgram,
+    lambda_bar: f64,
+    solver: &'s mut Solver<'a>,
+    incumbent: Option<(f64, Vec<f64>)>,
+    /// LP solves that failed for numerical reasons.
+    failures: u64,
+    /// Whether an LP stopped at the deadline.
+    timed_out: bool,
+}
+
+impl Search<'_, '_, '_> {
+    fn solve(&mut self, lp: &LinearProgram) -> Option<(Vec<f64>, f64)> {
+        match self.solver.solve(lp) {
+            LpOutcome::Optimal { x, objective } => Some((x, objective)),
+            LpOutcome::Infeasible => None,
+            LpOutcome::Failed(_) if self.solver.control.is_expired() => {
+                self.timed_out = true;
+                None
+            }
+            LpOutcome::Failed(_) => {
+                self.failures += 1;
+                None
+            }
+        }
+    }
+
+    /// Tries the fixed-marginal LP at `marginals` as a new incumbent. Its failure costs a
+    /// candidate, not the validity of the bound, so it is not counted.
+    fn try_incumbent(&mut self, marginals: &[f64]) {
+        let lp = fixed_marginal_lp(self.program, self.lambda_bar, marginals);
+        if let LpOutcome::Optimal { x, objective: cost } = self.solver.solve(&lp) {
+            let n = self.program.n_vars();
+            if self.incumbent.as_ref().is_none_or(|(best, _)| cost < *best) {
+                self.incumbent = Some((cost, x[..n].to_vec()));
+            }
+        }
+    }
+
+    fn upper(&self) -> f64 {
+        self.incumbent.as_ref().map_or(f64::INFINITY, |(c, _)| *c)
+    }
+
+    /// The relaxation over `bx`: its bound and solution, or `None` when it is infeasible.
+    fn relax(&mut self, bx: SearchBox) -> Option<Node> {
+        let relaxed = relaxation(self.program, self.lambda_bar, &bx);
+        let (x, bound) = self.solve(&relaxed)?;
+        let (n, m) = (self.program.n_vars(), self.program.n_rates());
+        let marginals = self.program.marginals(&x[..n]);
+        let t: Vec<Vec<f64>> = (0..m)
+            .map(|j| x[n + j * m..n + (j + 1) * m].to_vec())
+            .collect();
+        let violation = (0..m)
+            .map(|j| {
+                (0..m)
+                    .map(|i| {
+                        let w = eval(&self.program.flow[j][i], &x[..n]);
+                        let true_t = if marginals[j] > 0.0 {
+                            w / marginals[j]
+                        } else {
+                            0.0
+                        };
+                        self.program.lambda_sq[i] * (true_t - t[j][i]).abs()
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(Node {
+            bound,
+            bx,
+            marginals,
+            t,
+            violation,
+        })
+    }
+
+    /// The box of marginals reachable under the balance rows alone: min and max of each `m_j`.
+    fn root_box(&mut self) -> Option<SearchBox> {
+        let m = self.program.n_rates();
+        let (mut lower, mut upper) = (vec![0.0; m], vec![1.0; m]);
+        for j in 0..m {
+            for sign in [1.0, -1.0] {
+                let mut lp = self.program.base.clone();
+                lp.cost = vec![0.0; lp.n_vars()];
+                for (v, c) in &self.program.marginal[j] {
+                    lp.cost[*v] = sign * c;
+                }
+                let (_, value) = self.solve(&lp)?;
+                if sign > 0.0 {
+                    lower[j] = (value - 1e-9).max(0.0);
+                } else {
+                    upper[j] = (-value + 1e-9).min(1.0);
+                }
+            }
+        }
+        SearchBox::new(self.program, lower, upper).tightened()
+    }
+}
+
+/// Solves the infinity-norm program to a relative gap of `options.gap`.
+pub fn branch_and_bound(
+    program: &OccupationProgram,
+    lambda_bar: f64,
+    options: &SolveOptions,
+    solver: &mut Solver,
+) -> MethodResult {
+    let mut search = Search {
+        program,
+        lambda_bar,
+        solver,
+        incumbent: None,
+        failures: 0,
+        timed_out: false,
+    };
+    let finish = |search: Search, status: Status, lower_bound: Option<f64>, nodes: u64| {
+        let lp_solves = search.solver.solves;
+        // An LP cut short by the deadline, or failed, leaves optimality and infeasibility
+        // unproven; the bound stays valid (a lost node counts with its parent's bound).
+        let status = if search.timed_out && status != Status::Cancelled {
+            Status::TimeLimit
+        } else if search.failures > 0 && matches!(status, Status::Optimal | Status::Infeasible) {
+            Status::NumericalError
+        } else {
+            status
+        };
+        MethodResult {
+            status,
+            lower_bound,
+            x: search.incumbent.map(|(_, x)| x),
+            nodes,
+            lp_solves,
+            sdp: None,
+        }
+    };
+
+    let Some(root_box) = search.root_box() else {
+        return finish(search, Status::Infeasible, None, 0);
+    };
+    // The one-norm optimum is feasible for the infinity norm: a cheap first incumbent.
+    if let Some((x, _)) = search.solve(&one_norm_lp(program, lambda_bar)) {
+        let marginals = program.marginals(&x);
+        search.try_incumbent(&marginals);
+    }
+    let Some(root) = search.relax(root_box.clone()) else {
+        return finish(search, Status::Infeasible, None, 1);
+    };
+    search.try_incumbent(&root.marginals.clone());
+
+    let mut nodes = 1u64;
+    // Bounds of nodes closed without being split: leaves too small to split, and nodes pruned
+    // within the gap of the incumbent. The final lower bound cannot exceed them.
+    let mut leaf_bound = f64::INFINITY;
+    let mut open = BinaryHeap::from([root]);
+    loop {
+        let best_open = open.peek().map_or(f64::INFINITY, |n| n.bound);
+        let lower = best_open.min(leaf_bound);
+        let upper = search.upper();
+        search.solver.control.report(&Progress {
+            nodes,
+            lp_solves: search.solver.solves,
+            incumbent: upper.is_finite().then_some(upper),
+            bound: lower.is_finite().then_some(lower),
+            elapsed: search.solver.control.elapsed(),
+        });
+        if open.is_empty() || (upper.is_finite() && relative_gap(upper, lower) <= options.gap) {
+            let status = if upper.is_finite() {
+                Status::Optimal
+            } else if leaf_bound.is_finite() {
+                Status::NumericalError
+            } else {
+                Status::Infeasible
+            };
+            let bound = if upper.is_finite() {
+                Some(lower.min(upper))
+            } else {
+                None
+            };
+            return finish(search, status, bound, nodes);
+        }
+        let limit = if search.solver.control.is_cancelled() {
+            Some(Status::Cancelled)
+        } else if search.solver.control.is_expired() {
+            Some(Status::TimeLimit)
+        } else if nodes >= options.max_nodes {
+            Some(Status::NodeLimit)
+        } else {
+            None
+        };
+        if let Some(status) = limit {
+            return finish(search, status, Some(lower), nodes);
+        }
+
+        let node = open.pop().expect("checked non-empty");
+        if prunable(node.bound, upper, options.gap) {
+            leaf_bound = leaf_bound.min(node.bound);
+            continue;
+        }
+        let Some(split) = node.bx.split(&root_box, &node.violation, MIN_WIDTH) else {
+            leaf_bound = leaf_bound.min(node.bound);
+            continue;
+        };
+        // Split at the relaxation's own value, where the envelopes of both children are exact,
+        // unless it sits near an end of the interval; then halve it.
+        let (lo, hi) = node.bx.interval(split);
+        let at = match split {
+            Split::Marginal(j) => node.marginals[j],
+            Split::Transition(j, i) => node.t[j][i],
+        };
+        let width = hi - lo;
+        let at = if at > lo + 0.05 * width && at < hi - 0.05 * width {
+            at
+        } else {
+            0.5 * (lo + hi)
+        };
+        for child in node.bx.children(split, at) {
+            let Some(child) = child.tightened() else {
+                continue;
+            };
+            nodes += 1;
+            let Some(child) = search.relax(child) else {
+                continue;
+            };
+            if !prunable(child.bound, search.upper(), options.gap) {
+                search.try_incumbent(&child.marginals.clone());
+            }
+            if prunable(child.bound, search.upper(), options.gap) {
+                leaf_bound = leaf_bound.min(child.bound);
+            } else {
+                open.push(child);
+            }
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! Cancellation, deadlines and progress reports for a running solve.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// A snapshot of a solve in progress.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Branch-and-bound nodes processed so far.
+    pub nodes: u64,
+    /// LP solves so far.
+    pub lp_solves: u64,
+    /// Cost of the best feasible solution so far.
+    pub incumbent: Option<f64>,
+    /// Best proven lower bound so far.
+    pub bound: Option<f64>,
+    /// Time since the solve started.
+    pub elapsed: Duration,
+}
+
+/// Callback receiving progress reports.
+pub type ProgressFn = Arc<dyn Fn(&Progress) + Send + Sync>;
+
+/// What a solve checks between steps: a cancellation flag, a deadline, and whom to tell how it
+/// goes. Cheap to clone.
+#[derive(Clone)]
+pub struct Control {
+    cancel: Arc<AtomicBool>,
+    started: Instant,
+    deadline: Instant,
+    progress: Option<ProgressFn>,
+}
+
+impl std::fmt::Debug for Control {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Control")
+            .field("cancelled", &self.is_cancelled())
+            .field("remaining", &self.remaining())
+            .finish()
+    }
+}
+
+impl Control {
+    /// A control with this flag and time limit, starting now.
+    pub fn new(cancel: Arc<AtomicBool>, time_limit: Duration) -> Self {
+        let started = Instant::now();
+        // A limit too long to add to now is no limit; a year stands for it.
+        let deadline = started
+            .checked_add(time_limit)
+            .unwrap_or_else(|| started + Duration::from_secs(365 * 24 * 3600));
+        Self {
+            cancel,
+            started,
+            deadline,
+            progress: None,
+        }
+    }
+
+    /// A control that is never cancelled, with this time limit.
+    pub fn with_time_limit(time_limit: Duration) -> Self {
+        Self::new(Arc::new(AtomicBool::new(false)), time_limit)
+    }
+
+    /// Also send progress reports to `progress`.
+    pub fn with_progress(mut self, progress: ProgressFn) -> Self {
+        self.progress = Some(progress);
+        self
+    }
+
+    /// Whether the solve has been asked to stop.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// Whether the time limit has passed.
+    pub fn is_expired(&self) -> bool {
+        Instant::now() >= self.deadline
+    }
+
+    /// Time left before the deadline (zero once passed).
+    pub fn remaining(&self) -> Duration {
+        self.deadline.saturating_duration_since(Instant::now())
+    }
+
+    /// Time since the start.
+    pub fn elapsed(&self) -> Duration {
+        self.started.elapsed()
+    }
+
+    /// Sends a progress report, if anyone listens.
+    pub fn report(&self, progress: &Progress) {
+        if let Some(f) = &self.progress {
+            f(progress);
+        }
+    }
+}
+
+/// Sets the flag when dropped: hold one in a request handler so that a client that disconnects
+/// (and so drops the handler's future) stops its solve.
+#[derive(Debug)]
+pub struct CancelOnDrop(pub Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}

@@ -1,0 +1,210 @@
+//! A small linear-program model shared by the methods, and the engines that solve it.
+
+use std::time::Duration;
+
+/// How a row's left-hand side compares with its right-hand side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sense {
+    /// `a'x = b`.
+    Eq,
+    /// `a'x <= b`.
+    Le,
+    /// `a'x >= b`.
+    Ge,
+}
+
+/// One constraint `sum coef * x[var] (sense) rhs`, sparse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// `(variable, coefficient)` pairs; a variable appears at most once.
+    pub terms: Vec<(usize, f64)>,
+    /// The comparison.
+    pub sense: Sense,
+    /// Right-hand side.
+    pub rhs: f64,
+}
+
+/// `min cost'x` subject to `rows` and `lower <= x <= upper` (upper may be infinite).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LinearProgram {
+    /// Objective coefficients, one per variable.
+    pub cost: Vec<f64>,
+    /// Lower bound of each variable.
+    pub lower: Vec<f64>,
+    /// Upper bound of each variable (`f64::INFINITY` for none).
+    pub upper: Vec<f64>,
+    /// The constraints.
+    pub rows: Vec<Row>,
+}
+
+impl LinearProgram {
+    /// Adds a variable and returns its index.
+    pub fn add_var(&mut self, cost: f64, lower: f64, upper: f64) -> usize {
+        self.cost.push(cost);
+        self.lower.push(lower);
+        self.upper.push(upper);
+        self.cost.len() - 1
+    }
+
+    /// Adds a constraint, merging repeated variables.
+    pub fn add_row(&mut self, terms: Vec<(usize, f64)>, sense: Sense, rhs: f64) {
+        self.rows.push(Row {
+            terms: merge_terms(terms),
+            sense,
+            rhs,
+        });
+    }
+
+    /// Number of variables.
+    pub fn n_vars(&self) -> usize {
+        self.cost.len()
+    }
+
+    /// `cost'x`.
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        self.cost.iter().zip(x).map(|(c, v)| c * v).sum()
+    }
+
+    /// The largest violation of a row or bound by `x` (0 when feasible).
+    pub fn max_violation(&self, x: &[f64]) -> f64 {
+        let mut worst: f64 = 0.0;
+        for (i, v) in x.iter().enumerate() {
+            worst = worst.max(self.lower[i] - v).max(v - self.upper[i]);
+        }
+        for row in &self.rows {
+            let lhs: f64 = row.terms.iter().map(|(j, c)| c * x[*j]).sum();
+            let excess = match row.sense {
+                Sense::Eq => (lhs - row.rhs).abs(),
+                Sense::Le => lhs - row.rhs,
+                Sense::Ge => row.rhs - lhs,
+            };
+            worst = worst.max(excess);
+        }
+        worst
+    }
+}
+
+/// Coefficients smaller than this fraction of a row's largest are round-off (a bound of `1e-16`
+/// left by a subtraction, say); keeping them would spread a row over 15 orders of magnitude,
+/// past what a simplex can pivot on.
+const NEGLIGIBLE: f64 = 1e-12;
+
+/// Sums the coefficients of repeated variables and drops zeros and round-off, sorted by variable.
+pub fn merge_terms(mut terms: Vec<(usize, f64)>) -> Vec<(usize, f64)> {
+    terms.sort_by_key(|(j, _)| *j);
+    let mut out: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
+    for (j, c) in terms {
+        match out.last_mut() {
+            Some((last, sum)) if *last == j => *sum += c,
+            _ => out.push((j, c)),
+        }
+    }
+    let largest = out.iter().fold(0.0_f64, |m, (_, c)| m.max(c.abs()));
+    out.retain(|(_, c)| c.abs() > NEGLIGIBLE * largest);
+    out
+}
+
+/// What an LP solve found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LpOutcome {
+    /// An optimal point and its objective.
+    Optimal {
+        /// The point.
+        x: Vec<f64>,
+        /// `cost'x`.
+        objective: f64,
+    },
+    /// No point meets the constraints.
+    Infeasible,
+    /// The engine stopped without an answer (time limit, numerical trouble); the text says why.
+    Failed(String),
+}
+
+/// A linear-programming engine.
+pub trait LpEngine: Send + Sync {
+    /// Solves `lp` within `time_limit`.
+    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome;
+    /// A short name for reports and benchmarks.
+    fn name(&self) -> &'static str;
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// `min -x - y` s.t. `x + 2y <= 4`, `3x + y <= 6`, `x, y >= 0`: optimum (1.6, 1.2), -2.8.
+    pub fn small_lp() -> LinearProgram {
+        let mut lp = LinearProgram::default();
+        let x = lp.add_var(-1.0, 0.0, f64::INFINITY);
+        let y = lp.add_var(-1.0, 0.0, f64::INFINITY);
+        lp.add_row(vec![(x, 1.0), (y, 2.0)], Sense::Le, 4.0);
+        lp.add_row(vec![(x, 3.0), (y, 1.0)], Sense::Le, 6.0);
+        lp
+    }
+
+    /// Checks an engine on a small LP, an infeasible one and one with equalities.
+    pub fn check_engine(engine: &dyn LpEngine) {
+        let t = Duration::from_secs(5);
+        match engine.solve(&small_lp(), t) {
+            LpOutcome::Optimal { x, objective } => {
+                assert!((objective + 2.8).abs() < 1e-7, "{objective}");
+                assert!(
+                    (x[0] - 1.6).abs() < 1e-6 && (x[1] - 1.2).abs() < 1e-6,
+                    "{x:?}"
+                );
+            }
+            other => panic!("{}: {other:?}", engine.name()),
+        }
+        let mut infeasible = small_lp();
+        infeasible.add_row(vec![(0, 1.0), (1, 1.0)], Sense::Ge, 10.0);
+        assert_eq!(engine.solve(&infeasible, t), LpOutcome::Infeasible);
+        let mut eq = small_lp();
+        eq.add_row(vec![(0, 1.0), (1, -1.0)], Sense::Eq, 0.5);
+        eq.upper[1] = 1.0;
+        match engine.solve(&eq, t) {
+            LpOutcome::Optimal { x, .. } => {
+                assert!((x[0] - x[1] - 0.5).abs() < 1e-7);
+                assert!(x[1] <= 1.0 + 1e-7);
+            }
+            other => panic!("{}: {other:?}", engine.name()),
+        }
+    }
+
+    #[test]
+    fn merges_repeated_terms() {
+        assert_eq!(
+            merge_terms(vec![(2, 1.0), (0, 1.0), (2, 0.5), (1, 0.0)]),
+            vec![(0, 1.0), (2, 1.5)]
+        );
+    }
+}
+
+/// Solves with `A`, and with `B` where `A` fails for numerical reasons (not where it proves
+/// infeasibility or runs out of time).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Fallback<A, B>(pub A, pub B);
+
+impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
+    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
+        let started = std::time::Instant::now();
+        match self.0.solve(lp, time_limit) {
+            LpOutcome::Failed(first) => {
+                let left = time_limit.saturating_sub(started.elapsed());
+                if left.is_zero() {
+                    return LpOutcome::Failed(first);
+                }
+                match self.1.solve(lp, left) {
+                    LpOutcome::Failed(second) => {
+                        LpOutcome::Failed(format!("{first}; then {second}"))
+                    }
+                    answer => answer,
+                }
+            }
+            answer => answer,
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        "fallback"
+    }
+}

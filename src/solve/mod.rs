@@ -1,0 +1,37 @@
+//! The co-design solvers (SPEC sections 4 and 5): the occupation-measure programs, the one-norm LP,
+//! the certified branch-and-bound, the SDP relaxation and the separation baseline.
+//!
+//! Loops run over indices: the kernels index several parallel arrays (rates, states, actions,
+//! powers) at once, which iterators would only obscure.
+#![allow(clippy::needless_range_loop)]
+
+mod branch;
+mod codesign;
+mod control;
+mod fixed;
+mod interior;
+mod lp;
+mod one_norm;
+mod options;
+mod outcome;
+mod program;
+mod relaxation;
+mod report;
+mod sdp;
+mod separation;
+mod simplex;
+
+pub use codesign::{Codesign, Method, SolveError, codesign};
+pub use control::{CancelOnDrop, Control, Progress, ProgressFn};
+pub use interior::InteriorPoint;
+pub use lp::{Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense};
+
+/// The engine the service uses: the simplex, with the interior-point method where the simplex
+/// fails numerically.
+pub type DefaultEngine = Fallback<Simplex, InteriorPoint>;
+pub use options::SolveOptions;
+pub use outcome::{SdpDiagnostics, Status};
+pub use program::{Model, OccupationProgram};
+pub use report::SolvedPolicy;
+pub use sdp::MAX_SDP_VARS;
+pub use simplex::Simplex;

@@ -1,0 +1,460 @@
+//! The co-design solvers: SPEC section 8's reference optima, outcomes, and invariants across
+//! random instances. Every solve is checked by `check`: the returned policy, fed back through the
+//! evaluation engine, meets the condition and reproduces the claimed cost.
+
+mod support;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+
+use sdmc_codesign::model::Spec;
+use sdmc_codesign::solve::{
+    Codesign, Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex, SolveError,
+    SolveOptions, Status, codesign,
+};
+use support::SplitMix;
+use support::instances::{parse, random_instance};
+
+fn worked() -> Spec {
+    parse(&support::worked_instance())
+}
+
+fn solve_with(
+    spec: &Spec,
+    model: Model,
+    method: Method,
+    lambda_bar: f64,
+    options: &SolveOptions,
+) -> Codesign {
+    let control = Control::with_time_limit(options.time_limit);
+    let out = codesign(
+        spec,
+        model,
+        method,
+        lambda_bar,
+        options,
+        &control,
+        &DefaultEngine::default(),
+    )
+    .unwrap();
+    check(spec, &out, options);
+    out
+}
+
+fn solve(spec: &Spec, model: Model, method: Method, lambda_bar: f64) -> Codesign {
+    solve_with(spec, model, method, lambda_bar, &SolveOptions::default())
+}
+
+fn total(out: &Codesign) -> f64 {
+    out.cost.map(|(c, m)| c + m).expect("a cost")
+}
+
+fn assert_distributions(values: &[f64], width: usize, what: &str) {
+    assert_eq!(values.len() % width, 0);
+    for row in values.chunks(width) {
+        assert!(
+            row.iter().all(|p| (0.0..=1.0).contains(p)),
+            "{what}: {row:?}"
+        );
+        assert!(
+            (row.iter().sum::<f64>() - 1.0).abs() <= 1e-12,
+            "{what}: {row:?}"
+        );
+    }
+}
+
+/// Invariants of every answer.
+fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
+    let (m, ns, na, np) = (
+        spec.n_rates(),
+        spec.n_states(),
+        spec.n_actions(),
+        spec.n_powers(),
+    );
+    if let (Some(lb), Some(_)) = (out.lower_bound, out.cost) {
+        assert!(
+            lb <= total(out) * (1.0 + 1e-8),
+            "bound {lb} above cost {}",
+            total(out)
+        );
+    }
+    if out.status == Status::Optimal {
+        assert!(out.gap.unwrap() <= options.gap, "gap {:?}", out.gap);
+    }
+    let Some(policy) = &out.policy else {
+        assert!(out.occupation.is_none());
+        return;
+    };
+    let x = out.occupation.as_ref().unwrap();
+    assert!(x.iter().all(|v| *v >= 0.0));
+    assert_distributions(&policy.power, np, "power");
+    assert_distributions(&policy.power_by_state, np, "power_by_state");
+    assert_distributions(&policy.control, na, "control");
+    match out.model {
+        Model::Joint => {
+            assert_distributions(policy.joint.as_ref().unwrap(), na * np, "joint");
+            assert!((x.iter().sum::<f64>() - 1.0).abs() <= 1e-12);
+        }
+        Model::Paper => {
+            let n_x = m * ns * np;
+            assert!((x[..n_x].iter().sum::<f64>() - 1.0).abs() <= 1e-12);
+            assert!((x[n_x..].iter().sum::<f64>() - 1.0).abs() <= 1e-12);
+        }
+    }
+    let level = out.required_lambda_bar.unwrap();
+    assert!(
+        level <= out.lambda_bar + 1e-9,
+        "{level} > {}",
+        out.lambda_bar
+    );
+    let eval = out
+        .verification
+        .as_ref()
+        .unwrap()
+        .as_ref()
+        .expect("evaluable policy");
+    if out.model == Model::Joint {
+        // The joint model is exact: the policy in the real loop is what the program says.
+        assert!(
+            eval.required_lambda_bar <= out.lambda_bar + 1e-9,
+            "{}",
+            eval.required_lambda_bar
+        );
+        let cost = eval.communication_cost + eval.control_cost;
+        assert!(
+            (cost - total(out)).abs() <= 1e-7,
+            "{cost} vs {}",
+            total(out)
+        );
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+#[test]
+fn reference_optima_of_the_worked_instance() {
+    let spec = worked();
+    for (model, method, expected) in [
+        (Model::Paper, Method::Exact, 1.4922440),
+        (Model::Paper, Method::Lp, 1.5782815),
+        (Model::Joint, Method::Exact, 1.5023279),
+        (Model::Joint, Method::Lp, 1.5816527),
+    ] {
+        let out = solve(&spec, model, method, 0.9);
+        assert_eq!(out.status, Status::Optimal, "{model:?} {method:?}");
+        assert!(
+            rel(total(&out), expected) < 1e-5,
+            "{model:?} {method:?}: {}",
+            total(&out)
+        );
+    }
+}
+
+#[test]
+fn one_norm_is_infeasible_at_0_64_while_exact_is_not() {
+    let spec = worked();
+    for model in [Model::Paper, Model::Joint] {
+        assert_eq!(
+            solve(&spec, model, Method::Lp, 0.64).status,
+            Status::Infeasible
+        );
+        let exact = solve(&spec, model, Method::Exact, 0.64);
+        assert_eq!(exact.status, Status::Optimal);
+        assert!(exact.required_lambda_bar.unwrap() <= 0.64 + 1e-9);
+    }
+    // The one-norm LP needs lambda_bar >= 0.851469 here (HiGHS agrees). SPEC section 8 says
+    // 0.806, which is the level if the vehicle could be kept in s2 for ever; it cannot, since
+    // either action leaves s2 for s1 with probability 0.1 at least.
+    for model in [Model::Paper, Model::Joint] {
+        assert_eq!(
+            solve(&spec, model, Method::Lp, 0.8514).status,
+            Status::Infeasible
+        );
+        assert_eq!(
+            solve(&spec, model, Method::Lp, 0.8515).status,
+            Status::Optimal
+        );
+    }
+}
+
+#[test]
+fn sdp_bounds_the_exact_optimum_and_reports_theorem_3() {
+    let spec = worked();
+    for model in [Model::Paper, Model::Joint] {
+        let exact = solve(&spec, model, Method::Exact, 0.9);
+        let sdp = solve(&spec, model, Method::Sdp, 0.9);
+        let bound = sdp.lower_bound.unwrap();
+        assert!(
+            bound <= total(&exact) + 1e-7,
+            "{model:?}: {bound} > {}",
+            total(&exact)
+        );
+        assert!(bound > 1.4, "a useful bound, got {bound}");
+        let diag = sdp.sdp.as_ref().unwrap();
+        // SPEC: on the paper instance Q1, Q2 are not PSD.
+        assert_eq!(diag.q_psd, vec![false, false]);
+        assert!(matches!(
+            sdp.status,
+            Status::Optimal | Status::Feasible | Status::BoundOnly
+        ));
+    }
+}
+
+#[test]
+fn sdp_needs_two_rates() {
+    let mut rng = SplitMix(3);
+    let (json, _) = random_instance(&mut rng, 3, 2, 2, 2);
+    let control = Control::with_time_limit(Duration::from_secs(1));
+    let err = codesign(
+        &parse(&json),
+        Model::Joint,
+        Method::Sdp,
+        0.9,
+        &SolveOptions::default(),
+        &control,
+        &Simplex,
+    )
+    .unwrap_err();
+    assert_eq!(err, SolveError::SdpNeedsTwoRates(3));
+}
+
+#[test]
+fn separation_follows_the_fading_sweep() {
+    // At P(r1 | r1, s1, H) = 0.6 (Table 2) the cheap-control policy parks the vehicle in the
+    // shadow, where no power policy stabilises the loop; with a clear channel (0) it can.
+    let spec = worked();
+    assert_eq!(
+        solve(&spec, Model::Joint, Method::Separation, 0.9).status,
+        Status::Infeasible
+    );
+    let mut clear = support::worked_instance();
+    clear["channel"]["r1"]["s1"]["H"] = serde_json::json!({"r1": 0.0, "r2": 1.0});
+    let clear = parse(&clear);
+    let separated = solve(&clear, Model::Joint, Method::Separation, 0.9);
+    let joint = solve(&clear, Model::Joint, Method::Exact, 0.9);
+    assert_eq!(separated.status, Status::Optimal);
+    assert!(joint.lower_bound.unwrap() <= total(&separated) + 1e-9);
+    // The separated control policy is the cheapest one: always towards s1.
+    let control = &separated.policy.as_ref().unwrap().control;
+    assert!(control[0] > 0.99 || control[1] < 0.01, "{control:?}");
+}
+
+#[test]
+fn limits_and_cancellation_are_outcomes() {
+    let spec = worked();
+    let options = SolveOptions {
+        max_nodes: 1,
+        ..SolveOptions::default()
+    };
+    let out = solve_with(&spec, Model::Joint, Method::Exact, 0.9, &options);
+    assert_eq!(out.status, Status::NodeLimit);
+    assert!(out.lower_bound.unwrap() <= total(&out));
+
+    let cancel = Arc::new(AtomicBool::new(true));
+    let control = Control::new(cancel, Duration::from_secs(10));
+    let out = codesign(
+        &spec,
+        Model::Joint,
+        Method::Exact,
+        0.9,
+        &SolveOptions::default(),
+        &control,
+        &Simplex,
+    )
+    .unwrap();
+    assert_eq!(out.status, Status::Cancelled);
+
+    let mut rng = SplitMix(11);
+    let (json, _) = random_instance(&mut rng, 4, 6, 3, 4);
+    let big = parse(&json);
+    let options = SolveOptions {
+        time_limit: Duration::from_millis(30),
+        gap: 1e-9,
+        ..SolveOptions::default()
+    };
+    let out = solve_with(&big, Model::Joint, Method::Exact, 0.75, &options);
+    assert!(
+        matches!(
+            out.status,
+            Status::TimeLimit | Status::Optimal | Status::Infeasible
+        ),
+        "{:?}",
+        out.status
+    );
+    assert!(out.elapsed < Duration::from_secs(2), "{:?}", out.elapsed);
+}
+
+#[test]
+fn progress_is_reported() {
+    let spec = worked();
+    let seen = Arc::new(AtomicU64::new(0));
+    let counter = seen.clone();
+    let control =
+        Control::with_time_limit(Duration::from_secs(10)).with_progress(Arc::new(move |p| {
+            assert!(
+                p.bound
+                    .is_none_or(|b| p.incumbent.is_none_or(|u| b <= u + 1e-9))
+            );
+            counter.fetch_max(p.nodes, Ordering::Relaxed);
+        }));
+    let out = codesign(
+        &spec,
+        Model::Joint,
+        Method::Exact,
+        0.9,
+        &SolveOptions::default(),
+        &control,
+        &Simplex,
+    )
+    .unwrap();
+    assert_eq!(seen.load(Ordering::Relaxed), out.nodes);
+}
+
+#[test]
+fn both_lp_engines_agree() {
+    let spec = worked();
+    for engine in [&Simplex as &dyn LpEngine, &InteriorPoint] {
+        let control = Control::with_time_limit(Duration::from_secs(10));
+        let out = codesign(
+            &spec,
+            Model::Joint,
+            Method::Exact,
+            0.9,
+            &SolveOptions::default(),
+            &control,
+            engine,
+        )
+        .unwrap();
+        check(&spec, &out, &SolveOptions::default());
+        assert!(rel(total(&out), 1.5023279) < 1e-5, "{}", engine.name());
+    }
+}
+
+/// For two rates the marginal is one number: a grid of fixed-marginal solves approaches the
+/// optimum from above, independently of the relaxation.
+#[test]
+fn exact_matches_a_grid_search_on_two_rate_instances() {
+    let mut rng = SplitMix(21);
+    for _ in 0..8 {
+        let (json, _) = random_instance(&mut rng, 2, 2, 2, 2);
+        let spec = parse(&json);
+        let exact = solve(&spec, Model::Joint, Method::Exact, 0.85);
+        let lp = solve(&spec, Model::Joint, Method::Lp, 0.85);
+        let mut best = f64::INFINITY;
+        for k in 1..400 {
+            let share = k as f64 / 400.0;
+            // Force m_1 to `share` by solving at a box this narrow.
+            if let Some(c) = fixed_cost(&spec, 0.85, share) {
+                best = best.min(c);
+            }
+        }
+        match exact.status {
+            Status::Optimal => {
+                assert!(
+                    exact.lower_bound.unwrap() <= best + 1e-9,
+                    "{:?} vs grid {best}",
+                    exact.lower_bound
+                );
+                assert!(total(&exact) <= best * (1.0 + 1e-6) + 1e-12);
+            }
+            Status::Infeasible => {
+                assert!(best.is_infinite());
+                assert_eq!(lp.status, Status::Infeasible);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
+fn fixed_cost(spec: &Spec, lambda_bar: f64, share: f64) -> Option<f64> {
+    use sdmc_codesign::solve::{LpOutcome, OccupationProgram, Sense};
+    let program = OccupationProgram::new(spec, Model::Joint);
+    let mut lp = program.base.clone();
+    let marginals = [share, 1.0 - share];
+    for (j, m) in marginals.iter().enumerate() {
+        lp.add_row(program.marginal[j].clone(), Sense::Eq, *m);
+    }
+    for i in 0..2 {
+        let mut terms = Vec::new();
+        for (j, m) in marginals.iter().enumerate() {
+            terms.extend(
+                program.flow[j][i]
+                    .iter()
+                    .map(|(v, c)| (*v, program.lambda_sq[i] * c / m)),
+            );
+        }
+        lp.add_row(terms, Sense::Le, lambda_bar * lambda_bar);
+    }
+    match Simplex.solve(&lp, Duration::from_secs(5)) {
+        LpOutcome::Optimal { objective, .. } => Some(objective),
+        _ => None,
+    }
+}
+
+#[test]
+fn invariants_across_random_instances() {
+    let mut rng = SplitMix(2024);
+    let mut feasible = 0;
+    for trial in 0..200 {
+        let dims = [(2, 2, 2, 2), (2, 3, 2, 2), (3, 2, 2, 2), (3, 2, 1, 3)][trial % 4];
+        let (json, _) = random_instance(&mut rng, dims.0, dims.1, dims.2, dims.3);
+        let spec = parse(&json);
+        let lb = 0.6 + 0.35 * rng.uniform();
+        let joint = solve(&spec, Model::Joint, Method::Exact, lb);
+        let paper = solve(&spec, Model::Paper, Method::Exact, lb);
+        let lp = solve(&spec, Model::Joint, Method::Lp, lb);
+        let separation = solve(&spec, Model::Joint, Method::Separation, lb);
+        let tighter = solve(&spec, Model::Joint, Method::Exact, lb * 0.97);
+        assert!(
+            matches!(joint.status, Status::Optimal | Status::Infeasible),
+            "{:?}",
+            joint.status
+        );
+        if joint.status == Status::Optimal {
+            feasible += 1;
+            // paper relaxes joint.
+            assert_eq!(paper.status, Status::Optimal, "trial {trial}");
+            assert!(
+                paper.lower_bound.unwrap() <= total(&joint) + 1e-9,
+                "trial {trial}"
+            );
+            // The one-norm condition and the separated design restrict the same program.
+            if lp.status == Status::Optimal {
+                assert!(joint.lower_bound.unwrap() <= total(&lp) + 1e-9);
+            }
+            if separation.status == Status::Optimal {
+                assert!(joint.lower_bound.unwrap() <= total(&separation) + 1e-9);
+            }
+            // A stricter level never costs less.
+            if tighter.status == Status::Optimal {
+                assert!(
+                    tighter.lower_bound.unwrap()
+                        >= joint.lower_bound.unwrap() - 1e-6 * total(&joint)
+                );
+                assert!(total(&tighter) >= joint.lower_bound.unwrap() - 1e-9);
+            }
+            if dims.0 == 2 {
+                let sdp = solve(&spec, Model::Joint, Method::Sdp, lb);
+                assert!(
+                    sdp.lower_bound.unwrap() <= total(&joint) + 1e-6,
+                    "trial {trial}"
+                );
+            }
+        } else {
+            assert_eq!(
+                lp.status,
+                Status::Infeasible,
+                "lp feasible implies exact feasible"
+            );
+            assert_eq!(separation.status, Status::Infeasible);
+            assert_eq!(tighter.status, Status::Infeasible);
+        }
+    }
+    assert!(
+        feasible > 50,
+        "only {feasible} feasible instances: the sample says little"
+    );
+}

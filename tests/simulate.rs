@@ -1,0 +1,209 @@
+//! Monte Carlo validation (SPEC section 7): determinism, tracking, containment, agreement with the
+//! evaluation engine, and the paper's batch-reactor claims.
+
+mod support;
+
+use std::time::Duration;
+
+use sdmc_codesign::http::dto::simulate::SimulateRequest;
+use sdmc_codesign::model::SizeLimits;
+use sdmc_codesign::sim::{SearchStatus, SimConfig, SimReport, empirical_mati, simulate};
+use sdmc_codesign::solve::{Control, DefaultEngine, Method, Model, SolveOptions, Status, codesign};
+use serde_json::{Value, json};
+
+fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -> Value {
+    json!({
+        "plant": {
+            "A": [[1.38, -0.2077, 6.715, -5.676], [-0.5814, -4.29, 0, 0.675], [1.067, 4.273, -6.654, 5.893], [0.048, 4.273, 1.343, -2.104]],
+            "B": [[0, 0], [5.679, 0], [1.136, -3.146], [1.136, 0]],
+            "K": [[0.6961, 0.8133, 0.5639, -1.8492], [2.6908, 1.1764, -1.2762, 0.9968]]
+        },
+        "interval_s": interval_s, "horizon_s": horizon_s, "runs": runs, "samples": 11,
+        "rates": [{"name": "r1", "lambda": 1.0, "bits": bits[0]}, {"name": "r2", "lambda": 0.5, "bits": bits[1]}],
+        "rate_law": {"iid": {"r1": 0.2, "r2": 0.8}}
+    })
+}
+
+fn run(body: &Value) -> (SimReport, f64) {
+    let req: SimulateRequest = serde_json::from_value(body.clone()).unwrap();
+    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
+    let interval = req.interval_s.unwrap();
+    let setup = input.setup("interval_s", interval).unwrap();
+    let control = Control::with_time_limit(Duration::from_secs(600));
+    let report = simulate(
+        &setup,
+        SimConfig {
+            runs: input.runs,
+            seed: input.seed,
+        },
+        &control,
+    );
+    assert!(report.contained, "the quantizer box lost the state");
+    (report, input.l())
+}
+
+#[test]
+fn same_seed_same_output_whatever_the_threads() {
+    let body = batch_reactor(0.01, 2.0, 64, [0, 2]);
+    let (many, _) = run(&body);
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (single, _) = one.install(|| run(&body));
+    assert_eq!(many, single);
+    let mut other = body.clone();
+    other["seed"] = json!(1);
+    assert_ne!(run(&other).0.envelope, many.envelope);
+}
+
+#[test]
+fn many_bits_track_the_nominal_closed_loop() {
+    let body = batch_reactor(0.001, 2.0, 4, [20, 20]);
+    let (report, _) = run(&body);
+    // Nominal: x' = (A + BK) x from x0 = ones.
+    let req: SimulateRequest = serde_json::from_value(body).unwrap();
+    let a = nalgebra::DMatrix::from_fn(4, 4, |i, j| req.plant.a[i][j]);
+    let b = nalgebra::DMatrix::from_fn(4, 2, |i, j| req.plant.b[i][j]);
+    let k = nalgebra::DMatrix::from_fn(2, 4, |i, j| req.plant.k[i][j]);
+    let closed = &a + &b * &k;
+    for (sample, t) in (0..11).map(|s| (s, s as f64 * 0.2)) {
+        let x = (&closed * t).exp() * nalgebra::DVector::from_element(4, 1.0);
+        for i in 0..4 {
+            let hi = report.envelope.component_max[i][sample];
+            let lo = report.envelope.component_min[i][sample];
+            assert!(
+                (hi - x[i]).abs() < 1e-4 && (lo - x[i]).abs() < 1e-4,
+                "t={t} i={i}: {lo}..{hi} vs {}",
+                x[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_long_horizon_at_1_ms_stays_finite() {
+    let (report, _) = run(&batch_reactor(0.001, 10.0, 8, [0, 2]));
+    assert_eq!(report.diverged_runs, 0);
+    assert!(report.envelope.max.iter().all(|v| v.is_finite()));
+    assert!(
+        report
+            .final_norms
+            .iter()
+            .all(|v| v.is_finite() && *v < 1e-3)
+    );
+}
+
+#[test]
+fn batch_reactor_converges_at_10_ms() {
+    // The paper's Fig. 3: T = 0.01 s, i.i.d. rates with P(r1) = 0.2, bits (0, 2).
+    let (report, l) = run(&batch_reactor(0.01, 10.0, 1000, [0, 2]));
+    assert_eq!(report.runs, 1000);
+    assert_eq!(report.diverged_runs, 0);
+    assert!(
+        report.final_norms.last().unwrap() < &1e-3,
+        "{:?}",
+        report.final_norms.last()
+    );
+    assert!((l - 17.887).abs() < 1e-9, "L is ||A||_inf");
+    let r1 = report.rate_frequency[0];
+    assert!((r1.mean - 0.2).abs() < 4.0 * r1.standard_error, "{r1:?}");
+}
+
+#[test]
+fn empirical_mati_is_4_to_8_times_the_sufficient_bound() {
+    let mut body = batch_reactor(0.01, 5.0, 100, [0, 2]);
+    body.as_object_mut().unwrap().remove("interval_s");
+    let req: SimulateRequest = serde_json::from_value(body).unwrap();
+    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
+    let control = Control::with_time_limit(Duration::from_secs(600));
+    let search = empirical_mati(
+        |t| input.setup("lo_s", t),
+        (0.01, 0.2),
+        0.0,
+        10,
+        SimConfig { runs: 100, seed: 0 },
+        &control,
+    )
+    .unwrap();
+    assert_eq!(search.status, SearchStatus::Bracketed);
+    let empirical = search.stable.unwrap();
+    let ratio = empirical / 0.00985085;
+    assert!(
+        (4.0..=8.0).contains(&ratio),
+        "empirical {empirical} s, ratio {ratio}"
+    );
+    assert!(
+        search.unstable.unwrap() > 0.05 && empirical < 0.07,
+        "SPEC: instability between 0.05 and 0.07 s"
+    );
+}
+
+#[test]
+fn the_optimal_policy_behaves_as_predicted() {
+    let spec_json = support::worked_instance();
+    let spec = support::instances::parse(&spec_json);
+    let control = Control::with_time_limit(Duration::from_secs(10));
+    let solved = codesign(
+        &spec,
+        Model::Joint,
+        Method::Exact,
+        0.9,
+        &SolveOptions::default(),
+        &control,
+        &DefaultEngine::default(),
+    )
+    .unwrap();
+    assert_eq!(solved.status, Status::Optimal);
+    let response = sdmc_codesign::http::dto::codesign::CodesignResponse::new(
+        &sdmc_codesign::http::dto::codesign::CodesignInput {
+            spec: spec.clone(),
+            params: Default::default(),
+            lambda_bar: 0.9,
+            model: Model::Joint,
+            method: Method::Exact,
+            options: SolveOptions::default(),
+        },
+        Default::default(),
+        Default::default(),
+        &solved,
+    );
+    let mut body = batch_reactor(0.01, 50.0, 200, [0, 2]);
+    let obj = body.as_object_mut().unwrap();
+    obj.remove("rate_law");
+    for key in ["rates", "powers", "environment", "channel"] {
+        obj.insert(key.into(), spec_json[key].clone());
+    }
+    obj.insert(
+        "policy".into(),
+        serde_json::to_value(response.policy.unwrap()).unwrap(),
+    );
+    let req: SimulateRequest = serde_json::from_value(body).unwrap();
+    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
+    let setup = input.setup("interval_s", 0.01).unwrap();
+    let report = simulate(&setup, SimConfig { runs: 200, seed: 3 }, &control);
+    let http = input.response(&setup, 0.01, &report);
+    let predicted = http.predicted.unwrap();
+    let se = &http.empirical.standard_error;
+    for (name, p) in &predicted.rate_frequency {
+        let e = http.empirical.rate_frequency[name];
+        assert!(
+            (e - p).abs() < 4.0 * se.rate_frequency[name],
+            "rate {name}: {e} vs {p}"
+        );
+    }
+    for (name, p) in &predicted.state_frequency {
+        let e = http.empirical.state_frequency.as_ref().unwrap()[name];
+        assert!(
+            (e - p).abs() < 4.0 * se.state_frequency.as_ref().unwrap()[name],
+            "state {name}: {e} vs {p}"
+        );
+    }
+    let cost = http.empirical.average_cost.unwrap();
+    assert!(
+        (cost - predicted.average_cost).abs() < 4.0 * se.average_cost.unwrap(),
+        "{cost} vs {}",
+        predicted.average_cost
+    );
+    assert!((predicted.average_cost - 1.5023279).abs() < 1e-5);
+}
