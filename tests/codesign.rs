@@ -66,12 +66,7 @@ fn assert_distributions(values: &[f64], width: usize, what: &str) {
 
 /// Invariants of every answer.
 fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
-    let (m, ns, na, np) = (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    );
+    let (m, ns, na, np) = spec.dims();
     if let (Some(lb), Some(_)) = (out.lower_bound, out.cost) {
         assert!(
             lb <= total(out) * (1.0 + 1e-8),
@@ -255,16 +250,7 @@ fn limits_and_cancellation_are_outcomes() {
 
     let cancel = Arc::new(AtomicBool::new(true));
     let control = Control::new(cancel, Duration::from_secs(10));
-    let out = codesign(
-        &spec,
-        Model::Joint,
-        Method::Exact,
-        0.9,
-        &SolveOptions::default(),
-        &control,
-        &Simplex,
-    )
-    .unwrap();
+    let out = support::exact_joint(&spec, &control, &Simplex);
     assert_eq!(out.status, Status::Cancelled);
 
     let mut rng = SplitMix(11);
@@ -300,16 +286,7 @@ fn progress_is_reported() {
             );
             counter.fetch_max(p.nodes, Ordering::Relaxed);
         }));
-    let out = codesign(
-        &spec,
-        Model::Joint,
-        Method::Exact,
-        0.9,
-        &SolveOptions::default(),
-        &control,
-        &Simplex,
-    )
-    .unwrap();
+    let out = support::exact_joint(&spec, &control, &Simplex);
     assert_eq!(seen.load(Ordering::Relaxed), out.nodes);
 }
 
@@ -318,16 +295,7 @@ fn both_lp_engines_agree() {
     let spec = worked();
     for engine in [&Simplex as &dyn LpEngine, &InteriorPoint] {
         let control = Control::with_time_limit(Duration::from_secs(10));
-        let out = codesign(
-            &spec,
-            Model::Joint,
-            Method::Exact,
-            0.9,
-            &SolveOptions::default(),
-            &control,
-            engine,
-        )
-        .unwrap();
+        let out = support::exact_joint(&spec, &control, engine);
         check(&spec, &out, &SolveOptions::default());
         assert!(rel(total(&out), 1.5023279) < 1e-5, "{}", engine.name());
     }

@@ -8,7 +8,7 @@ use std::time::Duration;
 use sdmc_codesign::http::dto::simulate::SimulateRequest;
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::{SearchStatus, SimConfig, SimReport, empirical_mati, simulate};
-use sdmc_codesign::solve::{Control, DefaultEngine, Method, Model, SolveOptions, Status, codesign};
+use sdmc_codesign::solve::{Control, DefaultEngine, Method, Model, SolveOptions, Status};
 use serde_json::{Value, json};
 
 fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -> Value {
@@ -144,16 +144,7 @@ fn the_optimal_policy_behaves_as_predicted() {
     let spec_json = support::worked_instance();
     let spec = support::instances::parse(&spec_json);
     let control = Control::with_time_limit(Duration::from_secs(10));
-    let solved = codesign(
-        &spec,
-        Model::Joint,
-        Method::Exact,
-        0.9,
-        &SolveOptions::default(),
-        &control,
-        &DefaultEngine::default(),
-    )
-    .unwrap();
+    let solved = support::exact_joint(&spec, &control, &DefaultEngine::default());
     assert_eq!(solved.status, Status::Optimal);
     let response = sdmc_codesign::http::dto::codesign::CodesignResponse::new(
         &sdmc_codesign::http::dto::codesign::CodesignInput {

@@ -5,12 +5,7 @@ use crate::model::{Policy, Spec};
 /// Transition matrix of the (rate, state) chain under `policy`, row-stochastic, state index
 /// `r * S + s`: `T[(r,s)][(r',s')] = sum_{a,p} P(a,p | r,s) P(r' | r,s,p) q(s' | s,a)`.
 pub fn rate_state_chain(spec: &Spec, policy: &Policy) -> DMatrix<f64> {
-    let (m, ns, na, np) = (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    );
+    let (m, ns, na, np) = spec.dims();
     let env = spec.environment();
     let channel = spec.channel();
     let mut t = DMatrix::zeros(m * ns, m * ns);

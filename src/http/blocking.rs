@@ -1,4 +1,8 @@
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
 use super::{ApiError, AppState};
+use crate::solve::CancelOnDrop;
 
 /// Runs CPU-bound `work` in the blocking pool, holding one computation slot; answers
 /// [`ApiError::Busy`] at once when every slot is taken, rather than queueing without bound.
@@ -18,4 +22,16 @@ where
     })
     .await
     .map_err(|e| ApiError::Internal(format!("computation task failed: {e}")))?
+}
+
+/// [`run_blocking`] for work that can stop early: `work` gets a cancellation flag that is set when
+/// the request's future is dropped, which is what happens when the client disconnects.
+pub async fn run_cancellable<T, F>(state: &AppState, work: F) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: FnOnce(Arc<AtomicBool>) -> Result<T, ApiError> + Send + 'static,
+{
+    let cancel = Arc::new(AtomicBool::new(false));
+    let _stop_if_dropped = CancelOnDrop(cancel.clone());
+    run_blocking(state, move || work(cancel)).await
 }

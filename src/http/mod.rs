@@ -24,7 +24,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
-pub use blocking::run_blocking;
+pub use blocking::{run_blocking, run_cancellable};
 pub use error::ApiError;
 pub use extract::{ApiJson, parse};
 pub use problem::{PROBLEM_JSON, Problem};

@@ -27,7 +27,7 @@ impl Policy {
     /// # Panics
     /// When the rows do not match the spec's dimensions.
     pub fn joint(spec: &Spec, rows: Vec<Distribution>) -> Self {
-        let (m, s, a, p) = dims(spec);
+        let (m, s, a, p) = spec.dims();
         assert_eq!(rows.len(), m * s, "joint policy rows");
         assert!(
             rows.iter().all(|d| d.len() == a * p),
@@ -51,7 +51,7 @@ impl Policy {
     /// # Panics
     /// When the parts do not match the spec's dimensions.
     pub fn decentralised(spec: &Spec, control: &[Distribution], power: &PowerRule) -> Self {
-        let (m, ns, na, np) = dims(spec);
+        let (m, ns, na, np) = spec.dims();
         assert_eq!(control.len(), ns, "control policy rows");
         let mut probs = Vec::with_capacity(m * ns * na * np);
         for r in 0..m {
@@ -85,13 +85,4 @@ impl Policy {
         let start = (r * self.n_states + s) * width;
         &self.probs[start..start + width]
     }
-}
-
-fn dims(spec: &Spec) -> (usize, usize, usize, usize) {
-    (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    )
 }

@@ -140,6 +140,16 @@ impl Spec {
         }
     }
 
+    /// `(rates, states, actions, powers)`: the sizes every occupation index is built from.
+    pub fn dims(&self) -> (usize, usize, usize, usize) {
+        (
+            self.n_rates(),
+            self.n_states(),
+            self.n_actions(),
+            self.n_powers(),
+        )
+    }
+
     /// Number of rates `M`.
     pub fn n_rates(&self) -> usize {
         self.rates.len()

@@ -8,6 +8,7 @@ use clarabel::solver::{
     SupportedConeT, ZeroConeT,
 };
 
+use super::conic::ConicRows;
 use super::lp::{LinearProgram, LpEngine, LpOutcome, Sense};
 
 /// Clarabel's interior-point method on the LP (no PSD cone involved).
@@ -18,39 +19,28 @@ impl LpEngine for InteriorPoint {
     fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
         let n = lp.n_vars();
         // Rows as A x + s = b: equalities first (zero cone), then a'x <= b (nonnegative cone).
-        let (mut ri, mut ci, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut push =
-            |terms: &mut dyn Iterator<Item = (usize, f64)>, rhs: f64, b: &mut Vec<f64>| {
-                let row = b.len();
-                for (j, c) in terms {
-                    ri.push(row);
-                    ci.push(j);
-                    vals.push(c);
-                }
-                b.push(rhs);
-            };
+        let mut rows = ConicRows::default();
         for row in lp.rows.iter().filter(|r| r.sense == Sense::Eq) {
-            push(&mut row.terms.iter().copied(), row.rhs, &mut b);
+            rows.push(row.terms.iter().copied(), row.rhs);
         }
-        let n_eq = b.len();
+        let n_eq = rows.len();
         for row in lp.rows.iter().filter(|r| r.sense != Sense::Eq) {
             let sign = if row.sense == Sense::Le { 1.0 } else { -1.0 };
-            push(
-                &mut row.terms.iter().map(|(j, c)| (*j, sign * c)),
+            rows.push(
+                row.terms.iter().map(|(j, c)| (*j, sign * c)),
                 sign * row.rhs,
-                &mut b,
             );
         }
         for j in 0..n {
             if lp.lower[j].is_finite() {
-                push(&mut std::iter::once((j, -1.0)), -lp.lower[j], &mut b);
+                rows.push([(j, -1.0)], -lp.lower[j]);
             }
             if lp.upper[j].is_finite() {
-                push(&mut std::iter::once((j, 1.0)), lp.upper[j], &mut b);
+                rows.push([(j, 1.0)], lp.upper[j]);
             }
         }
-        let m = b.len();
-        let a = CscMatrix::new_from_triplets(m, n, ri, ci, vals);
+        let m = rows.len();
+        let (a, b) = rows.into_parts(n);
         let p = CscMatrix::zeros((n, n));
         let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
         if n_eq > 0 {

@@ -7,6 +7,7 @@
 
 mod branch;
 mod codesign;
+mod conic;
 mod control;
 mod fixed;
 mod interior;

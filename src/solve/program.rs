@@ -124,12 +124,7 @@ fn lambda_sq(spec: &Spec) -> Vec<f64> {
 
 /// Joint model: `Z(r, s, a, p)` at `((r * S + s) * A + a) * P + p`.
 fn joint(spec: &Spec) -> OccupationProgram {
-    let (m, ns, na, np) = (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    );
+    let (m, ns, na, np) = spec.dims();
     let env = spec.environment();
     let channel = spec.channel();
     let index = |r: usize, s: usize, a: usize, p: usize| ((r * ns + s) * na + a) * np + p;
@@ -207,12 +202,7 @@ fn joint(spec: &Spec) -> OccupationProgram {
 
 /// Paper model: `X(r, s, p)` at `(r * S + s) * P + p`, then `Y(s, a)` at `M S P + s * A + a`.
 fn paper(spec: &Spec) -> OccupationProgram {
-    let (m, ns, na, np) = (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    );
+    let (m, ns, na, np) = spec.dims();
     let env = spec.environment();
     let channel = spec.channel();
     let x_index = |r: usize, s: usize, p: usize| (r * ns + s) * np + p;

@@ -60,12 +60,7 @@ fn rows(values: &[f64], width: usize) -> Vec<Distribution> {
 
 /// The policies of the cleaned occupation measure `x`.
 pub fn policies(program: &OccupationProgram, spec: &Spec, x: &[f64]) -> SolvedPolicy {
-    let (m, ns, na, np) = (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    );
+    let (m, ns, na, np) = spec.dims();
     let mut uniform = Vec::new();
     let mut collect = |values: Vec<f64>, at: (Option<usize>, usize), out: &mut Vec<f64>| {
         let (row, was_uniform) = normalised(values);

@@ -11,6 +11,7 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use super::branch::relative_gap;
+use super::conic::ConicRows;
 use super::fixed::fixed_marginal_lp;
 use super::lp::{LpOutcome, Sense};
 use super::one_norm::one_norm_lp;
@@ -69,18 +70,9 @@ pub fn sdp(
     let x_var = |k: usize| tri(0, k + 1);
     let xx_var = |k: usize, l: usize| tri(k + 1, l + 1);
 
-    let (mut ri, mut ci, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut row = |terms: Vec<(usize, f64)>, rhs: f64, b: &mut Vec<f64>| {
-        let r = b.len();
-        for (j, c) in terms {
-            ri.push(r);
-            ci.push(j);
-            vals.push(c);
-        }
-        b.push(rhs);
-    };
+    let mut rows = ConicRows::default();
     // Equalities: the constant, the base rows, and their products with every x_k (RLT).
-    row(vec![(tri(0, 0), 1.0)], 1.0, &mut b);
+    rows.push(vec![(tri(0, 0), 1.0)], 1.0);
     let equalities: Vec<_> = program
         .base
         .rows
@@ -88,26 +80,22 @@ pub fn sdp(
         .filter(|r| r.sense == Sense::Eq)
         .collect();
     for r in &equalities {
-        row(
-            r.terms.iter().map(|(j, c)| (x_var(*j), *c)).collect(),
-            r.rhs,
-            &mut b,
-        );
+        rows.push(r.terms.iter().map(|(j, c)| (x_var(*j), *c)), r.rhs);
     }
     for r in &equalities {
         for k in 0..n {
             let mut terms: Vec<(usize, f64)> =
                 r.terms.iter().map(|(j, c)| (xx_var(*j, k), *c)).collect();
             terms.push((x_var(k), -r.rhs));
-            row(terms, 0.0, &mut b);
+            rows.push(terms, 0.0);
         }
     }
-    let n_eq = b.len();
+    let n_eq = rows.len();
     // Inequalities (A v <= b): x >= 0, X >= 0 (products of x_k >= 0), and the lifted Lemma 1 rows.
     for k in 0..n {
-        row(vec![(x_var(k), -1.0)], 0.0, &mut b);
+        rows.push(vec![(x_var(k), -1.0)], 0.0);
         for l in k..n {
-            row(vec![(xx_var(k, l), -1.0)], 0.0, &mut b);
+            rows.push(vec![(xx_var(k, l), -1.0)], 0.0);
         }
     }
     let qs: Vec<DMatrix<f64>> = (0..2)
@@ -123,9 +111,9 @@ pub fn sdp(
                 }
             }
         }
-        row(terms, 0.0, &mut b);
+        rows.push(terms, 0.0);
     }
-    let n_ineq = b.len() - n_eq;
+    let n_ineq = rows.len() - n_eq;
     // The moment matrix itself: s = svec(M), off-diagonal entries scaled by sqrt(2).
     for l in 0..dim {
         for k in 0..=l {
@@ -134,10 +122,10 @@ pub fn sdp(
             } else {
                 std::f64::consts::SQRT_2
             };
-            row(vec![(tri(k, l), -scale)], 0.0, &mut b);
+            rows.push(vec![(tri(k, l), -scale)], 0.0);
         }
     }
-    let a = CscMatrix::new_from_triplets(b.len(), size, ri, ci, vals);
+    let (a, b) = rows.into_parts(size);
     let p = CscMatrix::zeros((size, size));
     let mut q_obj = vec![0.0; size];
     for k in 0..n {

@@ -129,12 +129,7 @@ pub fn separation(
 
 /// The occupation measure of the one-action spec, spread over the actions by the control policy.
 fn expand(spec: &Spec, model: Model, control: &[f64], x: &[f64]) -> Vec<f64> {
-    let (m, ns, na, np) = (
-        spec.n_rates(),
-        spec.n_states(),
-        spec.n_actions(),
-        spec.n_powers(),
-    );
+    let (m, ns, na, np) = spec.dims();
     match model {
         Model::Joint => {
             let mut z = vec![0.0; m * ns * na * np];

@@ -99,3 +99,22 @@ impl SplitMix {
         raw.iter().map(|v| v / sum).collect()
     }
 }
+
+/// The exact joint co-design at `lambda_bar` 0.9 (the worked instance's level) under `control`.
+pub fn exact_joint(
+    spec: &sdmc_codesign::model::Spec,
+    control: &sdmc_codesign::solve::Control,
+    engine: &dyn sdmc_codesign::solve::LpEngine,
+) -> sdmc_codesign::solve::Codesign {
+    use sdmc_codesign::solve::{Method, Model, SolveOptions, codesign};
+    codesign(
+        spec,
+        Model::Joint,
+        Method::Exact,
+        0.9,
+        &SolveOptions::default(),
+        control,
+        engine,
+    )
+    .expect("exact supports every instance")
+}

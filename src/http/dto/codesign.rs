@@ -7,7 +7,7 @@ use utoipa::ToSchema;
 use super::policy::PolicyDto;
 use super::spec::spec_request;
 use super::stability::pbar_table;
-use super::tables::named;
+use super::tables::{named, table2, table3, table4};
 use crate::analysis::StabilityParams;
 use crate::model::{Spec, ValidationError};
 use crate::solve::{Codesign, Method, Model, SolveOptions, SolvedPolicy};
@@ -335,32 +335,6 @@ impl CodesignResponse {
     }
 }
 
-/// `values[k * width..]` as nested tables over `outer` then the names of the inner levels.
-fn table2(
-    outer: &crate::model::Names,
-    inner: &crate::model::Names,
-    values: &[f64],
-) -> IndexMap<String, IndexMap<String, f64>> {
-    let w = inner.len();
-    named(
-        outer,
-        (0..outer.len()).map(|k| named(inner, values[k * w..(k + 1) * w].to_vec())),
-    )
-}
-
-fn table3(
-    a: &crate::model::Names,
-    b: &crate::model::Names,
-    c: &crate::model::Names,
-    values: &[f64],
-) -> IndexMap<String, IndexMap<String, IndexMap<String, f64>>> {
-    let w = b.len() * c.len();
-    named(
-        a,
-        (0..a.len()).map(|k| table2(b, c, &values[k * w..(k + 1) * w])),
-    )
-}
-
 fn policy_dto(spec: &Spec, p: &SolvedPolicy) -> PolicyDto {
     let env = spec.environment();
     let (rates, states, actions, powers) = (
@@ -370,14 +344,10 @@ fn policy_dto(spec: &Spec, p: &SolvedPolicy) -> PolicyDto {
         spec.power_names(),
     );
     PolicyDto {
-        joint: p.joint.as_ref().map(|joint| {
-            let w = states.len() * actions.len() * powers.len();
-            named(
-                rates,
-                (0..rates.len())
-                    .map(|r| table3(states, actions, powers, &joint[r * w..(r + 1) * w])),
-            )
-        }),
+        joint: p
+            .joint
+            .as_ref()
+            .map(|joint| table4(rates, states, actions, powers, joint)),
         control: Some(table2(states, actions, &p.control)),
         power: Some(table2(rates, powers, &p.power)),
         power_by_state: Some(table3(rates, states, powers, &p.power_by_state)),
@@ -404,13 +374,7 @@ fn occupation_dto(spec: &Spec, model: ModelDto, x: &[f64]) -> OccupationDto {
         spec.power_names(),
     );
     match model {
-        ModelDto::Joint => {
-            let w = states.len() * actions.len() * powers.len();
-            OccupationDto::Joint(named(
-                rates,
-                (0..rates.len()).map(|r| table3(states, actions, powers, &x[r * w..(r + 1) * w])),
-            ))
-        }
+        ModelDto::Joint => OccupationDto::Joint(table4(rates, states, actions, powers, x)),
         ModelDto::Paper => {
             let n_x = rates.len() * states.len() * powers.len();
             OccupationDto::Paper {

@@ -4,7 +4,7 @@ use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::tables::named;
+use super::tables::{table2, table4};
 use crate::channel::{RayleighChannel, RayleighParams};
 use crate::model::{Names, SizeLimits, ValidationError};
 
@@ -106,27 +106,9 @@ impl RayleighRequest {
 impl RayleighInput {
     /// The response for the derived channel.
     pub fn response(&self, out: &RayleighChannel) -> RayleighResponse {
-        let (m, ns, np) = (self.rates.len(), self.states.len(), self.powers.len());
-        let channel = named(
-            &self.rates,
-            (0..m).map(|r| {
-                named(
-                    &self.states,
-                    (0..ns).map(|s| {
-                        named(
-                            &self.powers,
-                            (0..np).map(|p| {
-                                named(&self.rates, out.rows[(r * ns + s) * np + p].clone())
-                            }),
-                        )
-                    }),
-                )
-            }),
-        );
-        let mean_snr = named(
-            &self.states,
-            (0..ns).map(|s| named(&self.powers, out.mean_snr[s * np..(s + 1) * np].to_vec())),
-        );
+        let rows: Vec<f64> = out.rows.iter().flatten().copied().collect();
+        let channel = table4(&self.rates, &self.states, &self.powers, &self.rates, &rows);
+        let mean_snr = table2(&self.states, &self.powers, &out.mean_snr);
         RayleighResponse { channel, mean_snr }
     }
 }

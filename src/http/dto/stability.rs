@@ -6,7 +6,7 @@ use utoipa::ToSchema;
 
 use super::policy::PolicyDto;
 use super::spec::spec_request;
-use super::tables::{Table2, named};
+use super::tables::{Table2, named, table2};
 use crate::analysis::{Evaluation, EvaluationError, RateTransitions, StabilityParams};
 use crate::model::Spec;
 
@@ -71,11 +71,7 @@ impl StabilityResponse {
     /// The response for `eval` of a policy on `spec` under `params`.
     pub fn new(spec: &Spec, params: &StabilityParams, eval: &Evaluation) -> Self {
         let (rates, states) = (spec.rate_names(), spec.environment().states());
-        let ns = states.len();
-        let stationary = named(
-            rates,
-            (0..rates.len()).map(|r| named(states, eval.stationary[r * ns..(r + 1) * ns].to_vec())),
-        );
+        let stationary = table2(rates, states, &eval.stationary);
         let lambda_bar = params.lambda_bar;
         Self {
             stationary,

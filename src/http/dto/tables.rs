@@ -79,3 +79,30 @@ pub fn numbers(
 pub fn named<T: Clone>(names: &Names, values: impl IntoIterator<Item = T>) -> IndexMap<String, T> {
     names.as_slice().iter().cloned().zip(values).collect()
 }
+
+/// `values`, laid out row-major over `(a, b)`, as `{a: {b: v}}`.
+pub fn table2(a: &Names, b: &Names, values: &[f64]) -> Table2 {
+    let w = b.len();
+    named(
+        a,
+        (0..a.len()).map(|k| named(b, values[k * w..(k + 1) * w].to_vec())),
+    )
+}
+
+/// `values`, laid out row-major over `(a, b, c)`, as `{a: {b: {c: v}}}`.
+pub fn table3(a: &Names, b: &Names, c: &Names, values: &[f64]) -> Table3 {
+    let w = b.len() * c.len();
+    named(
+        a,
+        (0..a.len()).map(|k| table2(b, c, &values[k * w..(k + 1) * w])),
+    )
+}
+
+/// `values`, laid out row-major over `(a, b, c, d)`, as `{a: {b: {c: {d: v}}}}`.
+pub fn table4(a: &Names, b: &Names, c: &Names, d: &Names, values: &[f64]) -> Table4 {
+    let w = b.len() * c.len() * d.len();
+    named(
+        a,
+        (0..a.len()).map(|k| table3(b, c, d, &values[k * w..(k + 1) * w])),
+    )
+}

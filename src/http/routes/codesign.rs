@@ -1,5 +1,3 @@
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use axum::Json;
@@ -7,7 +5,7 @@ use axum::extract::State;
 
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
-use crate::solve::{CancelOnDrop, Control, DefaultEngine, SolveError, codesign};
+use crate::solve::{Control, DefaultEngine, SolveError, codesign};
 
 /// Co-designs the control and transmission-power policies (SPEC sections 4 and 5).
 ///
@@ -29,9 +27,7 @@ pub async fn codesign_handler(
     ApiJson(req): ApiJson<CodesignRequest>,
 ) -> Result<Json<CodesignResponse>, ApiError> {
     let settings = state.settings.clone();
-    let cancel = Arc::new(AtomicBool::new(false));
-    let _stop_if_dropped = CancelOnDrop(cancel.clone());
-    let out = crate::http::run_blocking(&state, move || {
+    let out = crate::http::run_cancellable(&state, move |cancel| {
         let max_time = Duration::from_millis(settings.max_time_limit_ms);
         let input = req.to_input(&settings.limits, max_time)?;
         let control = Control::new(cancel, input.options.time_limit);

@@ -1,5 +1,3 @@
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use axum::Json;
@@ -11,7 +9,7 @@ use crate::http::dto::simulate::{
 };
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 use crate::sim::{SearchStatus, SimConfig, empirical_mati, simulate};
-use crate::solve::{CancelOnDrop, Control};
+use crate::solve::Control;
 
 /// Monte Carlo runs of the loop closed over the channel (SPEC section 7).
 ///
@@ -31,9 +29,7 @@ pub async fn simulate_handler(
     ApiJson(req): ApiJson<SimulateRequest>,
 ) -> Result<Json<SimulateResponse>, ApiError> {
     let settings = state.settings.clone();
-    let cancel = Arc::new(AtomicBool::new(false));
-    let _stop_if_dropped = CancelOnDrop(cancel.clone());
-    let out = crate::http::run_blocking(&state, move || {
+    let out = crate::http::run_cancellable(&state, move |cancel| {
         let interval = simulate_interval(&req)?;
         let input = req.to_input(&settings.limits, settings.max_sim_steps)?;
         let setup = input.setup("interval_s", interval)?;
@@ -65,9 +61,7 @@ pub async fn simulate_mati_handler(
     ApiJson(req): ApiJson<SimulateRequest>,
 ) -> Result<Json<SimulateMatiResponse>, ApiError> {
     let settings = state.settings.clone();
-    let cancel = Arc::new(AtomicBool::new(false));
-    let _stop_if_dropped = CancelOnDrop(cancel.clone());
-    let out = crate::http::run_blocking(&state, move || {
+    let out = crate::http::run_cancellable(&state, move |cancel| {
         let (lo, hi, tolerance, probes) = mati_search(&req)?;
         let input = req.to_input(&settings.limits, settings.max_sim_steps)?;
         // The cap applies to the shortest interval probed.
