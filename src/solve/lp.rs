@@ -120,10 +120,31 @@ pub enum LpOutcome {
     Failed(String),
 }
 
+/// A simplex basis, to start a solve of an LP of the same shape from: the basic column of every
+/// row (variable `j`, or the logical of row `k` as `n + k`) and which columns sit at their upper
+/// bound.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Basis {
+    /// The basic column of each row.
+    pub head: Vec<usize>,
+    /// Whether each column (nonbasic) is at its upper bound.
+    pub at_upper: Vec<bool>,
+}
+
 /// A linear-programming engine.
 pub trait LpEngine: Send + Sync {
     /// Solves `lp` within `time_limit`.
     fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome;
+    /// Solves `lp` starting from `start` (the basis of a solve of an LP of the same shape) where
+    /// the engine can, and returns the final basis where it has one.
+    fn solve_from(
+        &self,
+        lp: &LinearProgram,
+        time_limit: Duration,
+        _start: Option<&Basis>,
+    ) -> (LpOutcome, Option<Basis>) {
+        (self.solve(lp, time_limit), None)
+    }
     /// A short name for reports and benchmarks.
     fn name(&self) -> &'static str;
 }
@@ -132,11 +153,12 @@ pub trait LpEngine: Send + Sync {
 pub(crate) mod tests {
     use super::*;
 
-    /// `min -x - y` s.t. `x + 2y <= 4`, `3x + y <= 6`, `x, y >= 0`: optimum (1.6, 1.2), -2.8.
+    /// `min -x - y` s.t. `x + 2y <= 4`, `3x + y <= 6`, `0 <= x, y <= 100`: optimum (1.6, 1.2),
+    /// -2.8.
     pub fn small_lp() -> LinearProgram {
         let mut lp = LinearProgram::default();
-        let x = lp.add_var(-1.0, 0.0, f64::INFINITY);
-        let y = lp.add_var(-1.0, 0.0, f64::INFINITY);
+        let x = lp.add_var(-1.0, 0.0, 100.0);
+        let y = lp.add_var(-1.0, 0.0, 100.0);
         lp.add_row(vec![(x, 1.0), (y, 2.0)], Sense::Le, 4.0);
         lp.add_row(vec![(x, 3.0), (y, 1.0)], Sense::Le, 6.0);
         lp
@@ -186,16 +208,25 @@ pub struct Fallback<A, B>(pub A, pub B);
 
 impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
     fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
+        self.solve_from(lp, time_limit, None).0
+    }
+
+    fn solve_from(
+        &self,
+        lp: &LinearProgram,
+        time_limit: Duration,
+        start: Option<&Basis>,
+    ) -> (LpOutcome, Option<Basis>) {
         let started = std::time::Instant::now();
-        match self.0.solve(lp, time_limit) {
-            LpOutcome::Failed(first) => {
+        match self.0.solve_from(lp, time_limit, start) {
+            (LpOutcome::Failed(first), _) => {
                 let left = time_limit.saturating_sub(started.elapsed());
                 if left.is_zero() {
-                    return LpOutcome::Failed(first);
+                    return (LpOutcome::Failed(first), None);
                 }
-                match self.1.solve(lp, left) {
-                    LpOutcome::Failed(second) => {
-                        LpOutcome::Failed(format!("{first}; then {second}"))
+                match self.1.solve_from(lp, left, start) {
+                    (LpOutcome::Failed(second), _) => {
+                        (LpOutcome::Failed(format!("{first}; then {second}")), None)
                     }
                     answer => answer,
                 }

@@ -9,6 +9,7 @@ mod branch;
 mod codesign;
 mod conic;
 mod control;
+mod dual_simplex;
 mod fixed;
 mod interior;
 mod lp;
@@ -24,8 +25,9 @@ mod simplex;
 
 pub use codesign::{Codesign, Method, SolveError, codesign};
 pub use control::{CancelOnDrop, Control, Progress, ProgressFn};
+pub use dual_simplex::DualSimplex;
 pub use interior::InteriorPoint;
-pub use lp::{Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense};
+pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense};
 
 /// The engine the service uses: the simplex, with the interior-point method where the simplex
 /// fails numerically.
