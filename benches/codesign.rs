@@ -1,7 +1,8 @@
 //! Co-design solve times. `cargo bench --bench codesign`; figures are quoted in the README.
 //!
-//! - the worked instance (SPEC section 8), `exact` on both models, with the service's engine and
-//!   with each LP engine alone (simplex vs interior point), and the other methods;
+//! - the worked instance (SPEC section 8), `exact` on both models, with the service's engine (the
+//!   warm-started dual simplex) and with each fallback engine alone (microlp's simplex, clarabel's
+//!   interior point), and the other methods;
 //! - a random joint instance with 4 rates, 6 states, 3 actions and 4 powers (288 occupation
 //!   variables), certified to 1e-6.
 
@@ -46,7 +47,7 @@ fn worked_instance(c: &mut Criterion) {
         group.bench_function(format!("exact_{name}"), |b| {
             b.iter(|| run(&spec, model, Method::Exact, 0.9, &DefaultEngine::default()))
         });
-        group.bench_function(format!("exact_{name}_simplex_only"), |b| {
+        group.bench_function(format!("exact_{name}_microlp_only"), |b| {
             b.iter(|| run(&spec, model, Method::Exact, 0.9, &Simplex))
         });
         group.bench_function(format!("exact_{name}_interior_point_only"), |b| {
@@ -73,17 +74,15 @@ fn random_288(c: &mut Criterion) {
     let spec = support::instances::parse(&json);
     let mut group = c.benchmark_group("random_288");
     group.sample_size(10);
-    group.bench_function("exact_joint", |b| {
-        b.iter(|| {
-            run(
-                &spec,
-                Model::Joint,
-                Method::Exact,
-                0.9,
-                &DefaultEngine::default(),
-            )
-        })
-    });
+    let engines: [(&str, &dyn LpEngine); 2] = [
+        ("exact_joint", &DefaultEngine::default()),
+        ("exact_joint_microlp_only", &Simplex),
+    ];
+    for (name, engine) in engines {
+        group.bench_function(name, |b| {
+            b.iter(|| run(&spec, Model::Joint, Method::Exact, 0.9, engine))
+        });
+    }
     group.finish();
 }
 

@@ -7,7 +7,7 @@ use std::collections::BinaryHeap;
 
 use super::control::Progress;
 use super::fixed::fixed_marginal_lp;
-use super::lp::{LinearProgram, LpOutcome};
+use super::lp::{Basis, LinearProgram, LpOutcome};
 use super::one_norm::one_norm_lp;
 use super::options::SolveOptions;
 use super::outcome::{MethodResult, Solver, Status};
@@ -26,6 +26,8 @@ struct Node {
     t: Vec<Vec<f64>>,
     /// `lambda_i^2 |w_ij / m_j - t_ij|` at the relaxation's solution, `[j][i]`.
     violation: Vec<Vec<f64>>,
+    /// The relaxation's final basis, where the engine has one: its children start from it.
+    basis: Option<Basis>,
 }
 
 impl PartialEq for Node {
@@ -62,6 +64,8 @@ struct Search<'p, 's, 'a> {
     lambda_bar: f64,
     solver: &'s mut Solver<'a>,
     incumbent: Option<(f64, Vec<f64>)>,
+    /// The basis of the last fixed-marginal LP: the next one has the same shape.
+    incumbent_basis: Option<Basis>,
     /// LP solves that failed for numerical reasons.
     failures: u64,
     /// Whether an LP stopped at the deadline.
@@ -69,15 +73,21 @@ struct Search<'p, 's, 'a> {
 }
 
 impl Search<'_, '_, '_> {
-    fn solve(&mut self, lp: &LinearProgram) -> Option<(Vec<f64>, f64)> {
-        match self.solver.solve(lp) {
-            LpOutcome::Optimal { x, objective } => Some((x, objective)),
-            LpOutcome::Infeasible => None,
-            LpOutcome::Failed(_) if self.solver.control.is_expired() => {
+    /// Solves `lp` from `start`: its optimum and final basis, or `None` when infeasible or
+    /// failed (counted).
+    fn solve(
+        &mut self,
+        lp: &LinearProgram,
+        start: Option<&Basis>,
+    ) -> Option<(Vec<f64>, f64, Option<Basis>)> {
+        match self.solver.solve_from(lp, start) {
+            (LpOutcome::Optimal { x, objective }, basis) => Some((x, objective, basis)),
+            (LpOutcome::Infeasible, _) => None,
+            (LpOutcome::Failed(_), _) if self.solver.control.is_expired() => {
                 self.timed_out = true;
                 None
             }
-            LpOutcome::Failed(_) => {
+            (LpOutcome::Failed(_), _) => {
                 self.failures += 1;
                 None
             }
@@ -88,7 +98,11 @@ impl Search<'_, '_, '_> {
     /// candidate, not the validity of the bound, so it is not counted.
     fn try_incumbent(&mut self, marginals: &[f64]) {
         let lp = fixed_marginal_lp(self.program, self.lambda_bar, marginals);
-        if let LpOutcome::Optimal { x, objective: cost } = self.solver.solve(&lp) {
+        let (outcome, basis) = self.solver.solve_from(&lp, self.incumbent_basis.as_ref());
+        if basis.is_some() {
+            self.incumbent_basis = basis;
+        }
+        if let LpOutcome::Optimal { x, objective: cost } = outcome {
             let n = self.program.n_vars();
             if self.incumbent.as_ref().is_none_or(|(best, _)| cost < *best) {
                 self.incumbent = Some((cost, x[..n].to_vec()));
@@ -100,10 +114,11 @@ impl Search<'_, '_, '_> {
         self.incumbent.as_ref().map_or(f64::INFINITY, |(c, _)| *c)
     }
 
-    /// The relaxation over `bx`: its bound and solution, or `None` when it is infeasible.
-    fn relax(&mut self, bx: SearchBox) -> Option<Node> {
+    /// The relaxation over `bx`, solved from `start` (the parent's basis): its bound and
+    /// solution, or `None` when it is infeasible.
+    fn relax(&mut self, bx: SearchBox, start: Option<&Basis>) -> Option<Node> {
         let relaxed = relaxation(self.program, self.lambda_bar, &bx);
-        let (x, bound) = self.solve(&relaxed)?;
+        let (x, bound, basis) = self.solve(&relaxed, start)?;
         let (n, m) = (self.program.n_vars(), self.program.n_rates());
         let marginals = self.program.marginals(&x[..n]);
         let t: Vec<Vec<f64>> = (0..m)
@@ -130,6 +145,7 @@ impl Search<'_, '_, '_> {
             marginals,
             t,
             violation,
+            basis,
         })
     }
 
@@ -137,6 +153,7 @@ impl Search<'_, '_, '_> {
     fn root_box(&mut self) -> Option<SearchBox> {
         let m = self.program.n_rates();
         let (mut lower, mut upper) = (vec![0.0; m], vec![1.0; m]);
+        let mut basis = None;
         for j in 0..m {
             for sign in [1.0, -1.0] {
                 let mut lp = self.program.base.clone();
@@ -144,7 +161,8 @@ impl Search<'_, '_, '_> {
                 for (v, c) in &self.program.marginal[j] {
                     lp.cost[*v] = sign * c;
                 }
-                let (_, value) = self.solve(&lp)?;
+                let (_, value, last) = self.solve(&lp, basis.as_ref())?;
+                basis = last;
                 if sign > 0.0 {
                     lower[j] = (value - 1e-9).max(0.0);
                 } else {
@@ -168,6 +186,7 @@ pub fn branch_and_bound(
         lambda_bar,
         solver,
         incumbent: None,
+        incumbent_basis: None,
         failures: 0,
         timed_out: false,
     };
@@ -196,11 +215,11 @@ pub fn branch_and_bound(
         return finish(search, Status::Infeasible, None, 0);
     };
     // The one-norm optimum is feasible for the infinity norm: a cheap first incumbent.
-    if let Some((x, _)) = search.solve(&one_norm_lp(program, lambda_bar)) {
+    if let Some((x, _, _)) = search.solve(&one_norm_lp(program, lambda_bar), None) {
         let marginals = program.marginals(&x);
         search.try_incumbent(&marginals);
     }
-    let Some(root) = search.relax(root_box.clone()) else {
+    let Some(root) = search.relax(root_box.clone(), None) else {
         return finish(search, Status::Infeasible, None, 1);
     };
     search.try_incumbent(&root.marginals.clone());
@@ -276,7 +295,7 @@ pub fn branch_and_bound(
                 continue;
             };
             nodes += 1;
-            let Some(child) = search.relax(child) else {
+            let Some(child) = search.relax(child, node.basis.as_ref()) else {
                 continue;
             };
             if !prunable(child.bound, search.upper(), options.gap) {

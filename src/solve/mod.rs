@@ -29,9 +29,9 @@ pub use dual_simplex::DualSimplex;
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense};
 
-/// The engine the service uses: the simplex, with the interior-point method where the simplex
-/// fails numerically.
-pub type DefaultEngine = Fallback<Simplex, InteriorPoint>;
+/// The engine the service uses: the dual simplex, then microlp's simplex where it declines
+/// or cannot prove its answer, then the interior-point method where that fails numerically.
+pub type DefaultEngine = Fallback<DualSimplex, Fallback<Simplex, InteriorPoint>>;
 pub use options::SolveOptions;
 pub use outcome::{SdpDiagnostics, Status};
 pub use program::{Model, OccupationProgram};

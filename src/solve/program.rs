@@ -22,7 +22,9 @@ pub type Form = Vec<(usize, f64)>;
 pub struct OccupationProgram {
     /// Which program this is.
     pub model: Model,
-    /// `x >= 0`, the balance and normalisation rows, and the cost objective.
+    /// `0 <= x <= 1` (every variable is a probability, so the upper bound is implied; stating it
+    /// boxes the LPs for the dual simplex), the balance and normalisation rows, and the cost
+    /// objective.
     pub base: LinearProgram,
     /// `marginal[j]` = `m_j(x)`, the occupation of rate `j`.
     pub marginal: Vec<Form>,
@@ -135,7 +137,7 @@ fn joint(spec: &Spec) -> OccupationProgram {
             for a in 0..na {
                 for p in 0..np {
                     let (cc, cm) = (spec.comm_cost(r, s, p), spec.control_cost(s, a));
-                    base.add_var(cc + cm, 0.0, f64::INFINITY);
+                    base.add_var(cc + cm, 0.0, 1.0);
                     comm_cost.push(cc);
                     control_cost.push(cm);
                 }
@@ -213,7 +215,7 @@ fn paper(spec: &Spec) -> OccupationProgram {
     for r in 0..m {
         for s in 0..ns {
             for p in 0..np {
-                base.add_var(spec.comm_cost(r, s, p), 0.0, f64::INFINITY);
+                base.add_var(spec.comm_cost(r, s, p), 0.0, 1.0);
                 comm_cost.push(spec.comm_cost(r, s, p));
                 control_cost.push(0.0);
             }
@@ -221,7 +223,7 @@ fn paper(spec: &Spec) -> OccupationProgram {
     }
     for s in 0..ns {
         for a in 0..na {
-            base.add_var(spec.control_cost(s, a), 0.0, f64::INFINITY);
+            base.add_var(spec.control_cost(s, a), 0.0, 1.0);
             comm_cost.push(0.0);
             control_cost.push(spec.control_cost(s, a));
         }

@@ -17,7 +17,8 @@ fn control_policy(spec: &Spec, solver: &mut Solver) -> Option<Vec<f64>> {
     let mut lp = LinearProgram::default();
     for s in 0..ns {
         for a in 0..na {
-            lp.add_var(env.cost(s, a), 0.0, f64::INFINITY);
+            // A probability: the upper bound is implied, and boxes the LP.
+            lp.add_var(env.cost(s, a), 0.0, 1.0);
         }
     }
     let mut balance: Vec<Vec<(usize, f64)>> = vec![Vec::new(); ns];
