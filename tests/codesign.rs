@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
-    Codesign, Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex, SolveError,
-    SolveOptions, Status, codesign,
+    BoxedSimplex, Codesign, Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model,
+    Simplex, SolveError, SolveOptions, Status, codesign,
 };
 use support::SplitMix;
 use support::instances::{parse, random_instance};
@@ -293,7 +293,7 @@ fn progress_is_reported() {
 #[test]
 fn both_lp_engines_agree() {
     let spec = worked();
-    for engine in [&Simplex as &dyn LpEngine, &InteriorPoint] {
+    for engine in [&BoxedSimplex as &dyn LpEngine, &Simplex, &InteriorPoint] {
         let control = Control::with_time_limit(Duration::from_secs(10));
         let out = support::exact_joint(&spec, &control, engine);
         check(&spec, &out, &SolveOptions::default());

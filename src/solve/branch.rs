@@ -80,14 +80,15 @@ impl Search<'_, '_, '_> {
         lp: &LinearProgram,
         start: Option<&Basis>,
     ) -> Option<(Vec<f64>, f64, Option<Basis>)> {
-        match self.solver.solve_from(lp, start) {
-            (LpOutcome::Optimal { x, objective }, basis) => Some((x, objective, basis)),
-            (LpOutcome::Infeasible, _) => None,
-            (LpOutcome::Failed(_), _) if self.solver.control.is_expired() => {
+        let solved = self.solver.solve_from(lp, start);
+        match solved.outcome {
+            LpOutcome::Optimal { x, objective } => Some((x, objective, solved.basis)),
+            LpOutcome::Infeasible => None,
+            LpOutcome::Failed(_) if self.solver.control.is_expired() => {
                 self.timed_out = true;
                 None
             }
-            (LpOutcome::Failed(_), _) => {
+            LpOutcome::Failed(_) => {
                 self.failures += 1;
                 None
             }
@@ -98,11 +99,11 @@ impl Search<'_, '_, '_> {
     /// candidate, not the validity of the bound, so it is not counted.
     fn try_incumbent(&mut self, marginals: &[f64]) {
         let lp = fixed_marginal_lp(self.program, self.lambda_bar, marginals);
-        let (outcome, basis) = self.solver.solve_from(&lp, self.incumbent_basis.as_ref());
-        if basis.is_some() {
-            self.incumbent_basis = basis;
+        let solved = self.solver.solve_from(&lp, self.incumbent_basis.as_ref());
+        if solved.basis.is_some() {
+            self.incumbent_basis = solved.basis;
         }
-        if let LpOutcome::Optimal { x, objective: cost } = outcome {
+        if let LpOutcome::Optimal { x, objective: cost } = solved.outcome {
             let n = self.program.n_vars();
             if self.incumbent.as_ref().is_none_or(|(best, _)| cost < *best) {
                 self.incumbent = Some((cost, x[..n].to_vec()));

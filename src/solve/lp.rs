@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+use super::sensitivity::Sensitivity;
+
 /// How a row's left-hand side compares with its right-hand side.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sense {
@@ -131,19 +133,41 @@ pub struct Basis {
     pub at_upper: Vec<bool>,
 }
 
+/// What a warm-startable solve returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solved {
+    /// The answer.
+    pub outcome: LpOutcome,
+    /// The final basis, where the engine has one: the next LP of the same shape can start
+    /// from it.
+    pub basis: Option<Basis>,
+    /// The reduced costs of an optimum, where the engine has them.
+    pub sensitivity: Option<Sensitivity>,
+}
+
+impl From<LpOutcome> for Solved {
+    fn from(outcome: LpOutcome) -> Self {
+        Self {
+            outcome,
+            basis: None,
+            sensitivity: None,
+        }
+    }
+}
+
 /// A linear-programming engine.
 pub trait LpEngine: Send + Sync {
     /// Solves `lp` within `time_limit`.
     fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome;
     /// Solves `lp` starting from `start` (the basis of a solve of an LP of the same shape) where
-    /// the engine can, and returns the final basis where it has one.
+    /// the engine can; returns its final basis and reduced costs where it has them.
     fn solve_from(
         &self,
         lp: &LinearProgram,
         time_limit: Duration,
         _start: Option<&Basis>,
-    ) -> (LpOutcome, Option<Basis>) {
-        (self.solve(lp, time_limit), None)
+    ) -> Solved {
+        self.solve(lp, time_limit).into()
     }
     /// A short name for reports and benchmarks.
     fn name(&self) -> &'static str;
@@ -208,7 +232,7 @@ pub struct Fallback<A, B>(pub A, pub B);
 
 impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
     fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
-        self.solve_from(lp, time_limit, None).0
+        self.solve_from(lp, time_limit, None).outcome
     }
 
     fn solve_from(
@@ -216,22 +240,20 @@ impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
         lp: &LinearProgram,
         time_limit: Duration,
         start: Option<&Basis>,
-    ) -> (LpOutcome, Option<Basis>) {
+    ) -> Solved {
         let started = std::time::Instant::now();
-        match self.0.solve_from(lp, time_limit, start) {
-            (LpOutcome::Failed(first), _) => {
-                let left = time_limit.saturating_sub(started.elapsed());
-                if left.is_zero() {
-                    return (LpOutcome::Failed(first), None);
-                }
-                match self.1.solve_from(lp, left, start) {
-                    (LpOutcome::Failed(second), _) => {
-                        (LpOutcome::Failed(format!("{first}; then {second}")), None)
-                    }
-                    answer => answer,
-                }
-            }
-            answer => answer,
+        let first = self.0.solve_from(lp, time_limit, start);
+        let LpOutcome::Failed(why) = &first.outcome else {
+            return first;
+        };
+        let left = time_limit.saturating_sub(started.elapsed());
+        if left.is_zero() {
+            return first;
+        }
+        let second = self.1.solve_from(lp, left, start);
+        match &second.outcome {
+            LpOutcome::Failed(then) => LpOutcome::Failed(format!("{why}; then {then}")).into(),
+            _ => second,
         }
     }
 

@@ -5,11 +5,11 @@
 //! powers) at once, which iterators would only obscure.
 #![allow(clippy::needless_range_loop)]
 
+mod boxed_simplex;
 mod branch;
 mod codesign;
 mod conic;
 mod control;
-mod dual_simplex;
 mod fixed;
 mod interior;
 mod lp;
@@ -20,18 +20,20 @@ mod program;
 mod relaxation;
 mod report;
 mod sdp;
+mod sensitivity;
 mod separation;
 mod simplex;
 
+pub use boxed_simplex::BoxedSimplex;
 pub use codesign::{Codesign, Method, SolveError, codesign};
 pub use control::{CancelOnDrop, Control, Progress, ProgressFn};
-pub use dual_simplex::DualSimplex;
 pub use interior::InteriorPoint;
-pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense};
+pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense, Solved};
+pub use sensitivity::{Reduced, Sensitivity};
 
-/// The engine the service uses: the dual simplex, then microlp's simplex where it declines
+/// The engine the service uses: the boxed simplex, then microlp's simplex where it declines
 /// or cannot prove its answer, then the interior-point method where that fails numerically.
-pub type DefaultEngine = Fallback<DualSimplex, Fallback<Simplex, InteriorPoint>>;
+pub type DefaultEngine = Fallback<BoxedSimplex, Fallback<Simplex, InteriorPoint>>;
 pub use options::SolveOptions;
 pub use outcome::{SdpDiagnostics, Status};
 pub use program::{Model, OccupationProgram};

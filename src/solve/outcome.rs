@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use super::control::Control;
-use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome};
+use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Solved};
 
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,16 +110,11 @@ impl<'a> Solver<'a> {
 
     /// Solves `lp` with the time left (at least a millisecond, so that the engine answers).
     pub fn solve(&mut self, lp: &LinearProgram) -> LpOutcome {
-        self.solve_from(lp, None).0
+        self.solve_from(lp, None).outcome
     }
 
-    /// Solves `lp` from `start`, the basis of an LP of the same shape, where the engine can;
-    /// returns the final basis where the engine has one.
-    pub fn solve_from(
-        &mut self,
-        lp: &LinearProgram,
-        start: Option<&Basis>,
-    ) -> (LpOutcome, Option<Basis>) {
+    /// Solves `lp` from `start`, the basis of an LP of the same shape, where the engine can.
+    pub fn solve_from(&mut self, lp: &LinearProgram, start: Option<&Basis>) -> Solved {
         self.solves += 1;
         let time = self.control.remaining().max(Duration::from_millis(1));
         self.engine.solve_from(lp, time, start)

@@ -23,7 +23,7 @@ pub struct OccupationProgram {
     /// Which program this is.
     pub model: Model,
     /// `0 <= x <= 1` (every variable is a probability, so the upper bound is implied; stating it
-    /// boxes the LPs for the dual simplex), the balance and normalisation rows, and the cost
+    /// boxes the LPs for the boxed simplex), the balance and normalisation rows, and the cost
     /// objective.
     pub base: LinearProgram,
     /// `marginal[j]` = `m_j(x)`, the occupation of rate `j`.

@@ -1,21 +1,24 @@
-//! A bounded dual simplex with a dense basis inverse, for the many small LPs of the
+//! A simplex for boxed LPs with a dense basis inverse, for the many small LPs of the
 //! branch-and-bound, with warm starts.
 //!
 //! Every variable is boxed: structural bounds must be finite, and each row's activity gets the
 //! range its terms imply. Then any basis turns dual feasible by putting each nonbasic variable at
 //! the bound its reduced cost asks for, so a warm start from a neighbouring node's basis is as
-//! simple as a cold start: invert that basis and run the dual simplex. The constraint matrix stays
-//! sparse; only the basis inverse (rows x rows) is dense, which suits LPs of a few hundred rows.
+//! simple as a cold start: invert that basis and run the dual simplex. A start that is already
+//! primal feasible (the same rows under another cost, as in bound tightening) runs the primal
+//! simplex instead. The constraint matrix stays sparse; only the basis inverse (rows x rows) is
+//! dense, which suits LPs of a few hundred rows.
 //!
 //! Each answer carries its own proof, checked against the original data rather than the
-//! tableau: an optimal point must meet every row, and its cost must match the Lagrangian value
+//! iterate: an optimal point must meet every row, and its cost must match the Lagrangian value
 //! of the final duals (a lower bound for any duals, because every variable is boxed); an
 //! infeasible verdict needs a combination of rows that no point of the box can meet. Where a
 //! proof falls short the engine says `Failed`, and the fallback engine answers instead.
 
 use std::time::{Duration, Instant};
 
-use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Sense};
+use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Sense, Solved};
+use super::sensitivity::{Reduced, Sensitivity};
 
 /// Largest bound violation of a basic variable taken as feasible (rows are scaled to a largest
 /// coefficient of 1).
@@ -32,14 +35,14 @@ const MAX_ROWS: usize = 2048;
 /// Iterations between recomputations of the basic values from the nonbasic ones.
 const REFRESH: usize = 64;
 
-/// The dual simplex. It declines (answers `Failed`) LPs with an infinite bound or too many rows
-/// for a dense basis inverse.
+/// The simplex for boxed LPs. It declines (answers `Failed`) LPs with an infinite bound or too
+/// many rows for a dense basis inverse.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct DualSimplex;
+pub struct BoxedSimplex;
 
-impl LpEngine for DualSimplex {
+impl LpEngine for BoxedSimplex {
     fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
-        self.solve_from(lp, time_limit, None).0
+        self.solve_from(lp, time_limit, None).outcome
     }
 
     fn solve_from(
@@ -47,23 +50,41 @@ impl LpEngine for DualSimplex {
         lp: &LinearProgram,
         time_limit: Duration,
         start: Option<&Basis>,
-    ) -> (LpOutcome, Option<Basis>) {
+    ) -> Solved {
         let deadline = Instant::now() + time_limit;
         let mut it = match Iterate::new(lp) {
             Ok(it) => it,
-            Err(outcome) => return (outcome, None),
+            Err(outcome) => return outcome.into(),
         };
-        if let Some(basis) = start.filter(|b| b.head.len() == it.m) {
+        let start = start.filter(|b| b.head.len() == it.m);
+        if let Some(basis) = start {
             it.rebuild(basis);
         }
-        it.start();
-        let outcome = it.run(lp, deadline);
-        let basis = matches!(outcome, LpOutcome::Optimal { .. }).then(|| it.basis());
-        (outcome, basis)
+        // A start that is primal feasible (an LP whose cost alone changed) goes on with the
+        // primal simplex; any other becomes dual feasible for the dual simplex.
+        let mut outcome = None;
+        if start.is_some() && it.primal_start() {
+            match it.run_primal(lp, deadline) {
+                LpOutcome::Failed(_) if Instant::now() < deadline => it.certificate = None,
+                answer => outcome = Some(answer),
+            }
+        }
+        let outcome = outcome.unwrap_or_else(|| {
+            it.start();
+            it.run(lp, deadline)
+        });
+        match it.certificate.take() {
+            Some((reduced, bound)) if matches!(outcome, LpOutcome::Optimal { .. }) => Solved {
+                outcome,
+                basis: Some(it.basis()),
+                sensitivity: Some(it.sensitivity(&reduced, bound)),
+            },
+            _ => outcome.into(),
+        }
     }
 
     fn name(&self) -> &'static str {
-        "dual_simplex"
+        "boxed_simplex"
     }
 }
 
@@ -97,6 +118,10 @@ struct Iterate {
     alpha_row: Vec<f64>,
     /// Scratch: a column of `B^-1 [A | I]`.
     alpha_col: Vec<f64>,
+    /// The factor each row was scaled by.
+    scale: Vec<f64>,
+    /// The reduced costs and dual bound that proved the optimum.
+    certificate: Option<(Vec<f64>, f64)>,
 }
 
 /// A sparse matrix stored by lines (rows or columns): `(index, value)` pairs, line after line.
@@ -163,14 +188,16 @@ impl Iterate {
         let (n, m) = (lp.n_vars(), lp.rows.len());
         let width = n + m;
         if m > MAX_ROWS {
-            return Err(LpOutcome::Failed("dual simplex: LP too large".into()));
+            return Err(LpOutcome::Failed("boxed simplex: LP too large".into()));
         }
         let mut lower = Vec::with_capacity(width);
         let mut upper = Vec::with_capacity(width);
         for j in 0..n {
             let (l, u) = (lp.lower[j], lp.upper[j]);
             if !l.is_finite() || !u.is_finite() {
-                return Err(LpOutcome::Failed("dual simplex: unbounded variable".into()));
+                return Err(LpOutcome::Failed(
+                    "boxed simplex: unbounded variable".into(),
+                ));
             }
             if l > u + ACCEPT {
                 return Err(LpOutcome::Infeasible);
@@ -179,9 +206,11 @@ impl Iterate {
             upper.push(u.max(l));
         }
         let mut rows = Sparse::with_capacity(m, lp.rows.iter().map(|r| r.terms.len()).sum());
+        let mut scales = Vec::with_capacity(m);
         for row in &lp.rows {
             let largest = row.terms.iter().fold(0.0_f64, |a, (_, c)| a.max(c.abs()));
             let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
+            scales.push(scale);
             let (mut lo, mut hi) = (0.0, 0.0);
             for (j, c) in &row.terms {
                 let c = c * scale;
@@ -235,6 +264,8 @@ impl Iterate {
             d: vec![0.0; width],
             alpha_row: vec![0.0; width],
             alpha_col: vec![0.0; m],
+            scale: scales,
+            certificate: None,
         })
     }
 
@@ -377,6 +408,19 @@ impl Iterate {
         self.refresh();
     }
 
+    /// Reduced costs at the current basis and the basic values implied by the nonbasic columns
+    /// at the bounds the start named; whether those basic values are within their bounds.
+    fn primal_start(&mut self) -> bool {
+        self.d = self.reduced_costs();
+        for j in 0..self.width {
+            if self.is_basic[j] {
+                self.d[j] = 0.0;
+            }
+        }
+        self.refresh();
+        self.leaving_row().is_none()
+    }
+
     /// Nonbasic columns at their bounds, basic ones from `x_B = -B^-1 N x_N`.
     fn refresh(&mut self) {
         let (n, m) = (self.n, self.m);
@@ -511,6 +555,122 @@ impl Iterate {
         LpOutcome::Failed("dual simplex: iteration limit".into())
     }
 
+    /// The nonbasic column whose reduced cost gains most by moving it off its bound, if any
+    /// gains: `(column, direction)`.
+    fn primal_entering(&self) -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64, f64)> = None;
+        for j in 0..self.width {
+            if self.is_basic[j] || self.upper[j] <= self.lower[j] {
+                continue;
+            }
+            let (gain, direction) = if self.at_upper[j] {
+                (self.d[j], -1.0)
+            } else {
+                (-self.d[j], 1.0)
+            };
+            if gain > DUAL_TOL && best.is_none_or(|(_, g, _)| gain > g) {
+                best = Some((j, gain, direction));
+            }
+        }
+        best.map(|(j, _, direction)| (j, direction))
+    }
+
+    /// Harris's two-pass ratio test for the entering column in `alpha_col` moving in
+    /// `direction`: the row that blocks it and the step, or `None` for the row when the entering
+    /// column reaches its own other bound first.
+    fn primal_ratio(&self, q: usize, direction: f64) -> (Option<usize>, f64) {
+        let limit = |i: usize, tol: f64| -> Option<f64> {
+            let a = direction * self.alpha_col[i];
+            let j = self.head[i];
+            if a > PIVOT_TOL {
+                Some((self.x[j] - self.lower[j] + tol) / a)
+            } else if a < -PIVOT_TOL {
+                Some((self.upper[j] - self.x[j] + tol) / -a)
+            } else {
+                None
+            }
+        };
+        let span = self.upper[q] - self.lower[q];
+        let bound = (0..self.m)
+            .filter_map(|i| limit(i, PRIMAL_TOL))
+            .fold(f64::INFINITY, f64::min);
+        if span <= bound {
+            return (None, span);
+        }
+        let mut best: Option<(usize, f64, f64)> = None;
+        for i in 0..self.m {
+            if let Some(step) = limit(i, 0.0)
+                && step <= bound
+            {
+                let a = self.alpha_col[i].abs();
+                if best.is_none_or(|(_, b, _)| a > b) {
+                    best = Some((i, a, step.max(0.0)));
+                }
+            }
+        }
+        match best {
+            Some((i, _, step)) => (Some(i), step),
+            None => (None, span),
+        }
+    }
+
+    /// Primal simplex iterations from a primal feasible basis until no reduced cost has the
+    /// wrong sign, then the proofs.
+    fn run_primal(&mut self, lp: &LinearProgram, deadline: Instant) -> LpOutcome {
+        let max_iterations = 20 * (self.m + self.width) + 100;
+        for iteration in 0..max_iterations {
+            if iteration % 16 == 15 && Instant::now() >= deadline {
+                return LpOutcome::Failed("time limit".into());
+            }
+            if iteration % REFRESH == REFRESH - 1 {
+                self.refresh();
+            }
+            let Some((q, direction)) = self.primal_entering() else {
+                return self.optimal(lp);
+            };
+            self.load_column(q);
+            let (row, step) = self.primal_ratio(q, direction);
+            for i in 0..self.m {
+                let a = self.alpha_col[i];
+                if a != 0.0 {
+                    self.x[self.head[i]] -= direction * step * a;
+                }
+            }
+            self.x[q] += direction * step;
+            let Some(r) = row else {
+                // The entering column crosses to its other bound; the basis stays.
+                self.at_upper[q] = direction > 0.0;
+                self.x[q] = if direction > 0.0 {
+                    self.upper[q]
+                } else {
+                    self.lower[q]
+                };
+                continue;
+            };
+            let leaving = self.head[r];
+            let falls = direction * self.alpha_col[r] > 0.0;
+            self.at_upper[leaving] = !falls;
+            self.x[leaving] = if falls {
+                self.lower[leaving]
+            } else {
+                self.upper[leaving]
+            };
+            self.load_row(r);
+            let alpha = self.alpha_col[r];
+            if (alpha - self.alpha_row[q]).abs() > 1e-7 * (1.0 + alpha.abs()) {
+                return LpOutcome::Failed("primal simplex: inaccurate basis inverse".into());
+            }
+            let theta = self.d[q] / alpha;
+            self.d
+                .iter_mut()
+                .zip(&self.alpha_row)
+                .for_each(|(d, a)| *d -= theta * a);
+            self.d[q] = 0.0;
+            self.pivot(r, q);
+        }
+        LpOutcome::Failed("primal simplex: iteration limit".into())
+    }
+
     /// `sum_j` of the least of `coef_j x_j` over the box, for `coef` on every column.
     fn box_min(&self, coef: &[f64]) -> f64 {
         coef.iter()
@@ -519,20 +679,46 @@ impl Iterate {
             .sum()
     }
 
-    /// The point, once it meets the rows and its cost meets the dual bound.
-    fn optimal(&self, lp: &LinearProgram) -> LpOutcome {
+    /// The point, once it meets the rows and its cost meets the dual bound (kept as the
+    /// certificate).
+    fn optimal(&mut self, lp: &LinearProgram) -> LpOutcome {
         let x: Vec<f64> = (0..self.n)
             .map(|j| self.x[j].clamp(self.lower[j], self.upper[j]))
             .collect();
         if lp.max_violation(&x) > ACCEPT {
-            return LpOutcome::Failed("dual simplex: inaccurate point".into());
+            return LpOutcome::Failed("boxed simplex: inaccurate point".into());
         }
         let objective = lp.objective(&x);
-        let bound = self.box_min(&self.reduced_costs());
+        let reduced = self.reduced_costs();
+        let bound = self.box_min(&reduced);
         if objective - bound > ACCEPT * objective.abs().max(1.0) {
-            return LpOutcome::Failed("dual simplex: optimality not proven".into());
+            return LpOutcome::Failed("boxed simplex: optimality not proven".into());
         }
+        self.certificate = Some((reduced, bound));
         LpOutcome::Optimal { x, objective }
+    }
+
+    /// The certificate in the LP's own units. A logical `s_k = -scale_k a_k x` with reduced
+    /// cost `d` is the activity `a_k x` with reduced cost `-scale_k d` and the bounds mapped back.
+    fn sensitivity(&self, reduced: &[f64], bound: f64) -> Sensitivity {
+        let variables = (0..self.n).map(|j| Reduced {
+            cost: reduced[j],
+            lower: self.lower[j],
+            upper: self.upper[j],
+        });
+        let rows = (0..self.m).map(|k| {
+            let (j, scale) = (self.n + k, self.scale[k]);
+            Reduced {
+                cost: -scale * reduced[j],
+                lower: -self.upper[j] / scale,
+                upper: -self.lower[j] / scale,
+            }
+        });
+        Sensitivity {
+            bound,
+            columns: variables.chain(rows).collect(),
+            n_vars: self.n,
+        }
     }
 
     /// Row `r` of `B^-1` combines the rows into `alpha' (x, s) = 0`; the verdict stands when no
@@ -546,7 +732,7 @@ impl Iterate {
         if lowest > ACCEPT || highest < -ACCEPT {
             LpOutcome::Infeasible
         } else {
-            LpOutcome::Failed("dual simplex: infeasibility not proven".into())
+            LpOutcome::Failed("boxed simplex: infeasibility not proven".into())
         }
     }
 
@@ -567,7 +753,7 @@ mod tests {
 
     #[test]
     fn solves_the_reference_lps() {
-        check_engine(&DualSimplex);
+        check_engine(&BoxedSimplex);
     }
 
     #[test]
@@ -575,7 +761,7 @@ mod tests {
         let mut lp = small_lp();
         lp.upper[0] = f64::INFINITY;
         let t = Duration::from_secs(5);
-        assert!(matches!(DualSimplex.solve(&lp, t), LpOutcome::Failed(_)));
+        assert!(matches!(BoxedSimplex.solve(&lp, t), LpOutcome::Failed(_)));
     }
 
     /// A random boxed LP with `n` variables and `m` rows of every sense; `shift` moves the
@@ -615,10 +801,21 @@ mod tests {
         for seed in 0..300 {
             let (n, m) = (3 + (seed as usize % 12), 2 + (seed as usize % 9));
             let lp = random_lp(seed, n, m, 0.0);
-            let (cold, basis) = DualSimplex.solve_from(&lp, t, None);
+            let cold = BoxedSimplex.solve_from(&lp, t, None);
             let moved = random_lp(seed, n, m, 0.05);
-            let (warm, _) = DualSimplex.solve_from(&moved, t, basis.as_ref());
-            for (ours, problem) in [(cold, &lp), (warm, &moved)] {
+            let warm = BoxedSimplex
+                .solve_from(&moved, t, cold.basis.as_ref())
+                .outcome;
+            // The same rows under another cost: a primal feasible start.
+            let mut recosted = lp.clone();
+            recosted.cost.iter_mut().enumerate().for_each(|(j, c)| {
+                *c = if j % 2 == 0 { -*c } else { *c + 0.3 };
+            });
+            let primal = BoxedSimplex
+                .solve_from(&recosted, t, cold.basis.as_ref())
+                .outcome;
+            let cold = cold.outcome;
+            for (ours, problem) in [(cold, &lp), (warm, &moved), (primal, &recosted)] {
                 match (ours, Simplex.solve(problem, t)) {
                     (
                         LpOutcome::Optimal { x, objective },
@@ -636,6 +833,6 @@ mod tests {
             }
         }
         // Both verdicts are exercised.
-        assert!(optimal > 100 && infeasible > 100, "{optimal} {infeasible}");
+        assert!(optimal > 200 && infeasible > 200, "{optimal} {infeasible}");
     }
 }
