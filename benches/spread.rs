@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use sdmc_codesign::solve::{Control, DefaultEngine, Method, Model, SolveOptions, codesign};
 
 /// Instances: three from each of these seeds.
-const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
+const SEEDS: std::ops::RangeInclusive<u64> = 1..=10;
 
 fn main() {
     if !std::env::args().any(|a| a == "--bench") {

@@ -301,51 +301,84 @@ fn both_lp_engines_agree() {
     }
 }
 
-/// For two rates the marginal is one number: a grid of fixed-marginal solves approaches the
-/// optimum from above, independently of the relaxation.
-#[test]
-fn exact_matches_a_grid_search_on_two_rate_instances() {
-    let mut rng = SplitMix(21);
-    for _ in 0..8 {
-        let (json, _) = random_instance(&mut rng, 2, 2, 2, 2);
-        let spec = parse(&json);
-        let exact = solve(&spec, Model::Joint, Method::Exact, 0.85);
-        let lp = solve(&spec, Model::Joint, Method::Lp, 0.85);
-        let mut best = f64::INFINITY;
-        for k in 1..400 {
-            let share = k as f64 / 400.0;
-            // Force m_1 to `share` by solving at a box this narrow.
-            if let Some(c) = fixed_cost(&spec, 0.85, share) {
-                best = best.min(c);
-            }
+/// The exact method against an independent search: a grid of fixed-marginal LPs (which
+/// approaches the optimum from above, without any relaxation or bound tightening) must never
+/// beat the certified lower bound, nor the returned cost by more than the gap. Whether the
+/// instance was feasible.
+fn check_against_grid(spec: &Spec, lambda_bar: f64, grid: &[Vec<f64>]) -> bool {
+    let exact = solve(spec, Model::Joint, Method::Exact, lambda_bar);
+    let lp = solve(spec, Model::Joint, Method::Lp, lambda_bar);
+    let best = grid
+        .iter()
+        .filter_map(|marginals| fixed_cost(spec, lambda_bar, marginals))
+        .fold(f64::INFINITY, f64::min);
+    match exact.status {
+        Status::Optimal => {
+            assert!(
+                exact.lower_bound.unwrap() <= best + 1e-9,
+                "{:?} vs grid {best}",
+                exact.lower_bound
+            );
+            assert!(total(&exact) <= best * (1.0 + 1e-6) + 1e-12);
+            true
         }
-        match exact.status {
-            Status::Optimal => {
-                assert!(
-                    exact.lower_bound.unwrap() <= best + 1e-9,
-                    "{:?} vs grid {best}",
-                    exact.lower_bound
-                );
-                assert!(total(&exact) <= best * (1.0 + 1e-6) + 1e-12);
-            }
-            Status::Infeasible => {
-                assert!(best.is_infinite());
-                assert_eq!(lp.status, Status::Infeasible);
-            }
-            other => panic!("{other:?}"),
+        Status::Infeasible => {
+            assert!(best.is_infinite());
+            assert_eq!(lp.status, Status::Infeasible);
+            false
         }
+        other => panic!("{other:?}"),
     }
 }
 
-fn fixed_cost(spec: &Spec, lambda_bar: f64, share: f64) -> Option<f64> {
+/// For two rates the marginal is one number.
+#[test]
+fn exact_matches_a_grid_search_on_two_rate_instances() {
+    let grid: Vec<Vec<f64>> = (1..400)
+        .map(|k| vec![k as f64 / 400.0, 1.0 - k as f64 / 400.0])
+        .collect();
+    let mut rng = SplitMix(21);
+    let feasible = (0..8)
+        .filter(|_| {
+            check_against_grid(
+                &parse(&random_instance(&mut rng, 2, 2, 2, 2).0),
+                0.85,
+                &grid,
+            )
+        })
+        .count();
+    assert!(feasible >= 4, "{feasible}");
+}
+
+/// Three rates: a triangular grid of marginals.
+#[test]
+fn exact_matches_a_grid_search_on_three_rate_instances() {
+    let steps = 40;
+    let mut grid = Vec::new();
+    for a in 1..steps {
+        for b in 1..steps - a {
+            let (m0, m1) = (a as f64 / steps as f64, b as f64 / steps as f64);
+            grid.push(vec![m0, m1, 1.0 - m0 - m1]);
+        }
+    }
+    let mut rng = SplitMix(23);
+    let feasible = (0..6)
+        .filter(|_| {
+            check_against_grid(&parse(&random_instance(&mut rng, 3, 2, 2, 2).0), 0.9, &grid)
+        })
+        .count();
+    assert!(feasible >= 3, "{feasible}");
+}
+
+/// The fixed-marginal LP at `marginals` (all positive), solved by microlp: an upper bound.
+fn fixed_cost(spec: &Spec, lambda_bar: f64, marginals: &[f64]) -> Option<f64> {
     use sdmc_codesign::solve::{LpOutcome, OccupationProgram, Sense};
     let program = OccupationProgram::new(spec, Model::Joint);
     let mut lp = program.base.clone();
-    let marginals = [share, 1.0 - share];
     for (j, m) in marginals.iter().enumerate() {
         lp.add_row(program.marginal[j].clone(), Sense::Eq, *m);
     }
-    for i in 0..2 {
+    for i in 0..marginals.len() {
         let mut terms = Vec::new();
         for (j, m) in marginals.iter().enumerate() {
             terms.extend(

@@ -7,12 +7,13 @@ use std::collections::BinaryHeap;
 
 use super::control::Progress;
 use super::fixed::fixed_marginal_lp;
-use super::lp::{Basis, LinearProgram, LpOutcome};
+use super::lp::{Basis, LinearProgram, LpOutcome, Sense, Solved};
 use super::one_norm::one_norm_lp;
 use super::options::SolveOptions;
 use super::outcome::{MethodResult, Solver, Status};
 use super::program::{OccupationProgram, eval};
-use super::relaxation::{SearchBox, Split, relaxation};
+use super::relaxation::{BoxCertificate, SearchBox, Split, relaxation};
+use super::sensitivity::Sensitivity;
 
 /// Boxes narrower than this in every marginal are not split further.
 const MIN_WIDTH: f64 = 1e-10;
@@ -28,6 +29,17 @@ struct Node {
     violation: Vec<Vec<f64>>,
     /// The relaxation's final basis, where the engine has one: its children start from it.
     basis: Option<Basis>,
+    /// What the relaxation's reduced costs say about the box, where the engine has them: the
+    /// box shrinks by it once the incumbent is known.
+    certificate: Option<BoxCertificate>,
+}
+
+/// An LP's optimum.
+struct Optimum {
+    x: Vec<f64>,
+    objective: f64,
+    basis: Option<Basis>,
+    sensitivity: Option<Sensitivity>,
 }
 
 impl PartialEq for Node {
@@ -75,14 +87,19 @@ struct Search<'p, 's, 'a> {
 impl Search<'_, '_, '_> {
     /// Solves `lp` from `start`: its optimum and final basis, or `None` when infeasible or
     /// failed (counted).
-    fn solve(
-        &mut self,
-        lp: &LinearProgram,
-        start: Option<&Basis>,
-    ) -> Option<(Vec<f64>, f64, Option<Basis>)> {
-        let solved = self.solver.solve_from(lp, start);
-        match solved.outcome {
-            LpOutcome::Optimal { x, objective } => Some((x, objective, solved.basis)),
+    fn solve(&mut self, lp: &LinearProgram, start: Option<&Basis>) -> Option<Optimum> {
+        let Solved {
+            outcome,
+            basis,
+            sensitivity,
+        } = self.solver.solve_from(lp, start);
+        match outcome {
+            LpOutcome::Optimal { x, objective } => Some(Optimum {
+                x,
+                objective,
+                basis,
+                sensitivity,
+            }),
             LpOutcome::Infeasible => None,
             LpOutcome::Failed(_) if self.solver.control.is_expired() => {
                 self.timed_out = true;
@@ -119,7 +136,13 @@ impl Search<'_, '_, '_> {
     /// solution, or `None` when it is infeasible.
     fn relax(&mut self, bx: SearchBox, start: Option<&Basis>) -> Option<Node> {
         let relaxed = relaxation(self.program, self.lambda_bar, &bx);
-        let (x, bound, basis) = self.solve(&relaxed, start)?;
+        let Optimum {
+            x,
+            objective: bound,
+            basis,
+            sensitivity,
+        } = self.solve(&relaxed.lp, start)?;
+        let certificate = sensitivity.map(|s| BoxCertificate::new(&relaxed, &s));
         let (n, m) = (self.program.n_vars(), self.program.n_rates());
         let marginals = self.program.marginals(&x[..n]);
         let t: Vec<Vec<f64>> = (0..m)
@@ -147,7 +170,75 @@ impl Search<'_, '_, '_> {
             t,
             violation,
             basis,
+            certificate,
         })
+    }
+
+    /// Optimality-based bound tightening: the least and greatest value of every marginal and
+    /// every `t_ij` over the relaxation on `bx` (among points costing at most `cutoff`), two LPs
+    /// each, started from `start` (the relaxation's basis) and then from each other; `None` when
+    /// the relaxation has no such point. An LP that fails leaves its bound.
+    ///
+    /// Measured on random 288-variable instances, doing this at every node cuts the nodes
+    /// needed for a 1e-6 gap from up to 22,000 to under 100, and the slowest solve from 10.8 s
+    /// to 0.6 s; the worked instance needs 15 nodes instead of 61.
+    fn tighten(
+        &mut self,
+        mut bx: SearchBox,
+        cutoff: f64,
+        start: Option<&Basis>,
+    ) -> Option<SearchBox> {
+        let m = self.program.n_rates();
+        let relaxed = relaxation(self.program, self.lambda_bar, &bx);
+        let mut lp = relaxed.lp.clone();
+        let mut basis = start.cloned();
+        if cutoff.is_finite() {
+            let terms = (0..lp.n_vars()).map(|v| (v, lp.cost[v])).collect();
+            lp.add_row(terms, Sense::Le, cutoff + 1e-9 * cutoff.abs().max(1.0));
+            // The relaxation's basis with the cutoff's logical basic: primal feasible, since
+            // the relaxation's optimum costs less than the cutoff.
+            if let Some(b) = basis.as_mut() {
+                b.head.push(b.at_upper.len());
+                b.at_upper.push(false);
+            }
+        }
+        for j in 0..m {
+            let columns = (0..m).map(|i| (relaxed.t[j][i], Some(i)));
+            for (var, i) in std::iter::once((relaxed.marginal[j], None)).chain(columns) {
+                for sign in [1.0, -1.0] {
+                    let control = self.solver.control;
+                    if control.is_cancelled() || control.is_expired() {
+                        // What is tightened so far holds; the search loop stops next.
+                        return bx.tightened();
+                    }
+                    lp.cost.iter_mut().for_each(|c| *c = 0.0);
+                    lp.cost[var] = sign;
+                    let solved = self.solver.solve_from(&lp, basis.as_ref());
+                    basis = solved.basis.or(basis);
+                    let value = match solved.outcome {
+                        LpOutcome::Optimal { objective, .. } => {
+                            let proven = solved.sensitivity.map_or(objective, |s| s.bound);
+                            sign * (proven.min(objective) - 1e-9)
+                        }
+                        LpOutcome::Infeasible => return None,
+                        LpOutcome::Failed(_) => continue,
+                    };
+                    let (lower, upper) = match i {
+                        None => (&mut bx.m_lower[j], &mut bx.m_upper[j]),
+                        Some(i) => (&mut bx.t_lower[j][i], &mut bx.t_upper[j][i]),
+                    };
+                    if sign > 0.0 {
+                        *lower = lower.max(value);
+                    } else {
+                        *upper = upper.min(value);
+                    }
+                    if *lower > *upper {
+                        return None;
+                    }
+                }
+            }
+        }
+        bx.tightened()
     }
 
     /// The box of marginals reachable under the balance rows alone: min and max of each `m_j`.
@@ -162,8 +253,9 @@ impl Search<'_, '_, '_> {
                 for (v, c) in &self.program.marginal[j] {
                     lp.cost[*v] = sign * c;
                 }
-                let (_, value, last) = self.solve(&lp, basis.as_ref())?;
-                basis = last;
+                let optimum = self.solve(&lp, basis.as_ref())?;
+                let value = optimum.objective;
+                basis = optimum.basis;
                 if sign > 0.0 {
                     lower[j] = (value - 1e-9).max(0.0);
                 } else {
@@ -216,10 +308,19 @@ pub fn branch_and_bound(
         return finish(search, Status::Infeasible, None, 0);
     };
     // The one-norm optimum is feasible for the infinity norm: a cheap first incumbent.
-    if let Some((x, _, _)) = search.solve(&one_norm_lp(program, lambda_bar), None) {
-        let marginals = program.marginals(&x);
+    if let Some(optimum) = search.solve(&one_norm_lp(program, lambda_bar), None) {
+        let marginals = program.marginals(&optimum.x);
         search.try_incumbent(&marginals);
     }
+    let Some(root_box) = search.tighten(root_box, search.upper(), None) else {
+        // No point of the relaxation beats the incumbent, if there is one.
+        let upper = search.upper();
+        return if upper.is_finite() {
+            finish(search, Status::Optimal, Some(upper), 1)
+        } else {
+            finish(search, Status::Infeasible, None, 1)
+        };
+    };
     let Some(root) = search.relax(root_box.clone(), None) else {
         return finish(search, Status::Infeasible, None, 1);
     };
@@ -269,11 +370,32 @@ pub fn branch_and_bound(
             return finish(search, status, Some(lower), nodes);
         }
 
-        let node = open.pop().expect("checked non-empty");
+        let mut node = open.pop().expect("checked non-empty");
         if prunable(node.bound, upper, options.gap) {
             leaf_bound = leaf_bound.min(node.bound);
             continue;
         }
+        // Bound tightening: the box shrunk to where the relaxation has points cheaper than the
+        // incumbent, first by reduced costs (free), then by an LP per end of every interval.
+        if upper.is_finite() {
+            if let Some(certificate) = node.certificate.as_ref() {
+                match node.bx.clone().reduced(certificate, upper) {
+                    Some(bx) => node.bx = bx,
+                    None => {
+                        leaf_bound = leaf_bound.min(upper);
+                        continue;
+                    }
+                }
+            }
+            match search.tighten(node.bx.clone(), upper, node.basis.as_ref()) {
+                Some(bx) => node.bx = bx,
+                None => {
+                    leaf_bound = leaf_bound.min(upper);
+                    continue;
+                }
+            }
+        }
+
         let Some(split) = node.bx.split(&root_box, &node.violation, MIN_WIDTH) else {
             leaf_bound = leaf_bound.min(node.bound);
             continue;

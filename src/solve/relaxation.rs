@@ -3,6 +3,7 @@
 
 use super::lp::{LinearProgram, Sense};
 use super::program::OccupationProgram;
+use super::sensitivity::{Reduced, Sensitivity};
 
 /// How much wider (relative to the root) a `t_ij` interval must be than its marginal's before
 /// the split goes to `t_ij`: a marginal enters every envelope of its column, so splitting it pays
@@ -130,6 +131,62 @@ impl SearchBox {
     }
 }
 
+/// What a relaxation's reduced costs say about its box, kept small so that an open node can
+/// carry it: the columns of `t` and of the marginals.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxCertificate {
+    bound: f64,
+    /// `t[j][i]`.
+    t: Vec<Vec<Reduced>>,
+    /// `m_j`.
+    m: Vec<Reduced>,
+}
+
+impl BoxCertificate {
+    /// The part of `sensitivity` (of `relaxation`'s LP) that concerns the box.
+    pub fn new(relaxation: &Relaxation, sensitivity: &Sensitivity) -> Self {
+        let t = relaxation
+            .t
+            .iter()
+            .map(|row| row.iter().map(|v| sensitivity.columns[*v]).collect())
+            .collect();
+        Self {
+            bound: sensitivity.bound,
+            t,
+            m: relaxation
+                .marginal
+                .iter()
+                .map(|v| sensitivity.columns[*v])
+                .collect(),
+        }
+    }
+}
+
+impl SearchBox {
+    /// The box cut down to where points costing at most `cutoff` can lie, by the relaxation's
+    /// reduced costs (range reduction), then by the unit sums; `None` when nothing is left.
+    /// Every point of the program in the box is a point of the relaxation, so none costing at
+    /// most `cutoff` is lost.
+    pub fn reduced(mut self, certificate: &BoxCertificate, cutoff: f64) -> Option<Self> {
+        let m = self.m_lower.len();
+        for j in 0..m {
+            let (lo, hi) = certificate.m[j].range(certificate.bound, cutoff);
+            self.m_lower[j] = self.m_lower[j].max(lo);
+            self.m_upper[j] = self.m_upper[j].min(hi);
+            for i in 0..m {
+                let (lo, hi) = certificate.t[j][i].range(certificate.bound, cutoff);
+                self.t_lower[j][i] = self.t_lower[j][i].max(lo);
+                self.t_upper[j][i] = self.t_upper[j][i].min(hi);
+            }
+        }
+        let empty = (0..m).any(|j| {
+            self.m_lower[j] > self.m_upper[j]
+                || (0..m).any(|i| self.t_lower[j][i] > self.t_upper[j][i])
+        });
+        if empty { None } else { self.tightened() }
+    }
+}
+
 /// Shrinks `[lower_k, upper_k]` so that values summing to 1 can lie in every interval; false when
 /// they cannot.
 fn shrink_to_unit_sum(lower: &mut [f64], upper: &mut [f64]) -> bool {
@@ -159,25 +216,41 @@ fn snap(v: f64) -> f64 {
 
 /// Base program, `m(x)` and `t` in the box, `lambda_i^2 sum_j t_ij <= lambda_bar^2`,
 /// `sum_i t_ij = 1`, and the four McCormick envelopes of `w_ij = t_ij m_j` on the box. Variables:
-/// the occupation measure, then `t` at `n + j * M + i`.
+/// the occupation measure, then `t` at `n + j * M + i`, then the marginals `m_j` at
+/// `n + M^2 + j` (tied to `m_j(x)` by a row, so that the envelopes stay short and the box is
+/// bounds, not rows).
 ///
 /// Where the box allows `m_j = 0`, the lower end of `t_ij` is relaxed to 0 and its column sum to
 /// `<= 1`: a rate that never occurs drops out of the condition, and the relaxation must contain
 /// that point too.
-pub fn relaxation(program: &OccupationProgram, lambda_bar: f64, bx: &SearchBox) -> LinearProgram {
+pub fn relaxation(program: &OccupationProgram, lambda_bar: f64, bx: &SearchBox) -> Relaxation {
     let mut lp = program.base.clone();
     let m = program.n_rates();
     let mut t = vec![vec![0; m]; m];
     for j in 0..m {
-        let vanish = bx.may_vanish(j);
         for i in 0..m {
-            let lo = if vanish { 0.0 } else { bx.t_lower[j][i] };
+            let lo = if bx.may_vanish(j) {
+                0.0
+            } else {
+                bx.t_lower[j][i]
+            };
             t[j][i] = lp.add_var(0.0, lo, bx.t_upper[j][i]);
         }
-        lp.add_row(program.marginal[j].clone(), Sense::Ge, bx.m_lower[j]);
-        lp.add_row(program.marginal[j].clone(), Sense::Le, bx.m_upper[j]);
+    }
+    let marginal: Vec<usize> = (0..m)
+        .map(|j| lp.add_var(0.0, bx.m_lower[j], bx.m_upper[j]))
+        .collect();
+    for j in 0..m {
+        let mut definition = program.marginal[j].clone();
+        definition.push((marginal[j], -1.0));
+        lp.add_row(definition, Sense::Eq, 0.0);
         let column: Vec<(usize, f64)> = (0..m).map(|i| (t[j][i], 1.0)).collect();
-        lp.add_row(column, if vanish { Sense::Le } else { Sense::Eq }, 1.0);
+        let sense = if bx.may_vanish(j) {
+            Sense::Le
+        } else {
+            Sense::Eq
+        };
+        lp.add_row(column, sense, 1.0);
     }
     for i in 0..m {
         let row = (0..m).map(|j| (t[j][i], program.lambda_sq[i])).collect();
@@ -185,14 +258,13 @@ pub fn relaxation(program: &OccupationProgram, lambda_bar: f64, bx: &SearchBox) 
     }
     for j in 0..m {
         let (m_lo, m_hi) = (bx.m_lower[j], bx.m_upper[j]);
-        let mass = &program.marginal[j];
         for i in 0..m {
             let (t_lo, t_hi) = (lp.lower[t[j][i]], lp.upper[t[j][i]]);
             let w = &program.flow[j][i];
             // w - a m - b t (sense) -a b, for the four corners (a, b) of the box.
             let envelope = |a: f64, b: f64| -> Vec<(usize, f64)> {
                 let mut terms = w.clone();
-                terms.extend(mass.iter().map(|(v, c)| (*v, -a * c)));
+                terms.push((marginal[j], -a));
                 terms.push((t[j][i], -b));
                 terms
             };
@@ -202,7 +274,18 @@ pub fn relaxation(program: &OccupationProgram, lambda_bar: f64, bx: &SearchBox) 
             lp.add_row(envelope(t_lo, m_hi), Sense::Le, -t_lo * m_hi);
         }
     }
-    lp
+    Relaxation { lp, t, marginal }
+}
+
+/// The relaxation's LP and where the box's quantities sit in it.
+#[derive(Debug, Clone)]
+pub struct Relaxation {
+    /// The LP.
+    pub lp: LinearProgram,
+    /// The variable of `t[j][i]`.
+    pub t: Vec<Vec<usize>>,
+    /// The variable of `m_j`.
+    pub marginal: Vec<usize>,
 }
 
 #[cfg(test)]
