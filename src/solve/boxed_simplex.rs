@@ -505,15 +505,28 @@ impl Iterate {
         best.map(|(j, _)| j)
     }
 
+    /// Iterations after which a run gives up (cycling, or an LP past this engine's reach).
+    fn max_iterations(&self) -> usize {
+        20 * (self.m + self.width) + 100
+    }
+
+    /// Before iteration `iteration`: the deadline, now and then, and a fresh computation of the
+    /// basic values, so that round-off does not build up.
+    fn between_iterations(&mut self, iteration: usize, deadline: Instant) -> Result<(), LpOutcome> {
+        if iteration % 16 == 15 && Instant::now() >= deadline {
+            return Err(LpOutcome::Failed("time limit".into()));
+        }
+        if iteration % REFRESH == REFRESH - 1 {
+            self.refresh();
+        }
+        Ok(())
+    }
+
     /// Dual simplex iterations until the basic values are within their bounds, then the proofs.
     fn run(&mut self, lp: &LinearProgram, deadline: Instant) -> LpOutcome {
-        let max_iterations = 20 * (self.m + self.width) + 100;
-        for iteration in 0..max_iterations {
-            if iteration % 16 == 15 && Instant::now() >= deadline {
-                return LpOutcome::Failed("time limit".into());
-            }
-            if iteration % REFRESH == REFRESH - 1 {
-                self.refresh();
+        for iteration in 0..self.max_iterations() {
+            if let Err(failed) = self.between_iterations(iteration, deadline) {
+                return failed;
             }
             let Some(r) = self.leaving_row() else {
                 return self.optimal(lp);
@@ -530,17 +543,7 @@ impl Iterate {
                 return self.infeasible(r);
             };
             self.load_column(q);
-            let alpha = self.alpha_col[r];
-            if (alpha - self.alpha_row[q]).abs() > 1e-7 * (1.0 + alpha.abs()) {
-                return LpOutcome::Failed("dual simplex: inaccurate basis inverse".into());
-            }
-            let theta = self.d[q] / alpha;
-            self.d
-                .iter_mut()
-                .zip(&self.alpha_row)
-                .for_each(|(d, a)| *d -= theta * a);
-            self.d[q] = 0.0;
-            let delta = (value - target) / alpha;
+            let delta = (value - target) / self.alpha_col[r];
             for i in 0..self.m {
                 let a = self.alpha_col[i];
                 if a != 0.0 {
@@ -550,9 +553,31 @@ impl Iterate {
             self.x[q] += delta;
             self.x[leaving] = target;
             self.at_upper[leaving] = sign > 0.0;
-            self.pivot(r, q);
+            if let Err(failed) = self.exchange(r, q) {
+                return failed;
+            }
         }
-        LpOutcome::Failed("dual simplex: iteration limit".into())
+        LpOutcome::Failed("boxed simplex: dual iteration limit".into())
+    }
+
+    /// Column `q` replaces the basic column of row `r`, with `alpha_row` and `alpha_col` loaded
+    /// for them: the reduced costs follow, then the inverse. Fails where the two computations of
+    /// the pivot entry disagree (the inverse has drifted).
+    fn exchange(&mut self, r: usize, q: usize) -> Result<(), LpOutcome> {
+        let alpha = self.alpha_col[r];
+        if (alpha - self.alpha_row[q]).abs() > 1e-7 * (1.0 + alpha.abs()) {
+            return Err(LpOutcome::Failed(
+                "boxed simplex: inaccurate basis inverse".into(),
+            ));
+        }
+        let theta = self.d[q] / alpha;
+        self.d
+            .iter_mut()
+            .zip(&self.alpha_row)
+            .for_each(|(d, a)| *d -= theta * a);
+        self.d[q] = 0.0;
+        self.pivot(r, q);
+        Ok(())
     }
 
     /// The nonbasic column whose reduced cost gains most by moving it off its bound, if any
@@ -617,13 +642,9 @@ impl Iterate {
     /// Primal simplex iterations from a primal feasible basis until no reduced cost has the
     /// wrong sign, then the proofs.
     fn run_primal(&mut self, lp: &LinearProgram, deadline: Instant) -> LpOutcome {
-        let max_iterations = 20 * (self.m + self.width) + 100;
-        for iteration in 0..max_iterations {
-            if iteration % 16 == 15 && Instant::now() >= deadline {
-                return LpOutcome::Failed("time limit".into());
-            }
-            if iteration % REFRESH == REFRESH - 1 {
-                self.refresh();
+        for iteration in 0..self.max_iterations() {
+            if let Err(failed) = self.between_iterations(iteration, deadline) {
+                return failed;
             }
             let Some((q, direction)) = self.primal_entering() else {
                 return self.optimal(lp);
@@ -656,19 +677,11 @@ impl Iterate {
                 self.upper[leaving]
             };
             self.load_row(r);
-            let alpha = self.alpha_col[r];
-            if (alpha - self.alpha_row[q]).abs() > 1e-7 * (1.0 + alpha.abs()) {
-                return LpOutcome::Failed("primal simplex: inaccurate basis inverse".into());
+            if let Err(failed) = self.exchange(r, q) {
+                return failed;
             }
-            let theta = self.d[q] / alpha;
-            self.d
-                .iter_mut()
-                .zip(&self.alpha_row)
-                .for_each(|(d, a)| *d -= theta * a);
-            self.d[q] = 0.0;
-            self.pivot(r, q);
         }
-        LpOutcome::Failed("primal simplex: iteration limit".into())
+        LpOutcome::Failed("boxed simplex: primal iteration limit".into())
     }
 
     /// `sum_j` of the least of `coef_j x_j` over the box, for `coef` on every column.
