@@ -704,7 +704,10 @@ impl Iterate {
         let objective = lp.objective(&x);
         let reduced = self.reduced_costs();
         let bound = self.box_min(&reduced);
-        if objective - bound > ACCEPT * objective.abs().max(1.0) {
+        let proven = objective.is_finite()
+            && bound.is_finite()
+            && objective - bound <= ACCEPT * objective.abs().max(1.0);
+        if !proven {
             return LpOutcome::Failed("boxed simplex: optimality not proven".into());
         }
         self.certificate = Some((reduced, bound));
@@ -742,7 +745,7 @@ impl Iterate {
         let lowest = self.box_min(&alpha);
         let negated: Vec<f64> = alpha.iter().map(|a| -a).collect();
         let highest = -self.box_min(&negated);
-        if lowest > ACCEPT || highest < -ACCEPT {
+        if lowest.is_finite() && highest.is_finite() && (lowest > ACCEPT || highest < -ACCEPT) {
             LpOutcome::Infeasible
         } else {
             LpOutcome::Failed("boxed simplex: infeasibility not proven".into())

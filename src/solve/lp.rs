@@ -67,8 +67,12 @@ impl LinearProgram {
         self.cost.iter().zip(x).map(|(c, v)| c * v).sum()
     }
 
-    /// The largest violation of a row or bound by `x` (0 when feasible).
+    /// The largest violation of a row or bound by `x` (0 when feasible; infinite when `x` has
+    /// a non-finite entry).
     pub fn max_violation(&self, x: &[f64]) -> f64 {
+        if x.iter().any(|v| !v.is_finite()) {
+            return f64::INFINITY;
+        }
         let mut worst: f64 = 0.0;
         for (i, v) in x.iter().enumerate() {
             worst = worst.max(self.lower[i] - v).max(v - self.upper[i]);
