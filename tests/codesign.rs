@@ -116,9 +116,10 @@ fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
             "{}",
             eval.required_lambda_bar
         );
+        // 1e-7, relative once costs exceed 1.
         let cost = eval.communication_cost + eval.control_cost;
         assert!(
-            (cost - total(out)).abs() <= 1e-7,
+            (cost - total(out)).abs() <= 1e-7 * total(out).abs().max(1.0),
             "{cost} vs {}",
             total(out)
         );
@@ -390,7 +391,7 @@ fn fixed_cost(spec: &Spec, lambda_bar: f64, marginals: &[f64]) -> Option<f64> {
         lp.add_row(terms, Sense::Le, lambda_bar * lambda_bar);
     }
     match Simplex.solve(&lp, Duration::from_secs(5)) {
-        LpOutcome::Optimal { objective, .. } => Some(objective),
+        LpOutcome::Optimal { objective, .. } => Some(objective * program.cost_scale),
         _ => None,
     }
 }
@@ -458,4 +459,49 @@ fn invariants_across_random_instances() {
         feasible > 50,
         "only {feasible} feasible instances: the sample says little"
     );
+}
+
+/// Costs near the ends of f64's range, and costs of very different sizes. Scaling every cost
+/// changes neither feasibility nor the policy's cost, up to the scale; each solve still passes
+/// `check` (the policy reproduces the cost).
+#[test]
+fn extreme_costs_are_outcomes() {
+    let spec_with = |scale: f64, spread: f64| {
+        let mut json = support::worked_instance();
+        json["rates"][0]["cost"] = serde_json::json!(0.6 * scale * spread);
+        json["rates"][1]["cost"] = serde_json::json!(0.4 * scale);
+        json["powers"][0]["cost"] = serde_json::json!(0.4 * scale);
+        json["powers"][1]["cost"] = serde_json::json!(0.6 * scale / spread);
+        for by_action in json["environment"]["cost"]
+            .as_object_mut()
+            .unwrap()
+            .values_mut()
+        {
+            for cost in by_action.as_object_mut().unwrap().values_mut() {
+                *cost = serde_json::json!(cost.as_f64().unwrap() * scale);
+            }
+        }
+        parse(&json)
+    };
+    let base = spec_with(1.0, 1.0);
+    for model in [Model::Joint, Model::Paper] {
+        for method in [Method::Exact, Method::Lp, Method::Separation] {
+            let reference = solve(&base, model, method, 0.9);
+            let cost = |out: &Codesign| out.cost.map(|c| c.0 + c.1);
+            for scale in [1e150, 1e-150] {
+                let out = solve(&spec_with(scale, 1.0), model, method, 0.9);
+                let what = format!("{scale} {model:?} {method:?}");
+                assert_eq!(out.status, reference.status, "{what}");
+                if let (Some(c), Some(r)) = (cost(&out), cost(&reference)) {
+                    assert!(rel(c / scale, r) < 1e-5, "{what}: {c} vs {r}");
+                }
+            }
+            let out = solve(&spec_with(1.0, 1e12), model, method, 0.9);
+            assert!(
+                matches!(out.status, Status::Optimal | Status::Infeasible),
+                "{model:?} {method:?}: {:?}",
+                out.status
+            );
+        }
+    }
 }

@@ -305,7 +305,7 @@ pub fn branch_and_bound(
         };
         MethodResult {
             status,
-            lower_bound,
+            lower_bound: lower_bound.map(|b| b * search.program.cost_scale),
             x: search.incumbent.map(|(_, x)| x),
             nodes,
             lp_solves,

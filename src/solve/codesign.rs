@@ -113,9 +113,10 @@ pub fn codesign(
         status: result.status,
         model,
         lambda_bar,
+        // In the program's cost unit, where the gap's floor of 1e-12 is meaningful.
         gap: total
             .zip(result.lower_bound)
-            .map(|(c, lb)| relative_gap(c, lb)),
+            .map(|(c, lb)| relative_gap(c / program.cost_scale, lb / program.cost_scale)),
         lower_bound: result.lower_bound,
         cost,
         pbar: occupation.as_ref().map(|x| program.pbar(x)),

@@ -35,7 +35,7 @@ pub fn solve_one_norm(
     let mut result = match outcome {
         LpOutcome::Optimal { x, objective } => MethodResult {
             x: Some(x),
-            lower_bound: Some(objective),
+            lower_bound: Some(objective * program.cost_scale),
             ..MethodResult::bare(Status::Optimal)
         },
         LpOutcome::Infeasible => MethodResult::bare(Status::Infeasible),

@@ -65,7 +65,7 @@ pub struct MethodResult {
     pub status: Status,
     /// Occupation measure of the best feasible solution, if any.
     pub x: Option<Vec<f64>>,
-    /// Proven lower bound on the optimal cost, if any.
+    /// Proven lower bound on the optimal cost, if any, in the spec's cost unit.
     pub lower_bound: Option<f64>,
     /// Branch-and-bound nodes processed.
     pub nodes: u64,

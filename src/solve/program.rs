@@ -24,8 +24,12 @@ pub struct OccupationProgram {
     pub model: Model,
     /// `0 <= x <= 1` (every variable is a probability, so the upper bound is implied; stating it
     /// boxes the LPs for the boxed simplex), the balance and normalisation rows, and the cost
-    /// objective.
+    /// objective divided by `cost_scale`.
     pub base: LinearProgram,
+    /// The largest cost coefficient (1 when all are 0). Every LP objective and bound of the
+    /// methods is in this unit, so that their tolerances mean the same for costs of 1e-150 and
+    /// of 1e150; the methods report bounds in the spec's own unit.
+    pub cost_scale: f64,
     /// `marginal[j]` = `m_j(x)`, the occupation of rate `j`.
     pub marginal: Vec<Form>,
     /// `flow[j][i]` = `w_ij(x) = sum_{s,p} P(r_i | r_j, s, p) X(r_j, s, p)`, from `j` to `i`.
@@ -120,6 +124,14 @@ fn t_range(spec: &Spec) -> Vec<Vec<(f64, f64)>> {
         .collect()
 }
 
+/// Divides the objective by its largest coefficient, and returns that (1 when all are 0).
+fn normalise_costs(base: &mut LinearProgram) -> f64 {
+    let largest = base.cost.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+    let scale = if largest > 0.0 { largest } else { 1.0 };
+    base.cost.iter_mut().for_each(|c| *c /= scale);
+    scale
+}
+
 fn lambda_sq(spec: &Spec) -> Vec<f64> {
     spec.lambdas().iter().map(|l| l * l).collect()
 }
@@ -190,8 +202,10 @@ fn joint(spec: &Spec) -> OccupationProgram {
             }
         }
     }
+    let cost_scale = normalise_costs(&mut base);
     OccupationProgram {
         model: Model::Joint,
+        cost_scale,
         base,
         marginal,
         flow,
@@ -278,8 +292,10 @@ fn paper(spec: &Spec) -> OccupationProgram {
         }
         base.add_row(link, Sense::Eq, 0.0);
     }
+    let cost_scale = normalise_costs(&mut base);
     OccupationProgram {
         model: Model::Paper,
+        cost_scale,
         base,
         marginal,
         flow,

@@ -215,7 +215,7 @@ pub fn sdp(
     let result = MethodResult {
         status,
         x: incumbent,
-        lower_bound: Some(bound),
+        lower_bound: Some(bound * program.cost_scale),
         nodes: 0,
         lp_solves: 0,
         sdp: Some(diagnostics(rank_one, ratio, feasible_point)),
