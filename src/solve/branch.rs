@@ -18,6 +18,10 @@ use super::sensitivity::Sensitivity;
 /// A violation `lambda_i^2 |w_ij / m_j - t_ij|` below this is round-off: the envelope is exact.
 const EXACT_ENVELOPE: f64 = 1e-12;
 
+/// Most transitions `t_ij` tightened at a node (with every marginal): all of them up to four
+/// rates; beyond, the tightening LPs (each larger with `M^2`) would crowd out the search.
+const MAX_TIGHTENED: usize = 16;
+
 /// Boxes narrower than this in every marginal are not split further.
 const MIN_WIDTH: f64 = 1e-10;
 
@@ -180,9 +184,10 @@ impl Search<'_, '_, '_> {
     /// Optimality-based bound tightening: the least and greatest value of every marginal and
     /// every `t_ij` over the relaxation on `bx` (among points costing at most `cutoff`), two LPs
     /// each, started from `start` (the relaxation's basis) and then from each other; `None` when
-    /// the relaxation has no such point. An LP that fails leaves its bound. With `violation`
-    /// (of the node's relaxation), only the `t_ij` whose envelope is not exact there: the
-    /// others do not hold the bound down, and skipping them saves 10 to 15% of the time.
+    /// the relaxation has no such point. An LP that fails leaves its bound. Of the `t_ij`, only
+    /// those whose envelope is not exact at the relaxation's point (by `violation`), the worst
+    /// `MAX_TIGHTENED` of them: the others do not hold the bound down, and skipping them saves
+    /// 10 to 15% of the time on four to eight rates.
     ///
     /// Measured on random 288-variable instances, doing this at every node cuts the nodes
     /// needed for a 1e-6 gap from up to 22,000 to under 100, and the slowest solve from 10.8 s
@@ -192,9 +197,20 @@ impl Search<'_, '_, '_> {
         mut bx: SearchBox,
         cutoff: f64,
         start: Option<&Basis>,
-        violation: Option<&[Vec<f64>]>,
+        violation: &[Vec<f64>],
     ) -> Option<SearchBox> {
         let m = self.program.n_rates();
+        // The transitions whose envelopes are furthest from exact, at most MAX_TIGHTENED.
+        let mut inexact: Vec<(f64, usize, usize)> = (0..m)
+            .flat_map(|j| (0..m).map(move |i| (violation[j][i], j, i)))
+            .filter(|(v, _, _)| *v > EXACT_ENVELOPE)
+            .collect();
+        inexact.sort_by(|a, b| b.0.total_cmp(&a.0));
+        inexact.truncate(MAX_TIGHTENED);
+        let mut chosen = vec![vec![false; m]; m];
+        for (_, j, i) in inexact {
+            chosen[j][i] = true;
+        }
         let relaxed = relaxation(self.program, self.lambda_bar, &bx);
         let mut lp = relaxed.lp.clone();
         let mut basis = start.cloned();
@@ -209,9 +225,8 @@ impl Search<'_, '_, '_> {
             }
         }
         for j in 0..m {
-            let wanted = |i: usize| violation.is_none_or(|v| v[j][i] > EXACT_ENVELOPE);
             let columns = (0..m)
-                .filter(|i| wanted(*i))
+                .filter(|i| chosen[j][*i])
                 .map(|i| (relaxed.t[j][i], Some(i)));
             for (var, i) in std::iter::once((relaxed.marginal[j], None)).chain(columns) {
                 for sign in [1.0, -1.0] {
@@ -321,17 +336,26 @@ pub fn branch_and_bound(
         let marginals = program.marginals(&optimum.x);
         search.try_incumbent(&marginals);
     }
-    let Some(root_box) = search.tighten(root_box, search.upper(), None, None) else {
-        // No point of the relaxation beats the incumbent, if there is one.
+    // The root's relaxation, an incumbent from it, then the root box tightened and relaxed
+    // again. A box left empty holds no point cheaper than the incumbent, if there is one.
+    let nothing_left = |search: Search| {
         let upper = search.upper();
-        return if upper.is_finite() {
+        if upper.is_finite() {
             finish(search, Status::Optimal, Some(upper), 1)
         } else {
             finish(search, Status::Infeasible, None, 1)
-        };
+        }
     };
-    let Some(root) = search.relax(root_box.clone(), None) else {
-        return finish(search, Status::Infeasible, None, 1);
+    let Some(first) = search.relax(root_box.clone(), None) else {
+        return nothing_left(search);
+    };
+    search.try_incumbent(&first.marginals.clone());
+    let (upper, start) = (search.upper(), first.basis.as_ref());
+    let Some(root_box) = search.tighten(root_box, upper, start, &first.violation) else {
+        return nothing_left(search);
+    };
+    let Some(root) = search.relax(root_box.clone(), start) else {
+        return nothing_left(search);
     };
     search.try_incumbent(&root.marginals.clone());
 
@@ -396,12 +420,7 @@ pub fn branch_and_bound(
                     }
                 }
             }
-            match search.tighten(
-                node.bx.clone(),
-                upper,
-                node.basis.as_ref(),
-                Some(&node.violation),
-            ) {
+            match search.tighten(node.bx.clone(), upper, node.basis.as_ref(), &node.violation) {
                 Some(bx) => node.bx = bx,
                 None => {
                     leaf_bound = leaf_bound.min(upper);
