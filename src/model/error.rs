@@ -21,12 +21,40 @@ impl ValidationError {
     }
 }
 
+/// `value` as an error message shows it: in exponent form when plain digits would run long.
+pub fn shown(value: f64) -> String {
+    let magnitude = value.abs();
+    if value.is_finite() && magnitude != 0.0 && !(1e-6..1e16).contains(&magnitude) {
+        format!("{value:e}")
+    } else {
+        format!("{value}")
+    }
+}
+
 /// Checks that `value` is finite and not negative.
 pub fn non_negative(field: &str, value: f64) -> Result<f64, ValidationError> {
     if !value.is_finite() || value < 0.0 {
         return Err(ValidationError::new(
             field,
-            format!("must be a finite number >= 0, got {value}"),
+            format!("must be a finite number >= 0, got {}", shown(value)),
+        ));
+    }
+    Ok(value)
+}
+
+/// The largest cost accepted: sums of a rate's, a power's and a per-state cost, and the
+/// occupation-weighted totals, must stay finite.
+pub const MAX_COST: f64 = 1e300;
+
+/// Checks that a cost is finite, `>= 0` and at most [`MAX_COST`].
+pub fn cost(field: &str, value: f64) -> Result<f64, ValidationError> {
+    if !value.is_finite() || !(0.0..=MAX_COST).contains(&value) {
+        return Err(ValidationError::new(
+            field,
+            format!(
+                "must be a finite cost between 0 and {MAX_COST:e}, got {}",
+                shown(value)
+            ),
         ));
     }
     Ok(value)
@@ -37,8 +65,27 @@ pub fn positive(field: &str, value: f64) -> Result<f64, ValidationError> {
     if !value.is_finite() || value <= 0.0 {
         return Err(ValidationError::new(
             field,
-            format!("must be a finite number > 0, got {value}"),
+            format!("must be a finite number > 0, got {}", shown(value)),
         ));
     }
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_shown_short() {
+        assert_eq!(shown(-1.0), "-1");
+        assert_eq!(shown(0.9), "0.9");
+        assert_eq!(shown(1e308), "1e308");
+        assert_eq!(shown(2.5e-9), "2.5e-9");
+        assert_eq!(shown(f64::INFINITY), "inf");
+        let err = cost("rates[0].cost", 1e301).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "rates[0].cost: must be a finite cost between 0 and 1e300, got 1e301"
+        );
+    }
 }

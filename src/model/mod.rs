@@ -13,7 +13,7 @@ mod spec;
 
 pub use distribution::{Distribution, SUM_TOLERANCE};
 pub use environment::Environment;
-pub use error::{ValidationError, non_negative, positive};
+pub use error::{MAX_COST, ValidationError, cost, non_negative, positive};
 pub use limits::SizeLimits;
 pub use names::Names;
 pub use policy::{Policy, PowerRule};

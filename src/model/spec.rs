@@ -1,5 +1,5 @@
 use super::environment::Environment;
-use super::error::{ValidationError, non_negative, positive};
+use super::error::{ValidationError, cost as check_cost, positive};
 use super::{Distribution, Names};
 
 /// Largest number of bits per state dimension a packet may carry (the quantizer splits each
@@ -21,7 +21,7 @@ impl Rate {
     /// Checks a rate found at `field`.
     pub fn parse(field: &str, lambda: f64, bits: u32, cost: f64) -> Result<Self, ValidationError> {
         positive(&format!("{field}.lambda"), lambda)?;
-        non_negative(&format!("{field}.cost"), cost)?;
+        check_cost(&format!("{field}.cost"), cost)?;
         if bits > MAX_BITS {
             return Err(ValidationError::new(
                 format!("{field}.bits"),
@@ -42,7 +42,7 @@ pub struct Power {
 impl Power {
     /// Checks a power level found at `field`.
     pub fn parse(field: &str, cost: f64) -> Result<Self, ValidationError> {
-        non_negative(&format!("{field}.cost"), cost)?;
+        check_cost(&format!("{field}.cost"), cost)?;
         Ok(Self { cost })
     }
 }

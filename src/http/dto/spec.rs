@@ -19,8 +19,9 @@ pub struct RateDto {
     /// Bits per state dimension a packet carries (default 0).
     #[serde(default)]
     pub bits: u32,
-    /// Cost of a transmission at this rate (default 0).
+    /// Cost of a transmission at this rate, in `[0, 1e300]` (default 0).
     #[serde(default)]
+    #[schema(minimum = 0, maximum = 1e300)]
     pub cost: f64,
 }
 
@@ -30,8 +31,9 @@ pub struct RateDto {
 pub struct PowerDto {
     /// Unique name, used as a key in the tables.
     pub name: String,
-    /// Cost of transmitting at this power (default 0).
+    /// Cost of transmitting at this power, in `[0, 1e300]` (default 0).
     #[serde(default)]
+    #[schema(minimum = 0, maximum = 1e300)]
     pub cost: f64,
 }
 

@@ -2,7 +2,7 @@
 
 use indexmap::IndexMap;
 
-use crate::model::{Distribution, Names, ValidationError, non_negative};
+use crate::model::{Distribution, Names, ValidationError, cost};
 
 /// `{name: number}`.
 pub type Table1 = IndexMap<String, f64>;
@@ -58,7 +58,7 @@ pub fn distribution(
     Distribution::parse(field, probs)
 }
 
-/// Non-negative numbers (costs) over `names`, 0 where absent.
+/// Costs over `names`, 0 where absent.
 pub fn numbers(
     field: &str,
     map: Option<&IndexMap<String, f64>>,
@@ -71,7 +71,7 @@ pub fn numbers(
     by_name(field, map, names, what)?
         .into_iter()
         .zip(names.as_slice())
-        .map(|(v, name)| non_negative(&format!("{field}.{name}"), v.copied().unwrap_or(0.0)))
+        .map(|(v, name)| cost(&format!("{field}.{name}"), v.copied().unwrap_or(0.0)))
         .collect()
 }
 
