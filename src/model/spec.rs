@@ -150,6 +150,17 @@ impl Spec {
         )
     }
 
+    /// The names of `(rates, states, actions, powers)`, in the order of [`Spec::dims`]: the keys
+    /// of every name-keyed table.
+    pub fn names(&self) -> (&Names, &Names, &Names, &Names) {
+        (
+            &self.rate_names,
+            self.environment.states(),
+            self.environment.actions(),
+            &self.power_names,
+        )
+    }
+
     /// Number of rates `M`.
     pub fn n_rates(&self) -> usize {
         self.rates.len()

@@ -118,8 +118,6 @@ struct Iterate {
     alpha_row: Vec<f64>,
     /// Scratch: a column of `B^-1 [A | I]`.
     alpha_col: Vec<f64>,
-    /// The factor each row was scaled by.
-    scale: Vec<f64>,
     /// The reduced costs and dual bound that proved the optimum.
     certificate: Option<(Vec<f64>, f64)>,
 }
@@ -206,11 +204,9 @@ impl Iterate {
             upper.push(u.max(l));
         }
         let mut rows = Sparse::with_capacity(m, lp.rows.iter().map(|r| r.terms.len()).sum());
-        let mut scales = Vec::with_capacity(m);
         for row in &lp.rows {
             let largest = row.terms.iter().fold(0.0_f64, |a, (_, c)| a.max(c.abs()));
             let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
-            scales.push(scale);
             let (mut lo, mut hi) = (0.0, 0.0);
             for (j, c) in &row.terms {
                 let c = c * scale;
@@ -264,7 +260,6 @@ impl Iterate {
             d: vec![0.0; width],
             alpha_row: vec![0.0; width],
             alpha_col: vec![0.0; m],
-            scale: scales,
             certificate: None,
         })
     }
@@ -714,26 +709,17 @@ impl Iterate {
         LpOutcome::Optimal { x, objective }
     }
 
-    /// The certificate in the LP's own units. A logical `s_k = -scale_k a_k x` with reduced
-    /// cost `d` is the activity `a_k x` with reduced cost `-scale_k d` and the bounds mapped back.
+    /// The certificate's bound and the variables' reduced costs; the logicals' terms are
+    /// nonnegative too, and dropping them keeps every range valid.
     fn sensitivity(&self, reduced: &[f64], bound: f64) -> Sensitivity {
         let variables = (0..self.n).map(|j| Reduced {
             cost: reduced[j],
             lower: self.lower[j],
             upper: self.upper[j],
         });
-        let rows = (0..self.m).map(|k| {
-            let (j, scale) = (self.n + k, self.scale[k]);
-            Reduced {
-                cost: -scale * reduced[j],
-                lower: -self.upper[j] / scale,
-                upper: -self.lower[j] / scale,
-            }
-        });
         Sensitivity {
             bound,
-            columns: variables.chain(rows).collect(),
-            n_vars: self.n,
+            variables: variables.collect(),
         }
     }
 

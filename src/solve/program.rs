@@ -124,12 +124,30 @@ fn t_range(spec: &Spec) -> Vec<Vec<(f64, f64)>> {
         .collect()
 }
 
-/// Divides the objective by its largest coefficient, and returns that (1 when all are 0).
-fn normalise_costs(base: &mut LinearProgram) -> f64 {
+/// The program of `model` from its base LP, its `(marginal, flow)` forms and its
+/// `(communication, control)` costs per variable: the objective divided by its largest
+/// coefficient (1 when all are 0), and the ranges both models share.
+fn assemble(
+    spec: &Spec,
+    model: Model,
+    mut base: LinearProgram,
+    (marginal, flow): (Vec<Form>, Vec<Vec<Form>>),
+    (comm_cost, control_cost): (Vec<f64>, Vec<f64>),
+) -> OccupationProgram {
     let largest = base.cost.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
-    let scale = if largest > 0.0 { largest } else { 1.0 };
-    base.cost.iter_mut().for_each(|c| *c /= scale);
-    scale
+    let cost_scale = if largest > 0.0 { largest } else { 1.0 };
+    base.cost.iter_mut().for_each(|c| *c /= cost_scale);
+    OccupationProgram {
+        model,
+        cost_scale,
+        base,
+        marginal,
+        flow,
+        t_range: t_range(spec),
+        lambda_sq: lambda_sq(spec),
+        comm_cost,
+        control_cost,
+    }
 }
 
 fn lambda_sq(spec: &Spec) -> Vec<f64> {
@@ -202,18 +220,13 @@ fn joint(spec: &Spec) -> OccupationProgram {
             }
         }
     }
-    let cost_scale = normalise_costs(&mut base);
-    OccupationProgram {
-        model: Model::Joint,
-        cost_scale,
+    assemble(
+        spec,
+        Model::Joint,
         base,
-        marginal,
-        flow,
-        t_range: t_range(spec),
-        lambda_sq: lambda_sq(spec),
-        comm_cost,
-        control_cost,
-    }
+        (marginal, flow),
+        (comm_cost, control_cost),
+    )
 }
 
 /// Paper model: `X(r, s, p)` at `(r * S + s) * P + p`, then `Y(s, a)` at `M S P + s * A + a`.
@@ -292,16 +305,11 @@ fn paper(spec: &Spec) -> OccupationProgram {
         }
         base.add_row(link, Sense::Eq, 0.0);
     }
-    let cost_scale = normalise_costs(&mut base);
-    OccupationProgram {
-        model: Model::Paper,
-        cost_scale,
+    assemble(
+        spec,
+        Model::Paper,
         base,
-        marginal,
-        flow,
-        t_range: t_range(spec),
-        lambda_sq: lambda_sq(spec),
-        comm_cost,
-        control_cost,
-    }
+        (marginal, flow),
+        (comm_cost, control_cost),
+    )
 }

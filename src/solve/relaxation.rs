@@ -148,7 +148,7 @@ impl BoxCertificate {
         let t = relaxation
             .t
             .iter()
-            .map(|row| row.iter().map(|v| sensitivity.columns[*v]).collect())
+            .map(|row| row.iter().map(|v| sensitivity.variables[*v]).collect())
             .collect();
         Self {
             bound: sensitivity.bound,
@@ -156,7 +156,7 @@ impl BoxCertificate {
             m: relaxation
                 .marginal
                 .iter()
-                .map(|v| sensitivity.columns[*v])
+                .map(|v| sensitivity.variables[*v])
                 .collect(),
         }
     }

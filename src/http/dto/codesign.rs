@@ -336,13 +336,7 @@ impl CodesignResponse {
 }
 
 fn policy_dto(spec: &Spec, p: &SolvedPolicy) -> PolicyDto {
-    let env = spec.environment();
-    let (rates, states, actions, powers) = (
-        spec.rate_names(),
-        env.states(),
-        env.actions(),
-        spec.power_names(),
-    );
+    let (rates, states, actions, powers) = spec.names();
     PolicyDto {
         joint: p
             .joint
@@ -366,13 +360,7 @@ fn uniform_rows(spec: &Spec, p: &SolvedPolicy) -> Vec<String> {
 }
 
 fn occupation_dto(spec: &Spec, model: ModelDto, x: &[f64]) -> OccupationDto {
-    let env = spec.environment();
-    let (rates, states, actions, powers) = (
-        spec.rate_names(),
-        env.states(),
-        env.actions(),
-        spec.power_names(),
-    );
+    let (rates, states, actions, powers) = spec.names();
     match model {
         ModelDto::Joint => OccupationDto::Joint(table4(rates, states, actions, powers, x)),
         ModelDto::Paper => {

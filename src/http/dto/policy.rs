@@ -29,13 +29,7 @@ pub struct PolicyDto {
 impl PolicyDto {
     /// Checks the policy against `spec` (names and sums), as the field `policy`.
     pub fn to_policy(&self, spec: &Spec) -> Result<Policy, ValidationError> {
-        let env = spec.environment();
-        let (rates, states, actions, powers) = (
-            spec.rate_names(),
-            env.states(),
-            env.actions(),
-            spec.power_names(),
-        );
+        let (rates, states, actions, powers) = spec.names();
         if let Some(joint) = &self.joint {
             let mut rows = Vec::new();
             for (r, by_state) in by_name("policy.joint", joint, rates, "rate")?
