@@ -17,6 +17,7 @@
 
 use std::time::{Duration, Instant};
 
+use super::control::deadline_after;
 use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Sense, Solved};
 use super::sensitivity::{Reduced, Sensitivity};
 
@@ -51,7 +52,7 @@ impl LpEngine for BoxedSimplex {
         time_limit: Duration,
         start: Option<&Basis>,
     ) -> Solved {
-        let deadline = Instant::now() + time_limit;
+        let deadline = deadline_after(Instant::now(), time_limit);
         let mut it = match Iterate::new(lp) {
             Ok(it) => it,
             Err(outcome) => return outcome.into(),
@@ -756,6 +757,14 @@ mod tests {
     #[test]
     fn solves_the_reference_lps() {
         check_engine(&BoxedSimplex);
+    }
+
+    #[test]
+    fn an_unbounded_time_limit_is_no_deadline() {
+        match BoxedSimplex.solve(&small_lp(), Duration::MAX) {
+            LpOutcome::Optimal { objective, .. } => assert!((objective + 2.8).abs() < 1e-9),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -41,14 +41,19 @@ impl std::fmt::Debug for Control {
     }
 }
 
+/// `start + limit`; a limit too long to add to `start` (`Duration::MAX`, say) is no limit, and
+/// a year stands for it.
+pub fn deadline_after(start: Instant, limit: Duration) -> Instant {
+    start
+        .checked_add(limit)
+        .unwrap_or_else(|| start + Duration::from_secs(365 * 24 * 3600))
+}
+
 impl Control {
     /// A control with this flag and time limit, starting now.
     pub fn new(cancel: Arc<AtomicBool>, time_limit: Duration) -> Self {
         let started = Instant::now();
-        // A limit too long to add to now is no limit; a year stands for it.
-        let deadline = started
-            .checked_add(time_limit)
-            .unwrap_or_else(|| started + Duration::from_secs(365 * 24 * 3600));
+        let deadline = deadline_after(started, time_limit);
         Self {
             cancel,
             started,
