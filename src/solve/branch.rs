@@ -409,24 +409,20 @@ pub fn branch_and_bound(
             continue;
         }
         // Bound tightening: the box shrunk to where the relaxation has points cheaper than the
-        // incumbent, first by reduced costs (free), then by an LP per end of every interval.
+        // incumbent, first by reduced costs (free), then by LPs (`tighten`). An empty box holds
+        // no such point.
         if upper.is_finite() {
-            if let Some(certificate) = node.certificate.as_ref() {
-                match node.bx.clone().reduced(certificate, upper) {
-                    Some(bx) => node.bx = bx,
-                    None => {
-                        leaf_bound = leaf_bound.min(upper);
-                        continue;
-                    }
-                }
-            }
-            match search.tighten(node.bx.clone(), upper, node.basis.as_ref(), &node.violation) {
-                Some(bx) => node.bx = bx,
-                None => {
-                    leaf_bound = leaf_bound.min(upper);
-                    continue;
-                }
-            }
+            let reduced = match &node.certificate {
+                Some(certificate) => node.bx.clone().reduced(certificate, upper),
+                None => Some(node.bx.clone()),
+            };
+            let (start, violation) = (node.basis.as_ref(), &node.violation);
+            let Some(bx) = reduced.and_then(|bx| search.tighten(bx, upper, start, violation))
+            else {
+                leaf_bound = leaf_bound.min(upper);
+                continue;
+            };
+            node.bx = bx;
         }
 
         let Some(split) = node.bx.split(&root_box, &node.violation, MIN_WIDTH) else {
