@@ -4,7 +4,10 @@
 
 mod support;
 
-use support::golden::{GoldenResponse, diff, essence, load_cases, mask_volatile};
+use support::golden::{
+    EXACT, GoldenResponse, INTERIOR_POINT, Tolerance, diff, essence, load_cases, mask_volatile,
+    tolerance,
+};
 use support::{default_app, send};
 
 #[tokio::test]
@@ -63,4 +66,52 @@ async fn golden_cases_replay() {
         "golden mismatches:\n{}",
         failures.join("\n")
     );
+}
+
+/// The recorded response of one golden case.
+fn recorded(name: &str) -> GoldenResponse {
+    load_cases()
+        .into_iter()
+        .find(|(path, _)| path.file_name().is_some_and(|f| f == name))
+        .and_then(|(_, case)| case.response)
+        .unwrap_or_else(|| panic!("{name} is recorded"))
+}
+
+/// `response` with the number at `path` (dot-separated, below `body`) moved by `by(value)`.
+fn perturbed(response: &GoldenResponse, path: &str, by: impl Fn(f64) -> f64) -> GoldenResponse {
+    let mut out = response.clone();
+    let pointer = format!("/{}", path.replace('.', "/"));
+    let slot = out.body.pointer_mut(&pointer).expect("the field exists");
+    let v = slot.as_f64().expect("a number");
+    *slot = serde_json::json!(v + by(v));
+    out
+}
+
+/// The tolerance rule fails a real change: every interior-point field moved by 10 times its
+/// tolerance is reported, and passes when moved by half of it; an exactly computed field moved
+/// by 10 times [`EXACT`] is reported too, in an sdp answer and elsewhere.
+#[test]
+fn tolerances_catch_a_change_ten_times_larger() {
+    let sdp = recorded("codesign-paper-sdp.json");
+    assert_eq!(sdp.body["method"], "sdp");
+    let step = |tol: Tolerance, scale: f64| move |v: f64| scale * (tol.rel * v.abs() + tol.abs);
+    for (field, tol) in INTERIOR_POINT {
+        let far = diff(&sdp, &perturbed(&sdp, field, step(*tol, 10.0)));
+        assert_eq!(far.len(), 1, "{field}: {far:?}");
+        assert!(
+            far[0].starts_with(&format!("body.{field}: expected")),
+            "{far:?}"
+        );
+        let near = diff(&sdp, &perturbed(&sdp, field, step(*tol, 0.5)));
+        assert!(near.is_empty(), "{field}: {near:?}");
+    }
+    for field in ["cost", "policy.power.r1.L", "sdp.q_min_eigenvalue.r1"] {
+        let far = diff(&sdp, &perturbed(&sdp, field, step(EXACT, 10.0)));
+        assert_eq!(far.len(), 1, "{field}: {far:?}");
+    }
+    // In an exact answer the lower bound is a simplex number, compared at EXACT.
+    let exact = recorded("codesign-joint-exact.json");
+    assert_eq!(tolerance(&exact.body, "lower_bound"), EXACT);
+    let far = diff(&exact, &perturbed(&exact, "lower_bound", step(EXACT, 10.0)));
+    assert_eq!(far.len(), 1, "{far:?}");
 }

@@ -1,6 +1,7 @@
 //! Golden request/response pairs under `tests/golden/`: the file format, and the comparison of a
-//! response with its recording (floats at 1e-9 relative). Shared by the in-process replay test
-//! and the curl replay of `.ci/run` (`examples/golden.rs`).
+//! response with its recording, each number at the accuracy it is computed to ([`tolerance`]).
+//! Shared by the in-process replay test and the curl replay of `.ci/run`
+//! (`examples/golden_replay.rs`).
 
 #![allow(dead_code)]
 
@@ -9,8 +10,75 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-/// Relative tolerance for numbers.
-pub const REL_TOL: f64 = 1e-9;
+/// How closely a recorded number must be matched: `|expected - actual| <= rel * max(|expected|,
+/// |actual|) + abs`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Relative part.
+    pub rel: f64,
+    /// Absolute part.
+    pub abs: f64,
+}
+
+impl Tolerance {
+    /// Whether `actual` matches `expected`.
+    pub fn accepts(self, expected: f64, actual: f64) -> bool {
+        (expected - actual).abs() <= self.rel * expected.abs().max(actual.abs()) + self.abs
+    }
+}
+
+/// Every number not named in [`INTERIOR_POINT`]: closed forms, LU solves of stationary equations,
+/// simplex vertices proven against the data to 1e-9, and the deterministic Monte Carlo. These do
+/// not depend on the CPU's BLAS kernel; 1e-9 leaves room for the order of floating-point sums.
+pub const EXACT: Tolerance = Tolerance {
+    rel: 1e-9,
+    abs: 1e-15,
+};
+
+/// The numbers of a co-design answer with `method: sdp` that clarabel's interior point computes,
+/// by field path below `body`. Its BLAS and LAPACK kernels differ from CPU to CPU
+/// (`OPENBLAS_CORETYPE`), and so do these numbers, within the solver's accuracy:
+/// - `lower_bound` is the relaxation's optimal value: clarabel stops at a relative duality gap of
+///   1e-8 (measured across 15 kernels: 4e-12 apart);
+/// - `gap` is `(cost - lower_bound) / cost`, so it inherits that error as an absolute one;
+/// - `sdp.moment_eigenvalue_ratio` is read off the solver's point, which lies on the optimal face
+///   only to about the square root of the gap, 1e-4 (measured: 4e-6 apart).
+///
+/// The incumbent (`cost`, `policy`, ...) is a simplex answer at the relaxation's marginals and is
+/// compared at [`EXACT`] (measured: equal to 1e-15 across the kernels).
+pub const INTERIOR_POINT: &[(&str, Tolerance)] = &[
+    (
+        "lower_bound",
+        Tolerance {
+            rel: 1e-8,
+            abs: 0.0,
+        },
+    ),
+    (
+        "gap",
+        Tolerance {
+            rel: 0.0,
+            abs: 1e-8,
+        },
+    ),
+    (
+        "sdp.moment_eigenvalue_ratio",
+        Tolerance {
+            rel: 1e-4,
+            abs: 1e-8,
+        },
+    ),
+];
+
+/// The tolerance of the number at `path` (below `body`, e.g. `sdp.moment_eigenvalue_ratio`) in a
+/// recorded `body`: the one place that decides how closely each number is compared.
+pub fn tolerance(body: &Value, path: &str) -> Tolerance {
+    let interior_point = body.get("method").and_then(Value::as_str) == Some("sdp");
+    INTERIOR_POINT
+        .iter()
+        .find(|(field, _)| interior_point && *field == path)
+        .map_or(EXACT, |(_, tol)| *tol)
+}
 
 /// A recorded value that matches anything: timings, which differ on every run.
 pub const ANY: &str = "{{any}}";
@@ -126,11 +194,31 @@ pub fn diff(expected: &GoldenResponse, actual: &GoldenResponse) -> Vec<String> {
             expected.content_type, actual.content_type
         ));
     }
-    diff_values("body", &expected.body, &actual.body, &mut out);
+    let body = &expected.body;
+    let tol = |path: &str| tolerance(body, path);
+    diff_values("", body, &actual.body, &tol, &mut out);
     out
 }
 
-fn diff_values(path: &str, expected: &Value, actual: &Value, out: &mut Vec<String>) {
+fn diff_values(
+    path: &str,
+    expected: &Value,
+    actual: &Value,
+    tol: &dyn Fn(&str) -> Tolerance,
+    out: &mut Vec<String>,
+) {
+    let shown = if path.is_empty() {
+        "body".to_string()
+    } else {
+        format!("body.{path}")
+    };
+    let child = |key: &str| {
+        if path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        }
+    };
     match (expected, actual) {
         (Value::String(s), _) if s == ANY => {}
         (Value::Number(e), Value::Number(a)) => {
@@ -138,29 +226,28 @@ fn diff_values(path: &str, expected: &Value, actual: &Value, out: &mut Vec<Strin
                 e.as_f64().unwrap_or(f64::NAN),
                 a.as_f64().unwrap_or(f64::NAN),
             );
-            let close = (e - a).abs() <= REL_TOL * e.abs().max(a.abs()) + 1e-15;
-            if !close {
-                out.push(format!("{path}: expected {e}, got {a}"));
+            if !tol(path).accepts(e, a) {
+                out.push(format!("{shown}: expected {e}, got {a}"));
             }
         }
         (Value::Object(e), Value::Object(a)) => {
             for (k, ev) in e {
                 match a.get(k) {
-                    Some(av) => diff_values(&format!("{path}.{k}"), ev, av, out),
-                    None => out.push(format!("{path}.{k}: missing")),
+                    Some(av) => diff_values(&child(k), ev, av, tol, out),
+                    None => out.push(format!("{shown}.{k}: missing")),
                 }
             }
             for k in a.keys().filter(|k| !e.contains_key(*k)) {
-                out.push(format!("{path}.{k}: unexpected field"));
+                out.push(format!("{shown}.{k}: unexpected field"));
             }
         }
         (Value::Array(e), Value::Array(a)) if e.len() == a.len() => {
             for (i, (ev, av)) in e.iter().zip(a).enumerate() {
-                diff_values(&format!("{path}[{i}]"), ev, av, out);
+                diff_values(&format!("{path}[{i}]"), ev, av, tol, out);
             }
         }
         _ if expected == actual => {}
-        _ => out.push(format!("{path}: expected {expected}, got {actual}")),
+        _ => out.push(format!("{shown}: expected {expected}, got {actual}")),
     }
 }
 
