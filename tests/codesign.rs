@@ -8,10 +8,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
+use sdmc_codesign::analysis::evaluate;
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
     BoxedSimplex, Codesign, Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model,
-    Simplex, SolveError, SolveOptions, Status, codesign,
+    Simplex, SolveError, SolveOptions, Status, Verification, codesign,
 };
 use support::SplitMix;
 use support::instances::{parse, random_instance};
@@ -103,13 +104,26 @@ fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
         "{level} > {}",
         out.lambda_bar
     );
-    let eval = out
-        .verification
+    // Re-evaluated here, independently of the answer's own verification.
+    let policy = &out
+        .policy
         .as_ref()
-        .unwrap()
-        .as_ref()
-        .expect("evaluable policy");
+        .expect("a policy with the occupation")
+        .policy;
+    let eval = evaluate(spec, policy).expect("evaluable policy");
+    let Some(Verification::Evaluated {
+        cost,
+        required_lambda_bar,
+        matches_program,
+        ..
+    }) = out.verification
+    else {
+        panic!("the answer verifies its policy: {:?}", out.verification);
+    };
+    assert!((cost - eval.total_cost()).abs() <= 1e-12 * cost.abs().max(1.0));
+    assert!((required_lambda_bar - eval.required_lambda_bar).abs() <= 1e-12);
     if out.model == Model::Joint {
+        assert!(matches_program);
         // The joint model is exact: the policy in the real loop is what the program says.
         assert!(
             eval.required_lambda_bar <= out.lambda_bar + 1e-9,

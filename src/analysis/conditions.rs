@@ -2,6 +2,16 @@
 
 use super::RateTransitions;
 
+/// Slack on `required <= lambda_bar` in every verdict on a level: the levels come from stationary
+/// distributions solved by LU and from simplex vertices proven against the data to 1e-9, so a
+/// policy within this of the level meets it.
+pub const LEVEL_TOLERANCE: f64 = 1e-9;
+
+/// Whether a policy that needs level `required` meets `lambda_bar`, within [`LEVEL_TOLERANCE`].
+pub fn meets_level(required: f64, lambda_bar: f64) -> bool {
+    required <= lambda_bar + LEVEL_TOLERANCE
+}
+
 /// Infinity-norm condition (Theorem 1): `sqrt(max_i lambda_i^2 sum_j Pbar[i][j])`, the smallest
 /// `lambda_bar` with `lambda_i^2 sum_j Pbar[i][j] <= lambda_bar^2` for every rate `i`. Columns of
 /// rates that never occur are left out.

@@ -3,6 +3,7 @@
 
 use thiserror::Error;
 
+use super::conditions::meets_level;
 use super::{
     RateTransitions, StationaryError, rate_state_chain, required_lambda_bar,
     required_lambda_bar_one_norm, stationary,
@@ -29,22 +30,62 @@ pub struct Evaluation {
 /// Why a policy could not be evaluated.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum EvaluationError {
-    /// Several closed classes of (rate, state) pairs, listed as `(r, s)` index pairs.
-    #[error("the (rate, state) chain under this policy has several closed classes")]
-    MultipleStationary(Vec<Vec<(usize, usize)>>),
+    /// Several closed classes of (rate, state) pairs, each listed as `(rate, state)` names.
+    #[error(
+        "under this policy the (rate, state) chain has {} closed classes, {}; each has its own \
+         stationary distribution and the long-run behaviour depends on the initial rate and \
+         state, so no single answer exists",
+        .0.len(),
+        list_classes(.0)
+    )]
+    MultipleStationary(Vec<Vec<(String, String)>>),
     /// The stationary equations could not be solved accurately.
-    #[error("the stationary equations could not be solved accurately")]
+    #[error("the stationary equations of this policy could not be solved accurately")]
     Numerical,
+}
+
+/// `{(r1, s1), (r2, s1)} and {(r1, s2)}`.
+fn list_classes(classes: &[Vec<(String, String)>]) -> String {
+    let listed: Vec<String> = classes
+        .iter()
+        .map(|class| {
+            let pairs: Vec<String> = class.iter().map(|(r, s)| format!("({r}, {s})")).collect();
+            format!("{{{}}}", pairs.join(", "))
+        })
+        .collect();
+    listed.join(" and ")
+}
+
+impl Evaluation {
+    /// Whether the policy meets the infinity-norm condition at `lambda_bar` (Theorem 1).
+    pub fn satisfies(&self, lambda_bar: f64) -> bool {
+        meets_level(self.required_lambda_bar, lambda_bar)
+    }
+
+    /// Whether the policy meets the one-norm condition at `lambda_bar` (Theorem 4).
+    pub fn satisfies_one_norm(&self, lambda_bar: f64) -> bool {
+        meets_level(self.required_lambda_bar_one_norm, lambda_bar)
+    }
+
+    /// Long-run average cost per transmission, communication plus control.
+    pub fn total_cost(&self) -> f64 {
+        self.communication_cost + self.control_cost
+    }
 }
 
 /// Evaluates `policy` on `spec`: stationary distribution, `Pbar`, stability levels and costs.
 pub fn evaluate(spec: &Spec, policy: &Policy) -> Result<Evaluation, EvaluationError> {
     let (ns, na, np) = (spec.n_states(), spec.n_actions(), spec.n_powers());
+    let (rates, states) = (spec.rate_names(), spec.environment().states());
     let pi = stationary(&rate_state_chain(spec, policy)).map_err(|e| match e {
         StationaryError::MultipleClosedClasses(classes) => EvaluationError::MultipleStationary(
             classes
                 .into_iter()
-                .map(|c| c.into_iter().map(|i| (i / ns, i % ns)).collect())
+                .map(|c| {
+                    c.into_iter()
+                        .map(|i| (rates.name(i / ns).into(), states.name(i % ns).into()))
+                        .collect()
+                })
                 .collect(),
         ),
         StationaryError::Numerical => EvaluationError::Numerical,

@@ -15,7 +15,9 @@ mod pbar;
 mod stationary;
 
 pub use chain::rate_state_chain;
-pub use conditions::{required_lambda_bar, required_lambda_bar_one_norm};
+pub use conditions::{
+    LEVEL_TOLERANCE, meets_level, required_lambda_bar, required_lambda_bar_one_norm,
+};
 pub use evaluate::{Evaluation, EvaluationError, evaluate};
 pub use mati::{Regime, largest_lambda_bar, mati, regime};
 pub use params::{StabilityParams, check_lambda_bar, lambda_bar_for_interval};

@@ -3,8 +3,10 @@
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
-use super::problem::problem_response;
+use super::problem::{ProblemType, problem_response};
+use crate::analysis::EvaluationError;
 use crate::model::ValidationError;
+use crate::solve::SolveError;
 
 /// Every way a request can fail. Each variant maps to one status and problem type.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,8 +22,8 @@ pub enum ApiError {
     },
     /// A well-formed request that has no answer, e.g. no stationary distribution to pick (422).
     Unanswerable {
-        /// The problem type's slug.
-        slug: &'static str,
+        /// The kind of problem.
+        kind: ProblemType,
         /// What is missing, in words.
         detail: String,
         /// The field at fault, if one is.
@@ -49,13 +51,39 @@ impl From<ValidationError> for ApiError {
     }
 }
 
+/// A policy without a single long-run behaviour: a 422 on `policy`.
+impl From<EvaluationError> for ApiError {
+    fn from(err: EvaluationError) -> Self {
+        let kind = match err {
+            EvaluationError::MultipleStationary(_) => ProblemType::MultipleStationaryDistributions,
+            EvaluationError::Numerical => ProblemType::NumericalError,
+        };
+        ApiError::Unanswerable {
+            kind,
+            detail: err.to_string(),
+            field: Some("policy".into()),
+        }
+    }
+}
+
+/// A method that does not apply to the instance: a 422 on `method`.
+impl From<SolveError> for ApiError {
+    fn from(err: SolveError) -> Self {
+        ApiError::Unanswerable {
+            kind: ProblemType::UnsupportedMethod,
+            detail: format!("method: {err}"),
+            field: Some("method".into()),
+        }
+    }
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         use StatusCode as S;
         match self {
             ApiError::InvalidField(e) => problem_response(
                 S::UNPROCESSABLE_ENTITY,
-                "invalid-field",
+                ProblemType::InvalidField,
                 "Invalid field",
                 format!("{}: {}", e.field, e.message),
                 Some(e.field),
@@ -63,7 +91,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::InvalidBody { field, message } => problem_response(
                 S::UNPROCESSABLE_ENTITY,
-                "invalid-body",
+                ProblemType::InvalidBody,
                 "Request body does not match the schema",
                 match &field {
                     Some(f) => format!("{f}: {message}"),
@@ -73,12 +101,12 @@ impl IntoResponse for ApiError {
                 None,
             ),
             ApiError::Unanswerable {
-                slug,
+                kind,
                 detail,
                 field,
             } => problem_response(
                 S::UNPROCESSABLE_ENTITY,
-                slug,
+                kind,
                 "No answer for this input",
                 detail,
                 field,
@@ -86,7 +114,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::MalformedJson(message) => problem_response(
                 S::BAD_REQUEST,
-                "malformed-json",
+                ProblemType::MalformedJson,
                 "Malformed JSON",
                 message,
                 None,
@@ -94,7 +122,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::UnsupportedMediaType(found) => problem_response(
                 S::UNSUPPORTED_MEDIA_TYPE,
-                "unsupported-media-type",
+                ProblemType::UnsupportedMediaType,
                 "Unsupported media type",
                 format!("send the body as application/json, got content-type {found}"),
                 None,
@@ -102,7 +130,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::PayloadTooLarge(limit) => problem_response(
                 S::PAYLOAD_TOO_LARGE,
-                "payload-too-large",
+                ProblemType::PayloadTooLarge,
                 "Payload too large",
                 format!("the request body exceeds this service's limit of {limit} bytes"),
                 None,
@@ -110,7 +138,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::Busy => problem_response(
                 S::SERVICE_UNAVAILABLE,
-                "busy",
+                ProblemType::Busy,
                 "Service busy",
                 "every computation slot is in use; retry after the number of seconds in \
                  Retry-After"
@@ -120,7 +148,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::NotFound(path) => problem_response(
                 S::NOT_FOUND,
-                "not-found",
+                ProblemType::NotFound,
                 "Not found",
                 format!("no route {path}; see /openapi.json or /docs"),
                 None,
@@ -128,7 +156,7 @@ impl IntoResponse for ApiError {
             ),
             ApiError::MethodNotAllowed => problem_response(
                 S::METHOD_NOT_ALLOWED,
-                "method-not-allowed",
+                ProblemType::MethodNotAllowed,
                 "Method not allowed",
                 "this route does not accept that method; see /openapi.json".into(),
                 None,
@@ -138,7 +166,7 @@ impl IntoResponse for ApiError {
                 tracing::error!(%message, "internal error");
                 problem_response(
                     S::INTERNAL_SERVER_ERROR,
-                    "internal",
+                    ProblemType::Internal,
                     "Internal error",
                     "the service failed on this request; it has been logged with the request id"
                         .into(),

@@ -27,7 +27,7 @@ use utoipa_swagger_ui::SwaggerUi;
 pub use blocking::{run_blocking, run_cancellable};
 pub use error::ApiError;
 pub use extract::{ApiJson, parse};
-pub use problem::{PROBLEM_JSON, Problem};
+pub use problem::{PROBLEM_JSON, Problem, ProblemType};
 pub use state::AppState;
 
 /// Header carrying the request id, set when the client sends none and echoed on the response.

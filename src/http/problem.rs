@@ -6,12 +6,55 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
 
+/// The kind of a problem, as the URN in its `type`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+pub enum ProblemType {
+    /// 422: a value out of range, an unknown or repeated name, a distribution that does not sum
+    /// to 1, a size cap exceeded.
+    #[serde(rename = "urn:sdmc-codesign:problem:invalid-field")]
+    InvalidField,
+    /// 422: a required field is missing, a field has the wrong type, or a field is unknown.
+    #[serde(rename = "urn:sdmc-codesign:problem:invalid-body")]
+    InvalidBody,
+    /// 422: the policy's (rate, state) chain has several closed classes.
+    #[serde(rename = "urn:sdmc-codesign:problem:multiple-stationary-distributions")]
+    MultipleStationaryDistributions,
+    /// 422: the stationary equations of the policy could not be solved accurately.
+    #[serde(rename = "urn:sdmc-codesign:problem:numerical-error")]
+    NumericalError,
+    /// 422: the method does not apply to this instance (`sdp` with other than two rates, or too
+    /// many variables).
+    #[serde(rename = "urn:sdmc-codesign:problem:unsupported-method")]
+    UnsupportedMethod,
+    /// 400: the body is not valid JSON.
+    #[serde(rename = "urn:sdmc-codesign:problem:malformed-json")]
+    MalformedJson,
+    /// 404: no such route.
+    #[serde(rename = "urn:sdmc-codesign:problem:not-found")]
+    NotFound,
+    /// 405: the route does not accept that method.
+    #[serde(rename = "urn:sdmc-codesign:problem:method-not-allowed")]
+    MethodNotAllowed,
+    /// 413: the body is larger than `SDMC_BODY_LIMIT_BYTES`.
+    #[serde(rename = "urn:sdmc-codesign:problem:payload-too-large")]
+    PayloadTooLarge,
+    /// 415: the content type is not JSON.
+    #[serde(rename = "urn:sdmc-codesign:problem:unsupported-media-type")]
+    UnsupportedMediaType,
+    /// 503: every computation slot is in use; retry after `Retry-After` seconds.
+    #[serde(rename = "urn:sdmc-codesign:problem:busy")]
+    Busy,
+    /// 500: a failure of the service, logged with the request id.
+    #[serde(rename = "urn:sdmc-codesign:problem:internal")]
+    Internal,
+}
+
 /// An RFC 9457 problem document (`application/problem+json`).
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct Problem {
-    /// A URN naming the kind of problem, e.g. `urn:sdmc-codesign:problem:invalid-field`.
+    /// A URN naming the kind of problem.
     #[serde(rename = "type")]
-    pub kind: String,
+    pub kind: ProblemType,
     /// Short summary of the kind of problem.
     pub title: String,
     /// The HTTP status code.
@@ -29,14 +72,14 @@ pub const PROBLEM_JSON: &str = "application/problem+json";
 /// A problem with its status, ready to be a response.
 pub(crate) fn problem_response(
     status: StatusCode,
-    slug: &str,
+    kind: ProblemType,
     title: &str,
     detail: String,
     field: Option<String>,
     retry_after_s: Option<u32>,
 ) -> Response {
     let body = Problem {
-        kind: format!("urn:sdmc-codesign:problem:{slug}"),
+        kind,
         title: title.to_string(),
         status: status.as_u16(),
         detail,

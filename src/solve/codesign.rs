@@ -15,7 +15,8 @@ use super::program::{Model, OccupationProgram};
 use super::report::{SolvedPolicy, clean, policies};
 use super::sdp::{MAX_SDP_VARS, sdp};
 use super::separation::separation;
-use crate::analysis::{Evaluation, EvaluationError, RateTransitions, evaluate};
+use super::verification::{Verification, verify};
+use crate::analysis::RateTransitions;
 use crate::model::Spec;
 
 /// Which method (SPEC section 5).
@@ -68,7 +69,7 @@ pub struct Codesign {
     /// The policies.
     pub policy: Option<SolvedPolicy>,
     /// The returned policy run through the evaluation engine of `/v1/stability`.
-    pub verification: Option<Result<Evaluation, EvaluationError>>,
+    pub verification: Option<Verification>,
     /// Branch-and-bound nodes.
     pub nodes: u64,
     /// LP (and SDP) solves.
@@ -109,6 +110,11 @@ pub fn codesign(
     let cost = occupation.as_ref().map(|x| program.cost_breakdown(x));
     let policy = occupation.as_ref().map(|x| policies(&program, spec, x));
     let total = cost.map(|(c, m)| c + m);
+    let required_lambda_bar = occupation.as_ref().map(|x| program.required_lambda_bar(x));
+    let verification = policy
+        .as_ref()
+        .zip(total.zip(required_lambda_bar))
+        .map(|(p, (c, level))| verify(spec, &p.policy, lambda_bar, c, level));
     Ok(Codesign {
         status: result.status,
         model,
@@ -120,8 +126,8 @@ pub fn codesign(
         lower_bound: result.lower_bound,
         cost,
         pbar: occupation.as_ref().map(|x| program.pbar(x)),
-        required_lambda_bar: occupation.as_ref().map(|x| program.required_lambda_bar(x)),
-        verification: policy.as_ref().map(|p| evaluate(spec, &p.policy)),
+        required_lambda_bar,
+        verification,
         occupation,
         policy,
         nodes: result.nodes,

@@ -23,6 +23,7 @@ mod sdp;
 mod sensitivity;
 mod separation;
 mod simplex;
+mod verification;
 
 pub use boxed_simplex::BoxedSimplex;
 pub use codesign::{Codesign, Method, SolveError, codesign};
@@ -40,3 +41,4 @@ pub use program::{Model, OccupationProgram};
 pub use report::SolvedPolicy;
 pub use sdp::MAX_SDP_VARS;
 pub use simplex::Simplex;
+pub use verification::{COST_TOLERANCE, Verification, verify};

@@ -18,6 +18,7 @@ use super::one_norm::one_norm_lp;
 use super::options::SolveOptions;
 use super::outcome::{MethodResult, SdpDiagnostics, Solver, Status};
 use super::program::{OccupationProgram, eval};
+use crate::analysis::meets_level;
 
 /// Largest number of occupation variables the lifted program accepts: the moment matrix has
 /// `(n + 1)^2` entries and the RLT cuts grow with `n^2`.
@@ -192,7 +193,7 @@ pub fn sdp(
     let point: Vec<f64> = (0..n).map(|k| v[x_var(k)].max(0.0)).collect();
     let feasible_point = rank_one
         && program.base.max_violation(&point) <= 1e-9
-        && program.required_lambda_bar(&point) <= lambda_bar + 1e-9;
+        && meets_level(program.required_lambda_bar(&point), lambda_bar);
     let incumbent = if feasible_point {
         Some(point)
     } else {

@@ -10,7 +10,7 @@ use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
 use crate::analysis::StabilityParams;
 use crate::model::{Spec, ValidationError};
-use crate::solve::{Codesign, Method, Model, SolveOptions, SolvedPolicy};
+use crate::solve::{Codesign, Method, Model, SolveOptions, SolvedPolicy, Status, Verification};
 
 /// Which occupation-measure program to solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -36,6 +36,43 @@ pub enum MethodDto {
     Sdp,
     /// The paper's baseline: control first, then power under stability.
     Separation,
+}
+
+/// How a solve ended. Every status is a 200 answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusDto {
+    /// Optimal within the requested gap.
+    Optimal,
+    /// A policy with a proven bound whose gap the method cannot close (`sdp`).
+    Feasible,
+    /// A lower bound and no policy (`sdp`).
+    BoundOnly,
+    /// No policy meets the stability condition.
+    Infeasible,
+    /// The time limit stopped the search; the best policy and bound so far are reported.
+    TimeLimit,
+    /// The node limit stopped the search; the best policy and bound so far are reported.
+    NodeLimit,
+    /// Every LP engine failed on an LP the answer needed.
+    NumericalError,
+    /// The client went away before the solve finished.
+    Cancelled,
+}
+
+impl From<Status> for StatusDto {
+    fn from(s: Status) -> Self {
+        match s {
+            Status::Optimal => StatusDto::Optimal,
+            Status::Feasible => StatusDto::Feasible,
+            Status::BoundOnly => StatusDto::BoundOnly,
+            Status::Infeasible => StatusDto::Infeasible,
+            Status::TimeLimit => StatusDto::TimeLimit,
+            Status::NodeLimit => StatusDto::NodeLimit,
+            Status::NumericalError => StatusDto::NumericalError,
+            Status::Cancelled => StatusDto::Cancelled,
+        }
+    }
 }
 
 /// Limits of a solve.
@@ -139,20 +176,20 @@ pub struct CostBreakdownDto {
     pub control: f64,
 }
 
-/// The occupation measure: `{r: {s: {a: {p}}}}` for the joint model, `channel` and `environment`
-/// for the paper model.
+/// The occupation measure of the answer: `joint` for the joint model; `channel` and
+/// `environment` for the paper model.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum OccupationDto {
-    /// Joint model: `Z(r, s, a, p)` as `{r: {s: {a: {p}}}}`.
-    Joint(IndexMap<String, IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>),
-    /// Paper model.
-    Paper {
-        /// `X(r, s, p)` as `{r: {s: {p}}}`.
-        channel: IndexMap<String, IndexMap<String, IndexMap<String, f64>>>,
-        /// `Y(s, a)` as `{s: {a}}`.
-        environment: IndexMap<String, IndexMap<String, f64>>,
-    },
+pub struct OccupationDto {
+    /// Joint model: `Z(r, s, a, p)` as `joint[r][s][a][p]`, the long-run share of transmissions
+    /// at rate `r` in state `s` with action `a` and power `p`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joint: Option<IndexMap<String, IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>>,
+    /// Paper model: `X(r, s, p)` as `channel[r][s][p]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub channel: Option<IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>,
+    /// Paper model: `Y(s, a)` as `environment[s][a]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub environment: Option<IndexMap<String, IndexMap<String, f64>>>,
 }
 
 /// The returned policy run through the evaluation engine of `/v1/stability`.
@@ -164,11 +201,11 @@ pub struct VerificationDto {
     /// Smallest `lambda_bar` the policy meets in the real closed loop (infinity norm).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub required_lambda_bar: Option<f64>,
-    /// `required_lambda_bar <= lambda_bar` (within 1e-9).
+    /// `required_lambda_bar <= lambda_bar + 1e-9`.
     pub satisfied: bool,
-    /// Whether cost (within 1e-7 relative) and level (within 1e-9) agree with the program's. Always
-    /// true for the joint model; the paper model's decomposition can differ from the loop it
-    /// describes.
+    /// Whether cost (within 1e-7 relative) and level (within 1e-9) agree with the program's.
+    /// Always true for the joint model; the paper model's decomposition can differ from the loop
+    /// it describes.
     pub matches_program: bool,
     /// Why the policy could not be evaluated, when it could not.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -204,9 +241,8 @@ pub struct SdpDto {
 /// The co-design answer. Infeasible or limited solves are answers too: see `status`.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct CodesignResponse {
-    /// `optimal`, `feasible` (sdp: a policy, gap not closed), `bound_only` (sdp: a bound, no
-    /// policy), `infeasible`, `time_limit`, `node_limit`, `numerical_error` or `cancelled`.
-    pub status: String,
+    /// How the solve ended.
+    pub status: StatusDto,
     /// The model solved.
     pub model: ModelDto,
     /// The method used.
@@ -257,43 +293,14 @@ pub struct CodesignResponse {
     pub sdp: Option<SdpDto>,
 }
 
-/// Slack on `required_lambda_bar <= lambda_bar` in the verification.
-const VERIFY_LEVEL: f64 = 1e-9;
-/// Relative slack on the cost in the verification.
-const VERIFY_COST: f64 = 1e-7;
-
 impl CodesignResponse {
     /// The response for `out`, solved on `input`.
     pub fn new(input: &CodesignInput, method: MethodDto, model: ModelDto, out: &Codesign) -> Self {
         let spec = &input.spec;
         let rates = spec.rate_names();
         let cost = out.cost.map(|(c, m)| c + m);
-        let verification = out.verification.as_ref().map(|v| match v {
-            Ok(eval) => {
-                let eval_cost = eval.communication_cost + eval.control_cost;
-                let level_close = out
-                    .required_lambda_bar
-                    .is_some_and(|r| (r - eval.required_lambda_bar).abs() <= VERIFY_LEVEL);
-                let cost_close =
-                    cost.is_some_and(|c| (c - eval_cost).abs() <= VERIFY_COST * c.abs().max(1.0));
-                VerificationDto {
-                    cost: Some(eval_cost),
-                    required_lambda_bar: Some(eval.required_lambda_bar),
-                    satisfied: eval.required_lambda_bar <= out.lambda_bar + VERIFY_LEVEL,
-                    matches_program: level_close && cost_close,
-                    problem: None,
-                }
-            }
-            Err(e) => VerificationDto {
-                cost: None,
-                required_lambda_bar: None,
-                satisfied: false,
-                matches_program: false,
-                problem: Some(super::stability::evaluation_problem(spec, e).0),
-            },
-        });
         Self {
-            status: out.status.as_str().to_string(),
+            status: out.status.into(),
             model,
             method,
             lambda_bar: out.lambda_bar,
@@ -318,7 +325,7 @@ impl CodesignResponse {
                 .occupation
                 .as_ref()
                 .map(|x| occupation_dto(spec, model, x)),
-            verification,
+            verification: out.verification.as_ref().map(VerificationDto::from),
             solver: SolverStatsDto {
                 nodes: out.nodes,
                 lp_solves: out.lp_solves,
@@ -331,6 +338,32 @@ impl CodesignResponse {
                 moment_eigenvalue_ratio: d.eigenvalue_ratio,
                 extracted: d.extracted,
             }),
+        }
+    }
+}
+
+impl From<&Verification> for VerificationDto {
+    fn from(v: &Verification) -> Self {
+        match v {
+            Verification::Evaluated {
+                cost,
+                required_lambda_bar,
+                satisfied,
+                matches_program,
+            } => Self {
+                cost: Some(*cost),
+                required_lambda_bar: Some(*required_lambda_bar),
+                satisfied: *satisfied,
+                matches_program: *matches_program,
+                problem: None,
+            },
+            Verification::Failed(e) => Self {
+                cost: None,
+                required_lambda_bar: None,
+                satisfied: false,
+                matches_program: false,
+                problem: Some(e.to_string()),
+            },
         }
     }
 }
@@ -362,12 +395,17 @@ fn uniform_rows(spec: &Spec, p: &SolvedPolicy) -> Vec<String> {
 fn occupation_dto(spec: &Spec, model: ModelDto, x: &[f64]) -> OccupationDto {
     let (rates, states, actions, powers) = spec.names();
     match model {
-        ModelDto::Joint => OccupationDto::Joint(table4(rates, states, actions, powers, x)),
+        ModelDto::Joint => OccupationDto {
+            joint: Some(table4(rates, states, actions, powers, x)),
+            channel: None,
+            environment: None,
+        },
         ModelDto::Paper => {
             let n_x = rates.len() * states.len() * powers.len();
-            OccupationDto::Paper {
-                channel: table3(rates, states, powers, &x[..n_x]),
-                environment: table2(states, actions, &x[n_x..]),
+            OccupationDto {
+                joint: None,
+                channel: Some(table3(rates, states, powers, &x[..n_x])),
+                environment: Some(table2(states, actions, &x[n_x..])),
             }
         }
     }

@@ -7,7 +7,7 @@ use utoipa::ToSchema;
 use super::policy::PolicyDto;
 use super::spec::spec_request;
 use super::tables::{Table2, named, table2};
-use crate::analysis::{Evaluation, EvaluationError, RateTransitions, StabilityParams};
+use crate::analysis::{Evaluation, RateTransitions, StabilityParams};
 use crate::model::Spec;
 
 spec_request! {
@@ -47,10 +47,10 @@ pub struct StabilityResponse {
     /// The contraction level asked about (from `stability`), if any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lambda_bar: Option<f64>,
-    /// `required_lambda_bar <= lambda_bar` (within 1e-12), when `lambda_bar` is known.
+    /// `required_lambda_bar <= lambda_bar + 1e-9`, when `lambda_bar` is known.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub satisfied: Option<bool>,
-    /// `required_lambda_bar_one_norm <= lambda_bar` (within 1e-12), when `lambda_bar` is known.
+    /// `required_lambda_bar_one_norm <= lambda_bar + 1e-9`, when `lambda_bar` is known.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub satisfied_one_norm: Option<bool>,
     /// MATI bound in seconds at `lambda_bar`, when `L` and `zeta` are known.
@@ -63,9 +63,6 @@ pub struct StabilityResponse {
     /// Long-run average costs.
     pub cost: CostDto,
 }
-
-/// Slack allowed when comparing a required level with the one asked for.
-const LEVEL_SLACK: f64 = 1e-12;
 
 impl StabilityResponse {
     /// The response for `eval` of a policy on `spec` under `params`.
@@ -83,15 +80,14 @@ impl StabilityResponse {
             required_lambda_bar: eval.required_lambda_bar,
             required_lambda_bar_one_norm: eval.required_lambda_bar_one_norm,
             lambda_bar,
-            satisfied: lambda_bar.map(|lb| eval.required_lambda_bar <= lb + LEVEL_SLACK),
-            satisfied_one_norm: lambda_bar
-                .map(|lb| eval.required_lambda_bar_one_norm <= lb + LEVEL_SLACK),
+            satisfied: lambda_bar.map(|lb| eval.satisfies(lb)),
+            satisfied_one_norm: lambda_bar.map(|lb| eval.satisfies_one_norm(lb)),
             mati_s: lambda_bar.and_then(|lb| params.mati_at(lb)),
             mati_at_required_s: params.mati_at(eval.required_lambda_bar),
             cost: CostDto {
                 communication: eval.communication_cost,
                 control: eval.control_cost,
-                total: eval.communication_cost + eval.control_cost,
+                total: eval.total_cost(),
             },
         }
     }
@@ -106,37 +102,4 @@ pub fn pbar_table(spec: &Spec, pbar: &RateTransitions) -> Table2 {
                 .map(|row| (rates.name(j).to_string(), named(rates, row.to_vec())))
         })
         .collect()
-}
-
-/// Words for an evaluation that has no single answer.
-pub fn evaluation_problem(spec: &Spec, err: &EvaluationError) -> (String, &'static str) {
-    match err {
-        EvaluationError::MultipleStationary(classes) => {
-            let (rates, states) = (spec.rate_names(), spec.environment().states());
-            let listed: Vec<String> = classes
-                .iter()
-                .map(|class| {
-                    let pairs: Vec<String> = class
-                        .iter()
-                        .map(|(r, s)| format!("({}, {})", rates.name(*r), states.name(*s)))
-                        .collect();
-                    format!("{{{}}}", pairs.join(", "))
-                })
-                .collect();
-            (
-                format!(
-                    "under this policy the (rate, state) chain has {} closed classes, {}; each has \
-                     its own stationary distribution and the long-run behaviour depends on the \
-                     initial rate and state, so no single answer exists",
-                    classes.len(),
-                    listed.join(" and ")
-                ),
-                "multiple-stationary-distributions",
-            )
-        }
-        EvaluationError::Numerical => (
-            "the stationary equations of this policy could not be solved accurately".into(),
-            "numerical-error",
-        ),
-    }
 }

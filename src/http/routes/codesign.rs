@@ -5,7 +5,7 @@ use axum::extract::State;
 
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
-use crate::solve::{Control, DefaultEngine, SolveError, codesign};
+use crate::solve::{Control, DefaultEngine, codesign};
 
 /// Co-designs the control and transmission-power policies (SPEC sections 4 and 5).
 ///
@@ -39,12 +39,7 @@ pub async fn codesign_handler(
             &input.options,
             &control,
             &DefaultEngine::default(),
-        )
-        .map_err(|e: SolveError| ApiError::Unanswerable {
-            slug: "unsupported-method",
-            detail: format!("method: {e}"),
-            field: Some("method".into()),
-        })?;
+        )?;
         Ok(CodesignResponse::new(
             &input, req.method, req.model, &solved,
         ))

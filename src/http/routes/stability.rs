@@ -2,7 +2,7 @@ use axum::Json;
 use axum::extract::State;
 
 use crate::analysis::evaluate;
-use crate::http::dto::stability::{StabilityRequest, StabilityResponse, evaluation_problem};
+use crate::http::dto::stability::{StabilityRequest, StabilityResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 
 /// Evaluates a policy: stationary distribution, `Pbar`, the stability levels it needs, whether
@@ -30,14 +30,7 @@ pub async fn stability(
         let spec = req.to_spec(&limits)?;
         let params = req.stability_params()?;
         let policy = req.policy.to_policy(&spec)?;
-        let eval = evaluate(&spec, &policy).map_err(|err| {
-            let (detail, slug) = evaluation_problem(&spec, &err);
-            ApiError::Unanswerable {
-                slug,
-                detail,
-                field: Some("policy".into()),
-            }
-        })?;
+        let eval = evaluate(&spec, &policy)?;
         Ok(StabilityResponse::new(&spec, &params, &eval))
     })
     .await?;
