@@ -13,10 +13,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use sdmc_codesign::control::Control;
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
-    Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex, SolveOptions, Status,
-    codesign,
+    DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex, SolveOptions, Status, codesign,
 };
 
 fn run(

@@ -7,10 +7,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use sdmc_codesign::control::Control;
 use sdmc_codesign::http::dto::simulate::SimulateRequest;
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::{SimConfig, simulate};
-use sdmc_codesign::solve::Control;
 
 fn batch_reactor(c: &mut Criterion) {
     let text = std::fs::read_to_string(concat!(
@@ -21,8 +21,8 @@ fn batch_reactor(c: &mut Criterion) {
     let mut body: serde_json::Value = serde_json::from_str(&text).unwrap();
     body["interval_s"] = serde_json::json!(0.001);
     let req: SimulateRequest = serde_json::from_value(body).unwrap();
-    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
-    let setup = input.setup("interval_s", 0.001).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let setup = sim.at("interval_s", 0.001).unwrap();
     assert_eq!(setup.steps, 10_000);
     let control = Control::with_time_limit(Duration::from_secs(600));
     let config = SimConfig {

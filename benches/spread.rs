@@ -8,7 +8,8 @@ mod support;
 
 use std::time::{Duration, Instant};
 
-use sdmc_codesign::solve::{Control, DefaultEngine, Method, Model, SolveOptions, codesign};
+use sdmc_codesign::control::Control;
+use sdmc_codesign::solve::{DefaultEngine, Method, Model, SolveOptions, codesign};
 
 /// Instances: three from each of these seeds.
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=10;

@@ -2,12 +2,14 @@
 //! power policy of a radio link modelled as a state-dependent Markov channel (Hu & Tamba), served
 //! over HTTP.
 //!
-//! The numerical core (`model`, `analysis`, `channel`) knows nothing of HTTP; `http` is a thin
-//! layer over it, and `config` holds the service settings.
+//! The numerical core (`model`, `analysis`, `channel`, `solve`, `sim`, and `control`, which they
+//! share for cancellation and progress) knows nothing of HTTP; `http` is a thin layer over it,
+//! and `config` holds the service settings.
 
 pub mod analysis;
 pub mod channel;
 pub mod config;
+pub mod control;
 pub mod http;
 pub mod model;
 pub mod sim;

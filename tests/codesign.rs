@@ -9,10 +9,11 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use sdmc_codesign::analysis::evaluate;
+use sdmc_codesign::control::{Control, Progress};
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
-    BoxedSimplex, Codesign, Control, DefaultEngine, InteriorPoint, LpEngine, Method, Model,
-    Simplex, SolveError, SolveOptions, Status, Verification, codesign,
+    BoxedSimplex, Codesign, DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex,
+    SolveError, SolveOptions, Status, Verification, codesign,
 };
 use support::SplitMix;
 use support::instances::{parse, random_instance};
@@ -295,11 +296,19 @@ fn progress_is_reported() {
     let counter = seen.clone();
     let control =
         Control::with_time_limit(Duration::from_secs(10)).with_progress(Arc::new(move |p| {
-            assert!(
-                p.bound
-                    .is_none_or(|b| p.incumbent.is_none_or(|u| b <= u + 1e-9))
-            );
-            counter.fetch_max(p.nodes, Ordering::Relaxed);
+            let Progress::Search {
+                nodes,
+                incumbent,
+                bound,
+                gap,
+                ..
+            } = *p
+            else {
+                panic!("a search reports search progress: {p:?}");
+            };
+            assert!(bound.is_none_or(|b| incumbent.is_none_or(|u| b <= u + 1e-9)));
+            assert_eq!(gap.is_some(), bound.is_some() && incumbent.is_some());
+            counter.fetch_max(nodes, Ordering::Relaxed);
         }));
     let out = support::exact_joint(&spec, &control, &Simplex);
     assert_eq!(seen.load(Ordering::Relaxed), out.nodes);

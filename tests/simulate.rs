@@ -5,10 +5,11 @@ mod support;
 
 use std::time::Duration;
 
-use sdmc_codesign::http::dto::simulate::SimulateRequest;
+use sdmc_codesign::control::Control;
+use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
-use sdmc_codesign::sim::{SearchStatus, SimConfig, SimReport, empirical_mati, simulate};
-use sdmc_codesign::solve::{Control, DefaultEngine, Method, Model, SolveOptions, Status};
+use sdmc_codesign::sim::{SearchStatus, SimReport};
+use sdmc_codesign::solve::{DefaultEngine, Method, Model, SolveOptions, Status};
 use serde_json::{Value, json};
 
 fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -> Value {
@@ -26,20 +27,11 @@ fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -
 
 fn run(body: &Value) -> (SimReport, f64) {
     let req: SimulateRequest = serde_json::from_value(body.clone()).unwrap();
-    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
-    let interval = req.interval_s.unwrap();
-    let setup = input.setup("interval_s", interval).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
     let control = Control::with_time_limit(Duration::from_secs(600));
-    let report = simulate(
-        &setup,
-        SimConfig {
-            runs: input.runs,
-            seed: input.seed,
-        },
-        &control,
-    );
+    let (_, report) = sim.run(req.interval_s, &control).unwrap();
     assert!(report.contained, "the quantizer box lost the state");
-    (report, input.l())
+    (report, sim.l())
 }
 
 #[test]
@@ -114,18 +106,14 @@ fn batch_reactor_converges_at_10_ms() {
 fn empirical_mati_is_4_to_8_times_the_sufficient_bound() {
     let mut body = batch_reactor(0.01, 5.0, 100, [0, 2]);
     body.as_object_mut().unwrap().remove("interval_s");
-    let req: SimulateRequest = serde_json::from_value(body).unwrap();
-    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
+    body["lo_s"] = json!(0.01);
+    body["hi_s"] = json!(0.2);
+    let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
     let control = Control::with_time_limit(Duration::from_secs(600));
-    let search = empirical_mati(
-        |t| input.setup("lo_s", t),
-        (0.01, 0.2),
-        0.0,
-        10,
-        SimConfig { runs: 100, seed: 0 },
-        &control,
-    )
-    .unwrap();
+    let search = sim
+        .empirical_mati((0.01, 0.2), Some(0.0), Some(10), &control)
+        .unwrap();
     assert_eq!(search.status, SearchStatus::Bracketed);
     let empirical = search.stable.unwrap();
     let ratio = empirical / 0.00985085;
@@ -162,6 +150,7 @@ fn the_optimal_policy_behaves_as_predicted() {
     let mut body = batch_reactor(0.01, 50.0, 200, [0, 2]);
     let obj = body.as_object_mut().unwrap();
     obj.remove("rate_law");
+    obj.insert("seed".into(), json!(3));
     for key in ["rates", "powers", "environment", "channel"] {
         obj.insert(key.into(), spec_json[key].clone());
     }
@@ -170,10 +159,10 @@ fn the_optimal_policy_behaves_as_predicted() {
         serde_json::to_value(response.policy.unwrap()).unwrap(),
     );
     let req: SimulateRequest = serde_json::from_value(body).unwrap();
-    let input = req.to_input(&SizeLimits::default(), u64::MAX).unwrap();
-    let setup = input.setup("interval_s", 0.01).unwrap();
-    let report = simulate(&setup, SimConfig { runs: 200, seed: 3 }, &control);
-    let http = input.response(&setup, 0.01, &report);
+    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    assert_eq!(sim.runs(), 200);
+    let (setup, report) = sim.run(0.01, &control).unwrap();
+    let http = SimulateResponse::new(&sim, &setup, &report);
     let predicted = http.predicted.unwrap();
     let se = &http.empirical.standard_error;
     for (name, p) in &predicted.rate_frequency {

@@ -1,8 +1,7 @@
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::{ApiError, AppState};
-use crate::solve::CancelOnDrop;
 
 /// Runs CPU-bound `work` in the blocking pool, holding one computation slot; answers
 /// [`ApiError::Busy`] at once when every slot is taken, rather than queueing without bound.
@@ -34,4 +33,15 @@ where
     let cancel = Arc::new(AtomicBool::new(false));
     let _stop_if_dropped = CancelOnDrop(cancel.clone());
     run_blocking(state, move || work(cancel)).await
+}
+
+/// Sets the flag when dropped: hold one in a request handler so that a client that disconnects
+/// (and so drops the handler's future) stops its solve.
+#[derive(Debug)]
+struct CancelOnDrop(pub Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
 }

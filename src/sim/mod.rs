@@ -10,6 +10,7 @@ mod quantizer;
 mod rng;
 mod run;
 mod search;
+mod setup;
 mod simulate;
 
 pub use plant::Plant;
@@ -17,4 +18,5 @@ pub use quantizer::BoxQuantizer;
 pub use rng::Xoshiro;
 pub use run::{RateLaw, RunSetup};
 pub use search::{MatiSearch, SearchStatus, empirical_mati};
+pub use setup::{Prediction, Simulation, SimulationInput};
 pub use simulate::{Envelope, Estimate, SimConfig, SimReport, simulate};

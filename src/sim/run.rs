@@ -24,6 +24,8 @@ pub enum RateLaw {
 pub struct RunSetup {
     /// State dimension `n`.
     pub n: usize,
+    /// The transmission interval `T`, seconds.
+    pub interval_s: f64,
     /// `expm([[A, BK], [0, A+BK]] T)`, row-major `2n x 2n`.
     pub phi: Vec<f64>,
     /// `exp(||A||_inf T)`, the growth of the quantizer box over an interval.
@@ -48,6 +50,16 @@ pub struct RunSetup {
     pub initial_rate: usize,
     /// Initial environment state index.
     pub initial_state: usize,
+}
+
+impl RunSetup {
+    /// The sample times, seconds.
+    pub fn sample_times(&self) -> Vec<f64> {
+        self.sample_steps
+            .iter()
+            .map(|k| *k as f64 * self.interval_s)
+            .collect()
+    }
 }
 
 /// What one run saw.

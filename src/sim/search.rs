@@ -3,7 +3,7 @@
 
 use super::run::RunSetup;
 use super::simulate::{SimConfig, simulate};
-use crate::solve::Control;
+use crate::control::Control;
 
 /// How the search ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::rng::Xoshiro;
 use super::run::{RunResult, RunSetup, run};
-use crate::solve::{Control, Progress};
+use crate::control::{Control, Progress};
 
 /// Number of runs and the seed of their streams.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,6 +109,14 @@ impl Acc {
     }
 }
 
+impl SimReport {
+    /// `(min, median, max)` of the final `||x||_inf` of the runs that did not diverge.
+    pub fn final_norm_summary(&self) -> Option<(f64, f64, f64)> {
+        let norms = &self.final_norms;
+        (!norms.is_empty()).then(|| (norms[0], norms[norms.len() / 2], norms[norms.len() - 1]))
+    }
+}
+
 /// Scalars kept from each run, combined in run order so that sums do not depend on threads.
 struct RunScalars {
     diverged: bool,
@@ -144,11 +152,9 @@ pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimRe
             let result = run(setup, &mut rng);
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
             if finished.is_multiple_of(64) {
-                control.report(&Progress {
-                    nodes: finished,
-                    lp_solves: 0,
-                    incumbent: None,
-                    bound: None,
+                control.report(&Progress::Runs {
+                    done: finished,
+                    total: config.runs as u64,
                     elapsed: control.elapsed(),
                 });
             }

@@ -17,9 +17,9 @@
 
 use std::time::{Duration, Instant};
 
-use super::control::deadline_after;
 use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Sense, Solved};
 use super::sensitivity::{Reduced, Sensitivity};
+use crate::control::deadline_after;
 
 /// Largest bound violation of a basic variable taken as feasible (rows are scaled to a largest
 /// coefficient of 1).

@@ -5,7 +5,6 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use super::control::Progress;
 use super::fixed::fixed_marginal_lp;
 use super::lp::{Basis, LinearProgram, LpOutcome, Sense, Solved};
 use super::one_norm::one_norm_lp;
@@ -14,6 +13,7 @@ use super::outcome::{MethodResult, Solver, Status};
 use super::program::{OccupationProgram, eval};
 use super::relaxation::{BoxCertificate, SearchBox, Split, relaxation};
 use super::sensitivity::Sensitivity;
+use crate::control::Progress;
 
 /// A violation `lambda_i^2 |w_ij / m_j - t_ij|` below this is round-off: the envelope is exact.
 const EXACT_ENVELOPE: f64 = 1e-12;
@@ -368,11 +368,16 @@ pub fn branch_and_bound(
         let best_open = open.peek().map_or(f64::INFINITY, |n| n.bound);
         let lower = best_open.min(leaf_bound);
         let upper = search.upper();
-        search.solver.control.report(&Progress {
+        let (incumbent, bound) = (
+            upper.is_finite().then_some(upper),
+            lower.is_finite().then_some(lower),
+        );
+        search.solver.control.report(&Progress::Search {
             nodes,
             lp_solves: search.solver.solves,
-            incumbent: upper.is_finite().then_some(upper),
-            bound: lower.is_finite().then_some(lower),
+            incumbent,
+            bound,
+            gap: incumbent.zip(bound).map(|(u, l)| relative_gap(u, l)),
             elapsed: search.solver.control.elapsed(),
         });
         if open.is_empty() || (upper.is_finite() && relative_gap(upper, lower) <= options.gap) {

@@ -6,7 +6,6 @@ use std::time::Duration;
 use thiserror::Error;
 
 use super::branch::{branch_and_bound, relative_gap};
-use super::control::Control;
 use super::lp::LpEngine;
 use super::one_norm::solve_one_norm;
 use super::options::SolveOptions;
@@ -17,6 +16,7 @@ use super::sdp::{MAX_SDP_VARS, sdp};
 use super::separation::separation;
 use super::verification::{Verification, verify};
 use crate::analysis::RateTransitions;
+use crate::control::Control;
 use crate::model::Spec;
 
 /// Which method (SPEC section 5).

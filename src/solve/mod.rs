@@ -9,7 +9,6 @@ mod boxed_simplex;
 mod branch;
 mod codesign;
 mod conic;
-mod control;
 mod fixed;
 mod interior;
 mod lp;
@@ -27,7 +26,6 @@ mod verification;
 
 pub use boxed_simplex::BoxedSimplex;
 pub use codesign::{Codesign, Method, SolveError, codesign};
-pub use control::{CancelOnDrop, Control, Progress, ProgressFn};
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense, Solved};
 pub use sensitivity::{Reduced, Sensitivity};

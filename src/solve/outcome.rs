@@ -2,8 +2,8 @@
 
 use std::time::Duration;
 
-use super::control::Control;
 use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Solved};
+use crate::control::Control;
 
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

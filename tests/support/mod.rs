@@ -103,7 +103,7 @@ impl SplitMix {
 /// The exact joint co-design at `lambda_bar` 0.9 (the worked instance's level) under `control`.
 pub fn exact_joint(
     spec: &sdmc_codesign::model::Spec,
-    control: &sdmc_codesign::solve::Control,
+    control: &sdmc_codesign::control::Control,
     engine: &dyn sdmc_codesign::solve::LpEngine,
 ) -> sdmc_codesign::solve::Codesign {
     use sdmc_codesign::solve::{Method, Model, SolveOptions, codesign};

@@ -6,10 +6,11 @@ use utoipa::ToSchema;
 
 use super::policy::PolicyDto;
 use super::spec::{EnvironmentDto, PowerDto, RateDto, spec_from_parts};
-use super::tables::{distribution, named};
-use crate::analysis::{check_lambda_bar, evaluate, mati};
-use crate::model::{Names, SizeLimits, ValidationError, positive};
-use crate::sim::{Plant, RateLaw, RunSetup, SimReport};
+use super::tables::{Table3, Table4, distribution, named};
+use crate::model::{Names, SizeLimits, ValidationError};
+use crate::sim::{
+    MatiSearch, Plant, RateLaw, RunSetup, SearchStatus, SimReport, Simulation, SimulationInput,
+};
 
 /// The plant `x' = A x + B u`, `u = K xhat`, matrices row-major.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
@@ -34,386 +35,303 @@ pub struct RateLawDto {
     pub iid: IndexMap<String, f64>,
 }
 
-/// A simulation of the loop. For `/v1/simulate` give `interval_s`; for `/v1/simulate/mati` give
-/// `lo_s` and `hi_s` instead. Give `policy` (with `powers`, `environment` and `channel`) or
-/// `rate_law`.
-#[derive(Debug, Clone, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SimulateRequest {
-    /// The plant.
-    pub plant: PlantDto,
-    /// Initial state (default all ones).
-    #[serde(default)]
-    pub x0: Option<Vec<f64>>,
-    /// Initial estimate (default zeros).
-    #[serde(default)]
-    pub xhat0: Option<Vec<f64>>,
-    /// Initial quantizer half-size; must contain `x0` (default `||x0 - xhat0||_inf`).
-    #[serde(default)]
-    pub xi0: Option<f64>,
-    /// Transmission interval `T` in seconds (`/v1/simulate`).
-    #[serde(default)]
-    pub interval_s: Option<f64>,
-    /// Simulated time per run in seconds.
-    pub horizon_s: f64,
-    /// Number of runs (default 1000).
-    #[serde(default)]
-    pub runs: Option<usize>,
-    /// Seed of the random streams (default 0); the same seed gives the same output.
-    #[serde(default)]
-    pub seed: Option<u64>,
-    /// Envelope points, evenly spread over the horizon (default 101).
-    #[serde(default)]
-    pub samples: Option<usize>,
-    /// Rates with their `bits` (and `lambda`, `cost`).
-    pub rates: Vec<RateDto>,
-    /// Powers (with `policy`).
-    #[serde(default)]
-    pub powers: Option<Vec<PowerDto>>,
-    /// Environment (with `policy`).
-    #[serde(default)]
-    pub environment: Option<EnvironmentDto>,
-    /// Channel `channel[from][state][power][to]` (with `policy`).
-    #[serde(default)]
-    pub channel:
-        Option<IndexMap<String, IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>>,
-    /// Extra communication cost, as in the spec.
-    #[serde(default)]
-    pub comm_cost: Option<IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>,
-    /// A policy, e.g. the `policy` of a `/v1/codesign` response.
-    #[serde(default)]
-    pub policy: Option<PolicyDto>,
-    /// An i.i.d. rate law instead of a channel and policy.
-    #[serde(default)]
-    pub rate_law: Option<RateLawDto>,
-    /// Initial rate (default the first).
-    #[serde(default)]
-    pub initial_rate: Option<String>,
-    /// Initial environment state (default the first).
-    #[serde(default)]
-    pub initial_state: Option<String>,
-    /// A run diverges when `||x||_inf` exceeds this times `||x0||_inf` (default 1e6).
-    #[serde(default)]
-    pub divergence_factor: Option<f64>,
-    /// Assumption 1 constant `zeta`, for the sufficient MATI (with `lambda_bar`).
-    #[serde(default)]
-    pub zeta: Option<f64>,
-    /// Contraction level, for the sufficient MATI (with `zeta`).
-    #[serde(default)]
-    pub lambda_bar: Option<f64>,
-    /// Smallest interval to probe, seconds (`/v1/simulate/mati`).
-    #[serde(default)]
-    pub lo_s: Option<f64>,
-    /// Largest interval to probe, seconds (`/v1/simulate/mati`).
-    #[serde(default)]
-    pub hi_s: Option<f64>,
-    /// Largest share of diverged runs still counted as stable (default 0) (`/v1/simulate/mati`).
-    #[serde(default)]
-    pub tolerance: Option<f64>,
-    /// Bisection probes (default 12, at most 40) (`/v1/simulate/mati`).
-    #[serde(default)]
-    pub probes: Option<usize>,
-}
-
-/// A validated simulation, before the interval is fixed.
-pub struct SimulationInput {
-    plant: Plant,
-    x0: Vec<f64>,
-    xhat0: Vec<f64>,
-    xi0: f64,
-    horizon_s: f64,
-    /// Number of runs.
-    pub runs: usize,
-    /// Seed.
-    pub seed: u64,
-    samples: usize,
-    bits: Vec<u32>,
-    law: RateLaw,
-    initial_rate: usize,
-    initial_state: usize,
-    divergence_factor: f64,
-    rate_names: Names,
-    state_names: Option<Names>,
-    predicted: Option<PredictedDto>,
-    sufficient_mati_s: Option<f64>,
-    max_steps: u64,
-}
-
-/// Defaults and caps.
-const DEFAULT_RUNS: usize = 1000;
-const DEFAULT_SAMPLES: usize = 101;
-const MAX_SAMPLES: usize = 10_000;
-
-impl SimulateRequest {
-    /// Validates the fields both endpoints share; `max_steps` caps `runs x steps`.
-    pub fn to_input(
-        &self,
-        limits: &SizeLimits,
-        max_steps: u64,
-    ) -> Result<SimulationInput, ValidationError> {
-        let plant = Plant::parse(&self.plant.a, &self.plant.b, &self.plant.k)?;
-        let n = plant.dim();
-        let vector = |field: &str,
-                      v: &Option<Vec<f64>>,
-                      default: f64|
-         -> Result<Vec<f64>, ValidationError> {
-            match v {
-                None => Ok(vec![default; n]),
-                Some(v) if v.len() != n => Err(ValidationError::new(
-                    field,
-                    format!("must have {n} entries, got {}", v.len()),
-                )),
-                Some(v) => match v.iter().find(|x| !x.is_finite()) {
-                    Some(x) => Err(ValidationError::new(field, format!("{x} is not finite"))),
-                    None => Ok(v.clone()),
-                },
-            }
-        };
-        let x0 = vector("x0", &self.x0, 1.0)?;
-        let xhat0 = vector("xhat0", &self.xhat0, 0.0)?;
-        let gap = x0
-            .iter()
-            .zip(&xhat0)
-            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-        let xi0 = match self.xi0 {
-            None => gap.max(f64::MIN_POSITIVE),
-            Some(xi) if !(xi.is_finite() && xi >= gap && xi > 0.0) => {
-                return Err(ValidationError::new(
-                    "xi0",
-                    format!(
-                        "must be finite, positive and at least ||x0 - xhat0||_inf = {gap} so that the box contains x0, got {xi}"
-                    ),
-                ));
-            }
-            Some(xi) => xi,
-        };
-        positive("horizon_s", self.horizon_s)?;
-        let runs = self.runs.unwrap_or(DEFAULT_RUNS);
-        if runs == 0 {
-            return Err(ValidationError::new("runs", "must be at least 1"));
+/// Declares a simulation request body: the fields `/v1/simulate` and `/v1/simulate/mati` share,
+/// followed by the endpoint's own, with `to_simulation`. Written out rather than
+/// `#[serde(flatten)]`, which cannot deny unknown fields.
+macro_rules! simulation_request {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident {
+            $($(#[$fmeta:meta])* pub $field:ident : $ty:ty,)*
         }
-        let samples = self.samples.unwrap_or(DEFAULT_SAMPLES);
-        if !(2..=MAX_SAMPLES).contains(&samples) {
-            return Err(ValidationError::new(
-                "samples",
-                format!("must lie in [2, {MAX_SAMPLES}], got {samples}"),
-            ));
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Deserialize, ToSchema)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            /// The plant.
+            pub plant: PlantDto,
+            /// Initial state (default all ones).
+            #[serde(default)]
+            pub x0: Option<Vec<f64>>,
+            /// Initial estimate (default zeros).
+            #[serde(default)]
+            pub xhat0: Option<Vec<f64>>,
+            /// Initial quantizer half-size; must contain `x0` (default `||x0 - xhat0||_inf`).
+            #[serde(default)]
+            pub xi0: Option<f64>,
+            /// Simulated time per run in seconds.
+            pub horizon_s: f64,
+            /// Number of runs (default 1000).
+            #[serde(default)]
+            pub runs: Option<usize>,
+            /// Seed of the random streams (default 0); the same seed gives the same output.
+            #[serde(default)]
+            pub seed: Option<u64>,
+            /// Envelope points, evenly spread over the horizon (default 101, at most 10000).
+            #[serde(default)]
+            pub samples: Option<usize>,
+            /// Rates with their `bits` (and `lambda`, `cost`).
+            pub rates: Vec<RateDto>,
+            /// Powers (with `policy`).
+            #[serde(default)]
+            pub powers: Option<Vec<PowerDto>>,
+            /// Environment (with `policy`).
+            #[serde(default)]
+            pub environment: Option<EnvironmentDto>,
+            /// Channel `channel[from][state][power][to]` (with `policy`).
+            #[serde(default)]
+            pub channel: Option<Table4>,
+            /// Extra communication cost, as in the spec.
+            #[serde(default)]
+            pub comm_cost: Option<Table3>,
+            /// A policy, e.g. the `policy` of a `/v1/codesign` response.
+            #[serde(default)]
+            pub policy: Option<PolicyDto>,
+            /// An i.i.d. rate law instead of a channel and policy.
+            #[serde(default)]
+            pub rate_law: Option<RateLawDto>,
+            /// Initial rate (default the first).
+            #[serde(default)]
+            pub initial_rate: Option<String>,
+            /// Initial environment state (default the first).
+            #[serde(default)]
+            pub initial_state: Option<String>,
+            /// A run diverges when `||x||_inf` exceeds this times `||x0||_inf` (default 1e6).
+            #[serde(default)]
+            pub divergence_factor: Option<f64>,
+            /// Assumption 1 constant `zeta`, for Theorem 1's sufficient MATI (with `lambda_bar`).
+            #[serde(default)]
+            pub zeta: Option<f64>,
+            /// Contraction level, for Theorem 1's sufficient MATI (with `zeta`).
+            #[serde(default)]
+            pub lambda_bar: Option<f64>,
+            $($(#[$fmeta])* pub $field: $ty,)*
         }
-        let divergence_factor = self.divergence_factor.unwrap_or(1e6);
-        positive("divergence_factor", divergence_factor)?;
 
-        limits.check(self.rates.len(), 1, 1, 1)?;
-        let rate_names =
-            Names::parse("rates", self.rates.iter().map(|r| r.name.clone()).collect())?;
-        for (i, r) in self.rates.iter().enumerate() {
-            crate::model::Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost)?;
-        }
-        let bits = self.rates.iter().map(|r| r.bits).collect();
-        let (law, state_names, predicted) = match (&self.policy, &self.rate_law) {
-            (Some(_), Some(_)) => {
-                return Err(ValidationError::new(
-                    "rate_law",
-                    "give policy or rate_law, not both",
-                ));
-            }
-            (None, None) => {
-                return Err(ValidationError::new(
-                    "policy",
-                    "give policy (with powers, environment and channel) or rate_law",
-                ));
-            }
-            (None, Some(law)) => {
-                let probs = distribution("rate_law.iid", Some(&law.iid), &rate_names, "rate")?;
-                (RateLaw::Iid(probs.probs().to_vec()), None, None)
-            }
-            (Some(policy), None) => {
-                let missing = |f: &str| ValidationError::new(f, "is required with policy");
-                let powers = self.powers.as_ref().ok_or_else(|| missing("powers"))?;
-                let env = self
-                    .environment
-                    .as_ref()
-                    .ok_or_else(|| missing("environment"))?;
-                let channel = self.channel.as_ref().ok_or_else(|| missing("channel"))?;
-                let spec = spec_from_parts(
-                    limits,
-                    &self.rates,
-                    powers,
-                    env,
-                    channel,
-                    self.comm_cost.as_ref(),
-                )?;
-                let policy = policy.to_policy(&spec)?;
-                let predicted = evaluate(&spec, &policy).ok().map(|e| {
-                    let (m, ns) = (spec.n_rates(), spec.n_states());
-                    PredictedDto {
-                        rate_frequency: named(
-                            spec.rate_names(),
-                            (0..m).map(|r| e.stationary[r * ns..(r + 1) * ns].iter().sum()),
-                        ),
-                        state_frequency: named(
-                            spec.environment().states(),
-                            (0..ns).map(|s| (0..m).map(|r| e.stationary[r * ns + s]).sum()),
-                        ),
-                        average_cost: e.communication_cost + e.control_cost,
-                    }
-                });
-                let states = spec.environment().states().clone();
-                (
-                    RateLaw::Channel {
-                        spec: Box::new(spec),
-                        policy: Box::new(policy),
+        impl $name {
+            /// Resolves the names and checks the fields both endpoints share; `max_steps` caps
+            /// `runs x steps`.
+            pub fn to_simulation(
+                &self,
+                limits: &SizeLimits,
+                max_steps: u64,
+            ) -> Result<Simulation, ValidationError> {
+                simulation(
+                    SimulationFields {
+                        plant: &self.plant,
+                        x0: &self.x0,
+                        xhat0: &self.xhat0,
+                        xi0: self.xi0,
+                        horizon_s: self.horizon_s,
+                        runs: self.runs,
+                        seed: self.seed,
+                        samples: self.samples,
+                        rates: &self.rates,
+                        powers: &self.powers,
+                        environment: &self.environment,
+                        channel: &self.channel,
+                        comm_cost: &self.comm_cost,
+                        policy: &self.policy,
+                        rate_law: &self.rate_law,
+                        initial_rate: &self.initial_rate,
+                        initial_state: &self.initial_state,
+                        divergence_factor: self.divergence_factor,
+                        zeta: self.zeta,
+                        lambda_bar: self.lambda_bar,
                     },
-                    Some(states),
-                    predicted,
+                    limits,
+                    max_steps,
                 )
             }
-        };
-        let initial_rate = match &self.initial_rate {
-            None => 0,
-            Some(name) => rate_names.index_of(name).ok_or_else(|| {
-                ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
-            })?,
-        };
-        let initial_state = match (&self.initial_state, &state_names) {
-            (None, _) => 0,
-            (Some(name), Some(states)) => states.index_of(name).ok_or_else(|| {
-                ValidationError::new("initial_state", format!("unknown state {name:?}"))
-            })?,
-            (Some(_), None) => {
-                return Err(ValidationError::new(
-                    "initial_state",
-                    "needs an environment (policy mode)",
-                ));
-            }
-        };
-        let sufficient_mati_s = match (self.zeta, self.lambda_bar) {
-            (Some(zeta), Some(lb)) => {
-                positive("zeta", zeta)?;
-                check_lambda_bar("lambda_bar", lb)?;
-                let l = plant.a_inf_norm();
-                (l > 0.0).then(|| mati(lb, l, zeta))
-            }
-            (None, None) => None,
-            (Some(_), None) => {
-                return Err(ValidationError::new("lambda_bar", "is required with zeta"));
-            }
-            (None, Some(_)) => {
-                return Err(ValidationError::new("zeta", "is required with lambda_bar"));
-            }
-        };
-        Ok(SimulationInput {
-            plant,
-            x0,
-            xhat0,
-            xi0,
-            horizon_s: self.horizon_s,
-            runs,
-            seed: self.seed.unwrap_or(0),
-            samples,
-            bits,
-            law,
-            initial_rate,
-            initial_state,
-            divergence_factor,
-            rate_names,
-            state_names,
-            predicted,
-            sufficient_mati_s,
-            max_steps,
-        })
+        }
+    };
+}
+
+simulation_request! {
+    /// A simulation of the loop at one transmission interval. Give `policy` (with `powers`,
+    /// `environment` and `channel`) or `rate_law`.
+    pub struct SimulateRequest {
+        /// Transmission interval `T` in seconds.
+        pub interval_s: f64,
     }
 }
 
-impl SimulationInput {
-    /// The setup of runs at transmission interval `interval_s`, checked against the step cap.
-    pub fn setup(&self, field: &str, interval_s: f64) -> Result<RunSetup, ValidationError> {
-        positive(field, interval_s)?;
-        let steps = (self.horizon_s / interval_s).round().max(1.0);
-        let total = steps * self.runs as f64;
-        if total > self.max_steps as f64 {
+simulation_request! {
+    /// A search for the empirical (necessary) MATI: simulations at intervals bisected within
+    /// `[lo_s, hi_s]`. Give `policy` (with `powers`, `environment` and `channel`) or `rate_law`.
+    pub struct SimulateMatiRequest {
+        /// Smallest interval to probe, seconds.
+        pub lo_s: f64,
+        /// Largest interval to probe, seconds.
+        pub hi_s: f64,
+        /// Largest share of diverged runs still counted as stable, in `[0, 1)` (default 0).
+        #[serde(default)]
+        pub tolerance: Option<f64>,
+        /// Bisection probes, in `[2, 40]` (default 12).
+        #[serde(default)]
+        pub probes: Option<usize>,
+    }
+}
+
+/// The shared fields of a simulation request, borrowed.
+struct SimulationFields<'a> {
+    plant: &'a PlantDto,
+    x0: &'a Option<Vec<f64>>,
+    xhat0: &'a Option<Vec<f64>>,
+    xi0: Option<f64>,
+    horizon_s: f64,
+    runs: Option<usize>,
+    seed: Option<u64>,
+    samples: Option<usize>,
+    rates: &'a [RateDto],
+    powers: &'a Option<Vec<PowerDto>>,
+    environment: &'a Option<EnvironmentDto>,
+    channel: &'a Option<Table4>,
+    comm_cost: &'a Option<Table3>,
+    policy: &'a Option<PolicyDto>,
+    rate_law: &'a Option<RateLawDto>,
+    initial_rate: &'a Option<String>,
+    initial_state: &'a Option<String>,
+    divergence_factor: Option<f64>,
+    zeta: Option<f64>,
+    lambda_bar: Option<f64>,
+}
+
+/// Parses the shared fields into the core's [`Simulation`]: names resolved, the spec and policy
+/// checked.
+fn simulation(
+    f: SimulationFields<'_>,
+    limits: &SizeLimits,
+    max_steps: u64,
+) -> Result<Simulation, ValidationError> {
+    let plant = Plant::parse(&f.plant.a, &f.plant.b, &f.plant.k)?;
+    limits.check(f.rates.len(), 1, 1, 1)?;
+    let rate_names = Names::parse("rates", f.rates.iter().map(|r| r.name.clone()).collect())?;
+    for (i, r) in f.rates.iter().enumerate() {
+        crate::model::Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost)?;
+    }
+    let (law, state_names) = match (f.policy, f.rate_law) {
+        (Some(_), Some(_)) => {
             return Err(ValidationError::new(
-                field,
-                format!(
-                    "runs x steps = {} x {steps} exceeds this service's limit of {} simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs",
-                    self.runs, self.max_steps
-                ),
+                "rate_law",
+                "give policy or rate_law, not both",
             ));
         }
-        let steps = steps as usize;
-        let mut sample_steps: Vec<usize> = (0..self.samples)
-            .map(|i| ((i as f64) * steps as f64 / (self.samples - 1) as f64).round() as usize)
-            .collect();
-        sample_steps.dedup();
-        let x0_norm = self.x0.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        Ok(RunSetup {
-            n: self.plant.dim(),
-            phi: self.plant.transition(interval_s),
-            growth: (self.plant.a_inf_norm() * interval_s).exp(),
-            bits: self.bits.clone(),
-            law: self.law.clone(),
-            x0: self.x0.clone(),
-            xhat0: self.xhat0.clone(),
-            xi0: self.xi0,
-            steps,
-            sample_steps,
-            divergence_threshold: self.divergence_factor * x0_norm.max(f64::MIN_POSITIVE),
-            initial_rate: self.initial_rate,
-            initial_state: self.initial_state,
-        })
-    }
+        (None, None) => {
+            return Err(ValidationError::new(
+                "policy",
+                "give policy (with powers, environment and channel) or rate_law",
+            ));
+        }
+        (None, Some(law)) => {
+            let probs = distribution("rate_law.iid", Some(&law.iid), &rate_names, "rate")?;
+            (RateLaw::Iid(probs.probs().to_vec()), None)
+        }
+        (Some(policy), None) => {
+            let missing = |field: &str| ValidationError::new(field, "is required with policy");
+            let powers = f.powers.as_ref().ok_or_else(|| missing("powers"))?;
+            let env = f
+                .environment
+                .as_ref()
+                .ok_or_else(|| missing("environment"))?;
+            let channel = f.channel.as_ref().ok_or_else(|| missing("channel"))?;
+            let spec =
+                spec_from_parts(limits, f.rates, powers, env, channel, f.comm_cost.as_ref())?;
+            let policy = policy.to_policy(&spec)?;
+            let states = spec.environment().states().clone();
+            (
+                RateLaw::Channel {
+                    spec: Box::new(spec),
+                    policy: Box::new(policy),
+                },
+                Some(states),
+            )
+        }
+    };
+    let initial_rate = match f.initial_rate {
+        None => 0,
+        Some(name) => rate_names.index_of(name).ok_or_else(|| {
+            ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
+        })?,
+    };
+    let initial_state = match (f.initial_state, &state_names) {
+        (None, _) => 0,
+        (Some(name), Some(states)) => states.index_of(name).ok_or_else(|| {
+            ValidationError::new("initial_state", format!("unknown state {name:?}"))
+        })?,
+        (Some(_), None) => {
+            return Err(ValidationError::new(
+                "initial_state",
+                "needs an environment (policy mode)",
+            ));
+        }
+    };
+    let theorem1 = match (f.zeta, f.lambda_bar) {
+        (Some(zeta), Some(lb)) => Some((zeta, lb)),
+        (None, None) => None,
+        (Some(_), None) => return Err(ValidationError::new("lambda_bar", "is required with zeta")),
+        (None, Some(_)) => return Err(ValidationError::new("zeta", "is required with lambda_bar")),
+    };
+    Simulation::new(SimulationInput {
+        plant,
+        rate_names,
+        state_names,
+        x0: f.x0.clone(),
+        xhat0: f.xhat0.clone(),
+        xi0: f.xi0,
+        horizon_s: f.horizon_s,
+        runs: f.runs,
+        seed: f.seed.unwrap_or(0),
+        samples: f.samples,
+        bits: f.rates.iter().map(|r| r.bits).collect(),
+        law,
+        initial_rate,
+        initial_state,
+        divergence_factor: f.divergence_factor,
+        theorem1,
+        max_steps,
+    })
+}
 
-    /// `||A||_inf`.
-    pub fn l(&self) -> f64 {
-        self.plant.a_inf_norm()
-    }
-
-    /// The sufficient MATI of Theorem 1, when `zeta` and `lambda_bar` were given.
-    pub fn sufficient_mati_s(&self) -> Option<f64> {
-        self.sufficient_mati_s
-    }
-
-    /// The simulate response for `report` of `setup` at `interval_s`.
-    pub fn response(
-        &self,
-        setup: &RunSetup,
-        interval_s: f64,
-        report: &SimReport,
-    ) -> SimulateResponse {
+impl SimulateResponse {
+    /// The answer for `report` of `setup`, a run of `sim`.
+    pub fn new(sim: &Simulation, setup: &RunSetup, report: &SimReport) -> Self {
         let finite = |v: f64| v.is_finite().then_some(v);
         let e = &report.envelope;
-        let norms = &report.final_norms;
+        let (rates, states) = (sim.rate_names(), sim.state_names());
         let empirical = EmpiricalDto {
-            rate_frequency: named(
-                &self.rate_names,
-                report.rate_frequency.iter().map(|e| e.mean),
-            ),
-            state_frequency: self
-                .state_names
-                .as_ref()
+            rate_frequency: named(rates, report.rate_frequency.iter().map(|e| e.mean)),
+            state_frequency: states
                 .map(|s| named(s, report.state_frequency.iter().map(|e| e.mean))),
-            average_cost: self.state_names.as_ref().map(|_| report.average_cost.mean),
+            average_cost: states.map(|_| report.average_cost.mean),
             standard_error: StandardErrorDto {
                 rate_frequency: named(
-                    &self.rate_names,
+                    rates,
                     report.rate_frequency.iter().map(|e| e.standard_error),
                 ),
-                state_frequency: self
-                    .state_names
-                    .as_ref()
+                state_frequency: states
                     .map(|s| named(s, report.state_frequency.iter().map(|e| e.standard_error))),
-                average_cost: self
-                    .state_names
-                    .as_ref()
-                    .map(|_| report.average_cost.standard_error),
+                average_cost: states.map(|_| report.average_cost.standard_error),
             },
         };
+        let (predicted, prediction_problem) = match sim.prediction() {
+            None => (None, None),
+            Some(Ok(p)) => (
+                Some(PredictedDto {
+                    rate_frequency: named(rates, p.rate_frequency.iter().copied()),
+                    state_frequency: states
+                        .map(|s| named(s, p.state_frequency.iter().copied()))
+                        .unwrap_or_default(),
+                    average_cost: p.average_cost,
+                }),
+                None,
+            ),
+            Some(Err(e)) => (None, Some(e.to_string())),
+        };
         SimulateResponse {
-            interval_s,
-            time_s: setup
-                .sample_steps
-                .iter()
-                .map(|k| *k as f64 * interval_s)
-                .collect(),
+            interval_s: setup.interval_s,
+            time_s: setup.sample_times(),
             envelope: EnvelopeDto {
                 max: e.max.iter().map(|v| finite(*v)).collect(),
                 min: e.min.iter().map(|v| finite(*v)).collect(),
@@ -429,16 +347,15 @@ impl SimulationInput {
             },
             runs: report.runs,
             diverged_runs: report.diverged_runs,
-            final_norm: (!norms.is_empty()).then(|| FinalNormDto {
-                min: norms[0],
-                median: norms[norms.len() / 2],
-                max: norms[norms.len() - 1],
-            }),
+            final_norm: report
+                .final_norm_summary()
+                .map(|(min, median, max)| FinalNormDto { min, median, max }),
             box_contained_state: report.contained,
             empirical,
-            predicted: self.predicted.clone(),
-            l: self.l(),
-            sufficient_mati_s: self.sufficient_mati_s,
+            predicted,
+            prediction_problem,
+            l: sim.l(),
+            sufficient_mati_s: sim.sufficient_mati_s(),
             cancelled: report.cancelled,
         }
     }
@@ -537,6 +454,9 @@ pub struct SimulateResponse {
     /// What the evaluation engine predicts (policy mode).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub predicted: Option<PredictedDto>,
+    /// Why there is no prediction in policy mode: the policy has no single long-run behaviour.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_problem: Option<String>,
     /// `||A||_inf`, the `L` of Assumption 1 for this plant.
     #[serde(rename = "L")]
     pub l: f64,
@@ -545,6 +465,53 @@ pub struct SimulateResponse {
     pub sufficient_mati_s: Option<f64>,
     /// Whether the client went away before all runs were done.
     pub cancelled: bool,
+}
+
+/// How an empirical MATI search ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchStatusDto {
+    /// The MATI lies between a stable and an unstable probe (`bracket_s`).
+    Bracketed,
+    /// Even `hi_s` was stable.
+    StableAtHi,
+    /// Even `lo_s` was not stable.
+    UnstableAtLo,
+    /// The client went away before the search finished; the probes so far are reported.
+    Cancelled,
+}
+
+impl From<SearchStatus> for SearchStatusDto {
+    fn from(s: SearchStatus) -> Self {
+        match s {
+            SearchStatus::Bracketed => SearchStatusDto::Bracketed,
+            SearchStatus::StableAtHi => SearchStatusDto::StableAtHi,
+            SearchStatus::UnstableAtLo => SearchStatusDto::UnstableAtLo,
+            SearchStatus::Cancelled => SearchStatusDto::Cancelled,
+        }
+    }
+}
+
+impl SimulateMatiResponse {
+    /// The answer for `search`, a search of `sim`.
+    pub fn new(sim: &Simulation, search: &MatiSearch) -> Self {
+        Self {
+            status: search.status.into(),
+            empirical_mati_s: search.stable,
+            bracket_s: [search.stable, search.unstable],
+            probes: search
+                .probes
+                .iter()
+                .map(|(interval_s, diverged_fraction)| ProbeDto {
+                    interval_s: *interval_s,
+                    diverged_fraction: *diverged_fraction,
+                })
+                .collect(),
+            sufficient_mati_s: sim.sufficient_mati_s(),
+            ratio_to_sufficient: sim.ratio_to_sufficient(search.stable),
+            l: sim.l(),
+        }
+    }
 }
 
 /// One bisection probe.
@@ -559,8 +526,8 @@ pub struct ProbeDto {
 /// The empirical (necessary) MATI.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct SimulateMatiResponse {
-    /// `bracketed`, `stable_at_hi` (even `hi_s` is stable) or `unstable_at_lo` (even `lo_s` is not).
-    pub status: String,
+    /// How the search ended.
+    pub status: SearchStatusDto,
     /// Largest probed interval at which at most `tolerance` of the runs diverged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub empirical_mati_s: Option<f64>,
@@ -577,58 +544,4 @@ pub struct SimulateMatiResponse {
     /// `||A||_inf`.
     #[serde(rename = "L")]
     pub l: f64,
-}
-
-/// Checks the `/v1/simulate/mati` fields: `(lo, hi, tolerance, probes)`.
-pub fn mati_search(req: &SimulateRequest) -> Result<(f64, f64, f64, usize), ValidationError> {
-    if req.interval_s.is_some() {
-        return Err(ValidationError::new(
-            "interval_s",
-            "is not used here: give lo_s and hi_s",
-        ));
-    }
-    let lo = req
-        .lo_s
-        .ok_or_else(|| ValidationError::new("lo_s", "is required"))?;
-    let hi = req
-        .hi_s
-        .ok_or_else(|| ValidationError::new("hi_s", "is required"))?;
-    positive("lo_s", lo)?;
-    if !(hi.is_finite() && hi > lo) {
-        return Err(ValidationError::new(
-            "hi_s",
-            format!("must be finite and above lo_s = {lo}, got {hi}"),
-        ));
-    }
-    let tolerance = req.tolerance.unwrap_or(0.0);
-    if !(0.0..1.0).contains(&tolerance) {
-        return Err(ValidationError::new(
-            "tolerance",
-            format!("must lie in [0, 1), got {tolerance}"),
-        ));
-    }
-    let probes = req.probes.unwrap_or(12);
-    if !(2..=40).contains(&probes) {
-        return Err(ValidationError::new(
-            "probes",
-            format!("must lie in [2, 40], got {probes}"),
-        ));
-    }
-    Ok((lo, hi, tolerance, probes))
-}
-
-/// Checks that `/v1/simulate` has its interval and none of the search fields.
-pub fn simulate_interval(req: &SimulateRequest) -> Result<f64, ValidationError> {
-    for (given, field) in [
-        (req.lo_s.is_some(), "lo_s"),
-        (req.hi_s.is_some(), "hi_s"),
-        (req.tolerance.is_some(), "tolerance"),
-        (req.probes.is_some(), "probes"),
-    ] {
-        if given {
-            return Err(ValidationError::new(field, "belongs to /v1/simulate/mati"));
-        }
-    }
-    req.interval_s
-        .ok_or_else(|| ValidationError::new("interval_s", "is required"))
 }

@@ -3,9 +3,10 @@ use std::time::Duration;
 use axum::Json;
 use axum::extract::State;
 
+use crate::control::Control;
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
-use crate::solve::{Control, DefaultEngine, codesign};
+use crate::solve::{DefaultEngine, codesign};
 
 /// Co-designs the control and transmission-power policies (SPEC sections 4 and 5).
 ///

@@ -3,15 +3,13 @@ use std::time::Duration;
 use axum::Json;
 use axum::extract::State;
 
+use crate::control::Control;
 use crate::http::dto::simulate::{
-    ProbeDto, SimulateMatiResponse, SimulateRequest, SimulateResponse, mati_search,
-    simulate_interval,
+    SimulateMatiRequest, SimulateMatiResponse, SimulateRequest, SimulateResponse,
 };
 use crate::http::{ApiError, ApiJson, AppState, Problem};
-use crate::sim::{SearchStatus, SimConfig, empirical_mati, simulate};
-use crate::solve::Control;
 
-/// Monte Carlo runs of the loop closed over the channel (SPEC section 7).
+/// Monte Carlo runs of the loop closed over the channel (mathematics section 7).
 ///
 /// Give `policy` (pasted from a `/v1/codesign` response, with `powers`, `environment` and
 /// `channel`) or `rate_law` (`{"iid": {rate: p}}`). The same seed gives the same output.
@@ -30,16 +28,9 @@ pub async fn simulate_handler(
 ) -> Result<Json<SimulateResponse>, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
-        let interval = simulate_interval(&req)?;
-        let input = req.to_input(&settings.limits, settings.max_sim_steps)?;
-        let setup = input.setup("interval_s", interval)?;
-        let control = Control::new(cancel, Duration::MAX);
-        let config = SimConfig {
-            runs: input.runs,
-            seed: input.seed,
-        };
-        let report = simulate(&setup, config, &control);
-        Ok(input.response(&setup, interval, &report))
+        let sim = req.to_simulation(&settings.limits, settings.max_sim_steps)?;
+        let (setup, report) = sim.run(req.interval_s, &Control::new(cancel, Duration::MAX))?;
+        Ok(SimulateResponse::new(&sim, &setup, &report))
     })
     .await?;
     Ok(Json(out))
@@ -47,7 +38,7 @@ pub async fn simulate_handler(
 
 /// The empirical (necessary) MATI of the paper's Fig. 4: bisection on the interval within
 /// `[lo_s, hi_s]` for the largest at which at most `tolerance` of the runs diverge.
-#[utoipa::path(post, path = "/v1/simulate/mati", tag = "simulation", request_body = SimulateRequest,
+#[utoipa::path(post, path = "/v1/simulate/mati", tag = "simulation", request_body = SimulateMatiRequest,
     responses(
         (status = 200, description = "The empirical MATI and every probe", body = SimulateMatiResponse),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
@@ -58,50 +49,18 @@ pub async fn simulate_handler(
     ))]
 pub async fn simulate_mati_handler(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<SimulateRequest>,
+    ApiJson(req): ApiJson<SimulateMatiRequest>,
 ) -> Result<Json<SimulateMatiResponse>, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
-        let (lo, hi, tolerance, probes) = mati_search(&req)?;
-        let input = req.to_input(&settings.limits, settings.max_sim_steps)?;
-        // The cap applies to the shortest interval probed.
-        input.setup("lo_s", lo)?;
-        let control = Control::new(cancel, Duration::MAX);
-        let config = SimConfig {
-            runs: input.runs,
-            seed: input.seed,
-        };
-        let search = empirical_mati(
-            |t| input.setup("lo_s", t),
-            (lo, hi),
-            tolerance,
-            probes,
-            config,
-            &control,
+        let sim = req.to_simulation(&settings.limits, settings.max_sim_steps)?;
+        let search = sim.empirical_mati(
+            (req.lo_s, req.hi_s),
+            req.tolerance,
+            req.probes,
+            &Control::new(cancel, Duration::MAX),
         )?;
-        let sufficient = input.sufficient_mati_s();
-        Ok(SimulateMatiResponse {
-            status: match search.status {
-                SearchStatus::Bracketed => "bracketed",
-                SearchStatus::StableAtHi => "stable_at_hi",
-                SearchStatus::UnstableAtLo => "unstable_at_lo",
-                SearchStatus::Cancelled => "cancelled",
-            }
-            .to_string(),
-            empirical_mati_s: search.stable,
-            bracket_s: [search.stable, search.unstable],
-            probes: search
-                .probes
-                .iter()
-                .map(|(interval_s, diverged_fraction)| ProbeDto {
-                    interval_s: *interval_s,
-                    diverged_fraction: *diverged_fraction,
-                })
-                .collect(),
-            ratio_to_sufficient: search.stable.zip(sufficient).map(|(e, s)| e / s),
-            sufficient_mati_s: sufficient,
-            l: input.l(),
-        })
+        Ok(SimulateMatiResponse::new(&sim, &search))
     })
     .await?;
     Ok(Json(out))

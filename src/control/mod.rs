@@ -1,23 +1,14 @@
-//! Cancellation, deadlines and progress reports for a running solve.
+//! Cancellation, deadlines and progress reports for long work: a co-design solve, a Monte Carlo
+//! simulation. The solvers and the simulation check a [`Control`] between steps; whoever started
+//! the work (an HTTP request, a job) holds the other end. It belongs to none of them.
+
+mod progress;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// A snapshot of a solve in progress.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Progress {
-    /// Branch-and-bound nodes processed so far.
-    pub nodes: u64,
-    /// LP solves so far.
-    pub lp_solves: u64,
-    /// Cost of the best feasible solution so far.
-    pub incumbent: Option<f64>,
-    /// Best proven lower bound so far.
-    pub bound: Option<f64>,
-    /// Time since the solve started.
-    pub elapsed: Duration,
-}
+pub use progress::Progress;
 
 /// Callback receiving progress reports.
 pub type ProgressFn = Arc<dyn Fn(&Progress) + Send + Sync>;
@@ -98,16 +89,5 @@ impl Control {
         if let Some(f) = &self.progress {
             f(progress);
         }
-    }
-}
-
-/// Sets the flag when dropped: hold one in a request handler so that a client that disconnects
-/// (and so drops the handler's future) stops its solve.
-#[derive(Debug)]
-pub struct CancelOnDrop(pub Arc<AtomicBool>);
-
-impl Drop for CancelOnDrop {
-    fn drop(&mut self) {
-        self.0.store(true, Ordering::Relaxed);
     }
 }

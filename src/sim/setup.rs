@@ -1,0 +1,333 @@
+//! A validated simulation of the loop (mathematics section 7), before its interval is fixed: what
+//! `/v1/simulate` runs at one interval and `/v1/simulate/mati` at many.
+
+use super::plant::Plant;
+use super::run::{RateLaw, RunSetup};
+use super::search::{MatiSearch, empirical_mati};
+use super::simulate::{SimConfig, SimReport, simulate};
+use crate::analysis::{EvaluationError, check_lambda_bar, evaluate, mati};
+use crate::control::Control;
+use crate::model::{Names, ValidationError, positive};
+
+/// Runs when none are asked for.
+pub const DEFAULT_RUNS: usize = 1000;
+/// Envelope samples when none are asked for.
+pub const DEFAULT_SAMPLES: usize = 101;
+/// Most envelope samples.
+pub const MAX_SAMPLES: usize = 10_000;
+/// A run diverges when `||x||_inf` exceeds this times `||x0||_inf`, unless told otherwise.
+pub const DEFAULT_DIVERGENCE_FACTOR: f64 = 1e6;
+/// Most bisection probes of an empirical MATI search.
+pub const MAX_PROBES: usize = 40;
+/// Bisection probes when none are asked for.
+pub const DEFAULT_PROBES: usize = 12;
+
+/// What a client asks to simulate, with names already resolved to indices; [`Simulation::new`]
+/// checks the rest.
+#[derive(Debug, Clone)]
+pub struct SimulationInput {
+    /// The plant.
+    pub plant: Plant,
+    /// The rates' names.
+    pub rate_names: Names,
+    /// The environment states' names, with a channel and policy.
+    pub state_names: Option<Names>,
+    /// Initial state (default all ones).
+    pub x0: Option<Vec<f64>>,
+    /// Initial estimate (default zeros).
+    pub xhat0: Option<Vec<f64>>,
+    /// Initial quantizer half-size (default `||x0 - xhat0||_inf`).
+    pub xi0: Option<f64>,
+    /// Simulated time per run, seconds.
+    pub horizon_s: f64,
+    /// Number of runs (default [`DEFAULT_RUNS`]).
+    pub runs: Option<usize>,
+    /// Seed of the random streams.
+    pub seed: u64,
+    /// Envelope samples (default [`DEFAULT_SAMPLES`]).
+    pub samples: Option<usize>,
+    /// Bits per state dimension of each rate.
+    pub bits: Vec<u32>,
+    /// How rates are drawn.
+    pub law: RateLaw,
+    /// Initial rate index.
+    pub initial_rate: usize,
+    /// Initial environment state index.
+    pub initial_state: usize,
+    /// Divergence factor (default [`DEFAULT_DIVERGENCE_FACTOR`]).
+    pub divergence_factor: Option<f64>,
+    /// `(zeta, lambda_bar)` for Theorem 1's sufficient MATI.
+    pub theorem1: Option<(f64, f64)>,
+    /// Most `runs x steps` of one simulation.
+    pub max_steps: u64,
+}
+
+/// The long-run values the evaluation engine predicts for a policy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// Stationary probability of each rate.
+    pub rate_frequency: Vec<f64>,
+    /// Stationary probability of each environment state.
+    pub state_frequency: Vec<f64>,
+    /// Long-run average cost per transmission.
+    pub average_cost: f64,
+}
+
+/// A validated simulation. Private fields: only [`Simulation::new`] makes one.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    plant: Plant,
+    rate_names: Names,
+    state_names: Option<Names>,
+    x0: Vec<f64>,
+    xhat0: Vec<f64>,
+    xi0: f64,
+    horizon_s: f64,
+    config: SimConfig,
+    samples: usize,
+    bits: Vec<u32>,
+    law: RateLaw,
+    initial_rate: usize,
+    initial_state: usize,
+    divergence_threshold: f64,
+    prediction: Option<Result<Prediction, EvaluationError>>,
+    sufficient_mati_s: Option<f64>,
+    max_steps: u64,
+}
+
+fn vector(
+    field: &str,
+    v: Option<Vec<f64>>,
+    n: usize,
+    default: f64,
+) -> Result<Vec<f64>, ValidationError> {
+    match v {
+        None => Ok(vec![default; n]),
+        Some(v) if v.len() != n => Err(ValidationError::new(
+            field,
+            format!("must have {n} entries, got {}", v.len()),
+        )),
+        Some(v) => match v.iter().find(|x| !x.is_finite()) {
+            Some(x) => Err(ValidationError::new(field, format!("{x} is not finite"))),
+            None => Ok(v),
+        },
+    }
+}
+
+fn predict(law: &RateLaw) -> Option<Result<Prediction, EvaluationError>> {
+    let RateLaw::Channel { spec, policy } = law else {
+        return None;
+    };
+    Some(evaluate(spec, policy).map(|e| {
+        let (m, ns) = (spec.n_rates(), spec.n_states());
+        Prediction {
+            rate_frequency: (0..m)
+                .map(|r| e.stationary[r * ns..(r + 1) * ns].iter().sum())
+                .collect(),
+            state_frequency: (0..ns)
+                .map(|s| (0..m).map(|r| e.stationary[r * ns + s]).sum())
+                .collect(),
+            average_cost: e.total_cost(),
+        }
+    }))
+}
+
+impl Simulation {
+    /// Checks `input`: vector lengths, a box that contains `x0`, positive horizon, runs, samples
+    /// and divergence factor, and the Theorem 1 constants.
+    pub fn new(input: SimulationInput) -> Result<Self, ValidationError> {
+        let n = input.plant.dim();
+        let x0 = vector("x0", input.x0, n, 1.0)?;
+        let xhat0 = vector("xhat0", input.xhat0, n, 0.0)?;
+        let gap = x0
+            .iter()
+            .zip(&xhat0)
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        let xi0 = match input.xi0 {
+            None => gap.max(f64::MIN_POSITIVE),
+            Some(xi) if !(xi.is_finite() && xi >= gap && xi > 0.0) => {
+                return Err(ValidationError::new(
+                    "xi0",
+                    format!(
+                        "must be finite, positive and at least ||x0 - xhat0||_inf = {gap} so that the box contains x0, got {xi}"
+                    ),
+                ));
+            }
+            Some(xi) => xi,
+        };
+        positive("horizon_s", input.horizon_s)?;
+        let runs = input.runs.unwrap_or(DEFAULT_RUNS);
+        if runs == 0 {
+            return Err(ValidationError::new("runs", "must be at least 1"));
+        }
+        let samples = input.samples.unwrap_or(DEFAULT_SAMPLES);
+        if !(2..=MAX_SAMPLES).contains(&samples) {
+            return Err(ValidationError::new(
+                "samples",
+                format!("must lie in [2, {MAX_SAMPLES}], got {samples}"),
+            ));
+        }
+        let divergence_factor = input.divergence_factor.unwrap_or(DEFAULT_DIVERGENCE_FACTOR);
+        positive("divergence_factor", divergence_factor)?;
+        let sufficient_mati_s = match input.theorem1 {
+            None => None,
+            Some((zeta, lb)) => {
+                positive("zeta", zeta)?;
+                check_lambda_bar("lambda_bar", lb)?;
+                let l = input.plant.a_inf_norm();
+                (l > 0.0).then(|| mati(lb, l, zeta))
+            }
+        };
+        let x0_norm = x0.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        Ok(Self {
+            prediction: predict(&input.law),
+            plant: input.plant,
+            rate_names: input.rate_names,
+            state_names: input.state_names,
+            x0,
+            xhat0,
+            xi0,
+            horizon_s: input.horizon_s,
+            config: SimConfig {
+                runs,
+                seed: input.seed,
+            },
+            samples,
+            bits: input.bits,
+            law: input.law,
+            initial_rate: input.initial_rate,
+            initial_state: input.initial_state,
+            divergence_threshold: divergence_factor * x0_norm.max(f64::MIN_POSITIVE),
+            sufficient_mati_s,
+            max_steps: input.max_steps,
+        })
+    }
+
+    /// The setup of runs at transmission interval `interval_s`, checked against the step cap;
+    /// `field` names the interval in errors.
+    pub fn at(&self, field: &str, interval_s: f64) -> Result<RunSetup, ValidationError> {
+        positive(field, interval_s)?;
+        let steps = (self.horizon_s / interval_s).round().max(1.0);
+        let total = steps * self.config.runs as f64;
+        if total > self.max_steps as f64 {
+            return Err(ValidationError::new(
+                field,
+                format!(
+                    "runs x steps = {} x {steps} exceeds this service's limit of {} simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs",
+                    self.config.runs, self.max_steps
+                ),
+            ));
+        }
+        let steps = steps as usize;
+        let mut sample_steps: Vec<usize> = (0..self.samples)
+            .map(|i| ((i as f64) * steps as f64 / (self.samples - 1) as f64).round() as usize)
+            .collect();
+        sample_steps.dedup();
+        Ok(RunSetup {
+            n: self.plant.dim(),
+            interval_s,
+            phi: self.plant.transition(interval_s),
+            growth: (self.plant.a_inf_norm() * interval_s).exp(),
+            bits: self.bits.clone(),
+            law: self.law.clone(),
+            x0: self.x0.clone(),
+            xhat0: self.xhat0.clone(),
+            xi0: self.xi0,
+            steps,
+            sample_steps,
+            divergence_threshold: self.divergence_threshold,
+            initial_rate: self.initial_rate,
+            initial_state: self.initial_state,
+        })
+    }
+
+    /// Runs the simulation at `interval_s`.
+    pub fn run(
+        &self,
+        interval_s: f64,
+        control: &Control,
+    ) -> Result<(RunSetup, SimReport), ValidationError> {
+        let setup = self.at("interval_s", interval_s)?;
+        let report = simulate(&setup, self.config, control);
+        Ok((setup, report))
+    }
+
+    /// The empirical MATI: bisection over `[lo_s, hi_s]` with `probes` simulations (default
+    /// [`DEFAULT_PROBES`]) for the largest interval at which at most `tolerance` of the runs
+    /// diverge (default 0: none).
+    pub fn empirical_mati(
+        &self,
+        (lo_s, hi_s): (f64, f64),
+        tolerance: Option<f64>,
+        probes: Option<usize>,
+        control: &Control,
+    ) -> Result<MatiSearch, ValidationError> {
+        let (tolerance, probes) = (tolerance.unwrap_or(0.0), probes.unwrap_or(DEFAULT_PROBES));
+        positive("lo_s", lo_s)?;
+        if !(hi_s.is_finite() && hi_s > lo_s) {
+            return Err(ValidationError::new(
+                "hi_s",
+                format!("must be finite and above lo_s = {lo_s}, got {hi_s}"),
+            ));
+        }
+        if !(0.0..1.0).contains(&tolerance) {
+            return Err(ValidationError::new(
+                "tolerance",
+                format!("must lie in [0, 1), got {tolerance}"),
+            ));
+        }
+        if !(2..=MAX_PROBES).contains(&probes) {
+            return Err(ValidationError::new(
+                "probes",
+                format!("must lie in [2, {MAX_PROBES}], got {probes}"),
+            ));
+        }
+        // The cap applies to the shortest interval probed.
+        self.at("lo_s", lo_s)?;
+        empirical_mati(
+            |t| self.at("lo_s", t),
+            (lo_s, hi_s),
+            tolerance,
+            probes,
+            self.config,
+            control,
+        )
+    }
+
+    /// The rates' names.
+    pub fn rate_names(&self) -> &Names {
+        &self.rate_names
+    }
+
+    /// The environment states' names, with a channel and policy.
+    pub fn state_names(&self) -> Option<&Names> {
+        self.state_names.as_ref()
+    }
+
+    /// Number of runs.
+    pub fn runs(&self) -> usize {
+        self.config.runs
+    }
+
+    /// `||A||_inf`, the `L` of Assumption 1 for this plant.
+    pub fn l(&self) -> f64 {
+        self.plant.a_inf_norm()
+    }
+
+    /// Theorem 1's sufficient MATI, when `zeta` and `lambda_bar` were given.
+    pub fn sufficient_mati_s(&self) -> Option<f64> {
+        self.sufficient_mati_s
+    }
+
+    /// `empirical / sufficient`, when both are known.
+    pub fn ratio_to_sufficient(&self, empirical_mati_s: Option<f64>) -> Option<f64> {
+        empirical_mati_s
+            .zip(self.sufficient_mati_s)
+            .map(|(e, s)| e / s)
+    }
+
+    /// What the evaluation engine predicts for the policy (with a channel), or why it cannot.
+    pub fn prediction(&self) -> Option<&Result<Prediction, EvaluationError>> {
+        self.prediction.as_ref()
+    }
+}
