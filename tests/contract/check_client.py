@@ -1,0 +1,121 @@
+"""Calls every endpoint of a running service through a Python client generated from its OpenAPI
+document, with the README's examples, and checks that each answer parses into the generated model
+and converts back to exactly the JSON the service sent (nothing dropped, every enum value known).
+
+Usage: python check_client.py BASE_URL CLIENT_PARENT_DIR REPO_ROOT
+"""
+
+import json
+import sys
+from pathlib import Path
+
+base, client_parent, root = sys.argv[1], sys.argv[2], Path(sys.argv[3])
+sys.path.insert(0, client_parent)
+
+from client import Client  # noqa: E402
+from client.api.analysis import mati, stability  # noqa: E402
+from client.api.channels import rayleigh  # noqa: E402
+from client.api.codesign import codesign_handler  # noqa: E402
+from client.api.service import healthz, readyz  # noqa: E402
+from client.api.simulation import simulate_handler, simulate_mati_handler  # noqa: E402
+from client import models  # noqa: E402
+
+
+def load(path):
+    return json.loads((root / path).read_text())
+
+
+MATI = {"L": 17.887, "zeta": 26.5415}
+CASES = [
+    ("healthz", healthz, None, None, 200, models.Health),
+    ("readyz", readyz, None, None, 200, models.Health),
+    ("mati lambda_bar", mati, models.MatiRequest, {**MATI, "lambda_bar": 0.64}, 200, models.MatiResponse),
+    ("mati interval", mati, models.MatiRequest, {**MATI, "interval_s": 0.01}, 200, models.MatiResponse),
+    (
+        "mati pbar",
+        mati,
+        models.MatiRequest,
+        {
+            **MATI,
+            "rates": [{"name": "r1", "lambda": 1.0}, {"name": "r2", "lambda": 0.5}],
+            "pbar": {"r1": {"r1": 0.2, "r2": 0.8}, "r2": {"r1": 0.2, "r2": 0.8}},
+        },
+        200,
+        models.MatiResponse,
+    ),
+    ("mati 422", mati, models.MatiRequest, {**MATI, "lambda_bar": 1.2}, 422, models.Problem),
+    (
+        "stability",
+        stability,
+        models.StabilityRequest,
+        load("examples/requests/stability-worked.json"),
+        200,
+        models.StabilityResponse,
+    ),
+    ("rayleigh", rayleigh, models.RayleighRequest, load("examples/requests/rayleigh.json"), 200, models.RayleighResponse),
+    (
+        "codesign joint exact",
+        codesign_handler,
+        models.CodesignRequest,
+        load("tests/fixtures/worked-instance.json"),
+        200,
+        models.CodesignResponse,
+    ),
+    (
+        "codesign paper sdp",
+        codesign_handler,
+        models.CodesignRequest,
+        {**load("tests/fixtures/worked-instance.json"), "model": "paper", "method": "sdp"},
+        200,
+        models.CodesignResponse,
+    ),
+    (
+        "codesign sdp on three rates 422",
+        codesign_handler,
+        models.CodesignRequest,
+        load("tests/golden/codesign-error-sdp-three-rates.json")["request"]["body"],
+        422,
+        models.Problem,
+    ),
+    (
+        "simulate",
+        simulate_handler,
+        models.SimulateRequest,
+        load("examples/requests/simulate-batch-reactor.json"),
+        200,
+        models.SimulateResponse,
+    ),
+    (
+        "simulate mati",
+        simulate_mati_handler,
+        models.SimulateMatiRequest,
+        load("examples/requests/simulate-mati-batch-reactor.json"),
+        200,
+        models.SimulateMatiResponse,
+    ),
+]
+
+failed = 0
+with Client(base_url=base, timeout=120.0) as client:
+    for name, op, request_model, body, status, response_model in CASES:
+        kwargs = {} if request_model is None else {"body": request_model.from_dict(body)}
+        if request_model is not None and kwargs["body"].to_dict() != body:
+            print(f"FAIL {name}: the request model does not round-trip the example")
+            failed += 1
+            continue
+        reply = op.sync_detailed(client=client, **kwargs)
+        problems = []
+        if reply.status_code != status:
+            problems.append(f"status {reply.status_code}, expected {status}")
+        if not isinstance(reply.parsed, response_model):
+            problems.append(f"parsed as {type(reply.parsed).__name__}, expected {response_model.__name__}")
+        elif reply.parsed.to_dict() != json.loads(reply.content):
+            problems.append("the generated model does not round-trip the answer")
+        if problems:
+            failed += 1
+            print(f"FAIL {name}: {'; '.join(problems)}")
+        else:
+            print(f"ok   {name}")
+
+print(f"generated client: {len(CASES) - failed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
