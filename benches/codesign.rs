@@ -1,6 +1,6 @@
 //! Co-design solve times. `cargo bench --bench codesign`; figures are quoted in the README.
 //!
-//! - the worked instance (SPEC section 8), `exact` on both models, with the service's engine (the
+//! - the worked instance (mathematics section 8), `exact` on both models, with the service's engine (the
 //!   warm-started boxed simplex) and with each fallback engine alone (microlp's simplex, clarabel's
 //!   interior point), and the other methods;
 //! - a random joint instance with 4 rates, 6 states, 3 actions and 4 powers (288 occupation

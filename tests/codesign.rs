@@ -1,4 +1,4 @@
-//! The co-design solvers: SPEC section 8's reference optima, outcomes, and invariants across
+//! The co-design solvers: mathematics section 8's reference optima, outcomes, and invariants across
 //! random instances. Every solve is checked by `check`: the returned policy, fed back through the
 //! evaluation engine, meets the condition and reproduces the claimed cost.
 
@@ -176,7 +176,7 @@ fn one_norm_is_infeasible_at_0_64_while_exact_is_not() {
         assert_eq!(exact.status, Status::Optimal);
         assert!(exact.required_lambda_bar.unwrap() <= 0.64 + 1e-9);
     }
-    // The one-norm LP needs lambda_bar >= 0.851469 here (HiGHS agrees). SPEC section 8 says
+    // The one-norm LP needs lambda_bar >= 0.851469 here (HiGHS agrees). mathematics section 8 says
     // 0.806, which is the level if the vehicle could be kept in s2 for ever; it cannot, since
     // either action leaves s2 for s1 with probability 0.1 at least.
     for model in [Model::Paper, Model::Joint] {
@@ -205,7 +205,7 @@ fn sdp_bounds_the_exact_optimum_and_reports_theorem_3() {
         );
         assert!(bound > 1.4, "a useful bound, got {bound}");
         let diag = sdp.sdp.as_ref().unwrap();
-        // SPEC: on the paper instance Q1, Q2 are not PSD.
+        // mathematics section 5: on the paper instance Q1, Q2 are not PSD.
         assert_eq!(diag.q_psd, vec![false, false]);
         assert!(matches!(
             sdp.status,

@@ -1,4 +1,4 @@
-//! Monte Carlo validation (SPEC section 7): determinism, tracking, containment, agreement with the
+//! Monte Carlo validation (mathematics section 7): determinism, tracking, containment, agreement with the
 //! evaluation engine, and the paper's batch-reactor claims.
 
 mod support;
@@ -123,7 +123,7 @@ fn empirical_mati_is_4_to_8_times_the_sufficient_bound() {
     );
     assert!(
         search.unstable.unwrap() > 0.05 && empirical < 0.07,
-        "SPEC: instability between 0.05 and 0.07 s"
+        "mathematics section 7: instability between 0.05 and 0.07 s"
     );
 }
 

@@ -1,4 +1,4 @@
-//! The stability conditions on `Pbar` (SPEC section 3), as the smallest admissible `lambda_bar`.
+//! The stability conditions on `Pbar` (mathematics section 3), as the smallest admissible `lambda_bar`.
 
 use super::RateTransitions;
 

@@ -1,4 +1,4 @@
-//! The MATI bound of Theorem 1 (SPEC section 2) and its inverse.
+//! The MATI bound of Theorem 1 (mathematics section 2) and its inverse.
 
 /// How `zeta` compares with `L`; it picks the branch of the MATI formula.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

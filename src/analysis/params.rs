@@ -1,7 +1,7 @@
 use super::mati::{largest_lambda_bar, mati};
 use crate::model::{ValidationError, positive};
 
-/// The stability parameters of a request (SPEC section 1): the contraction level `lambda_bar` of
+/// The stability parameters of a request (mathematics section 1): the contraction level `lambda_bar` of
 /// Theorem 1, given directly or as the largest level whose MATI covers a required interval, and
 /// the Assumption 1 constants `L`, `zeta` that turn a level into a MATI.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

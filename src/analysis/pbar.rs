@@ -1,6 +1,6 @@
 use crate::model::Spec;
 
-/// The rate transition matrix `Pbar` of a policy (SPEC section 1), stored from -> to:
+/// The rate transition matrix `Pbar` of a policy (mathematics section 1), stored from -> to:
 /// `from_to(j)[i] = Pbar[i][j] = sum_{s,p} P(r_i | r_j, s, p) P(s, p | r_j)`.
 ///
 /// A rate with no stationary mass has no conditional `P(s, p | r_j)`; its row is `None` and it is

@@ -1,4 +1,4 @@
-//! Finite-state Markov model of a Rayleigh-fading channel (SPEC section 6, the paper's Example 1,
+//! Finite-state Markov model of a Rayleigh-fading channel (mathematics section 6, the paper's Example 1,
 //! after Zhang & Kassam).
 
 use crate::model::{ValidationError, positive};

@@ -6,7 +6,7 @@ use super::{Distribution, Names};
 /// coordinate into `2^bits` cells).
 pub const MAX_BITS: u32 = 30;
 
-/// One channel data rate `r_i` (SPEC section 1).
+/// One channel data rate `r_i` (mathematics section 1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rate {
     /// Error-growth factor `lambda_i > 0` at a transmission with this rate (Assumption 1).

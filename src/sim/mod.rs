@@ -1,4 +1,4 @@
-//! Monte Carlo validation of a loop closed over the SD-MC channel (SPEC section 7): the plant,
+//! Monte Carlo validation of a loop closed over the SD-MC channel (mathematics section 7): the plant,
 //! its exact discretisation, the box quantizer, and the runs.
 //!
 //! Loops run over indices: the kernels index several parallel arrays (rates, states, actions,

@@ -1,4 +1,4 @@
-//! The box quantizer of SPEC section 7.
+//! The box quantizer of mathematics section 7.
 
 /// A box centred at `xhat` with half-size `xi` in every coordinate, known to contain `x`.
 #[derive(Debug, Clone, PartialEq)]

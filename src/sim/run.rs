@@ -1,4 +1,4 @@
-//! One Monte Carlo run of the loop (SPEC section 7).
+//! One Monte Carlo run of the loop (mathematics section 7).
 
 use super::quantizer::BoxQuantizer;
 use super::rng::Xoshiro;

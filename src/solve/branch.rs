@@ -1,4 +1,4 @@
-//! `exact`: spatial branch-and-bound over the rate marginals (SPEC section 5). At fixed marginals
+//! `exact`: spatial branch-and-bound over the rate marginals (mathematics section 5). At fixed marginals
 //! the infinity-norm program is an LP; over a box of marginals its McCormick relaxation is an LP
 //! that bounds it from below.
 

@@ -19,7 +19,7 @@ use crate::analysis::RateTransitions;
 use crate::control::Control;
 use crate::model::Spec;
 
-/// Which method (SPEC section 5).
+/// Which method (mathematics section 5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
     /// Global optimum of the infinity-norm program by branch-and-bound, with a certified gap.

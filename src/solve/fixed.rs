@@ -1,4 +1,4 @@
-//! The infinity-norm program at fixed rate marginals: an LP (SPEC section 5, "key fact").
+//! The infinity-norm program at fixed rate marginals: an LP (mathematics section 5, "key fact").
 
 use super::lp::{LinearProgram, Sense};
 use super::program::OccupationProgram;

@@ -1,4 +1,4 @@
-//! The co-design solvers (SPEC sections 4 and 5): the occupation-measure programs, the one-norm LP,
+//! The co-design solvers (mathematics sections 4 and 5): the occupation-measure programs, the one-norm LP,
 //! the certified branch-and-bound, the SDP relaxation and the separation baseline.
 //!
 //! Loops run over indices: the kernels index several parallel arrays (rates, states, actions,

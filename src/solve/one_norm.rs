@@ -5,7 +5,7 @@ use super::outcome::{MethodResult, Solver, Status};
 use super::program::OccupationProgram;
 
 /// The base program plus, for every rate `j`,
-/// `sum_i lambda_i^2 w_ij(x) <= (lambda_bar^2 / M) m_j(x)` (SPEC section 4).
+/// `sum_i lambda_i^2 w_ij(x) <= (lambda_bar^2 / M) m_j(x)` (mathematics section 4).
 pub fn one_norm_lp(program: &OccupationProgram, lambda_bar: f64) -> LinearProgram {
     let mut lp = program.base.clone();
     let m = program.n_rates();

@@ -1,11 +1,11 @@
-//! The occupation-measure programs of SPEC section 4, as a base LP plus the linear maps that the
+//! The occupation-measure programs of mathematics section 4, as a base LP plus the linear maps that the
 //! stability conditions are written in: rate marginals `m_j(x)` and rate flows `w_ij(x)`.
 
 use super::lp::{LinearProgram, Sense};
 use crate::analysis::RateTransitions;
 use crate::model::Spec;
 
-/// Which occupation-measure program (SPEC section 4).
+/// Which occupation-measure program (mathematics section 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Model {
     /// The exact constrained MDP on (rate, state) x (action, power): variables `Z(r, s, a, p)`.

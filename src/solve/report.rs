@@ -4,7 +4,7 @@
 use super::program::{Model, OccupationProgram};
 use crate::model::{Distribution, Policy, PowerRule, Spec};
 
-/// The policies read off an occupation measure (SPEC section 4).
+/// The policies read off an occupation measure (mathematics section 4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolvedPolicy {
     /// Joint model: `P(a, p | r, s)` at `((r * S + s) * A + a) * P + p`.

@@ -69,7 +69,7 @@ pub async fn post_json(app: Router, path: &str, body: &Value) -> Reply {
     .await
 }
 
-/// The paper's worked instance (SPEC section 8) as a request body.
+/// The paper's worked instance (mathematics section 8) as a request body.
 pub fn worked_instance() -> Value {
     let text = include_str!("../fixtures/worked-instance.json");
     serde_json::from_str(text).unwrap()

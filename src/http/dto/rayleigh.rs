@@ -38,7 +38,8 @@ pub struct WattsPowerDto {
     pub watts: f64,
 }
 
-/// Radio physics of the link (SPEC section 6).
+/// Radio physics of the link: Rayleigh fading over SNR thresholds, shadowing per environment
+/// state, transmit powers in watts, noise, bandwidth, Doppler spread and packet time.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RayleighRequest {

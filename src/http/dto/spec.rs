@@ -1,4 +1,4 @@
-//! The co-design instance as JSON (SPEC section 1) and its conversion into [`Spec`].
+//! The co-design instance as JSON (mathematics section 1) and its conversion into [`Spec`].
 
 use indexmap::IndexMap;
 use serde::Deserialize;
@@ -133,7 +133,8 @@ macro_rules! spec_request {
 pub(crate) use spec_request;
 
 spec_request! {
-    /// A complete co-design instance (SPEC section 1).
+    /// A complete co-design instance: rates, powers, the environment MDP, the channel, extra
+    /// communication costs and the stability parameters.
     pub struct SpecDto {}
 }
 

@@ -8,7 +8,8 @@ use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 use crate::solve::{DefaultEngine, codesign};
 
-/// Co-designs the control and transmission-power policies (SPEC sections 4 and 5).
+/// Co-designs the control and transmission-power policies: the cheapest joint policy whose rate
+/// transitions meet the stability condition at `lambda_bar`.
 ///
 /// `model` is `joint` (default) or `paper`; `method` is `exact` (default, certified global optimum
 /// of the infinity-norm program), `lp` (one-norm LP), `sdp` (two-rate relaxation) or `separation`

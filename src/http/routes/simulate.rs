@@ -9,7 +9,8 @@ use crate::http::dto::simulate::{
 };
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 
-/// Monte Carlo runs of the loop closed over the channel (mathematics section 7).
+/// Monte Carlo runs of the loop closed over the channel: a linear plant with a model-based
+/// controller and a box quantizer whose packets carry each rate's `bits`.
 ///
 /// Give `policy` (pasted from a `/v1/codesign` response, with `powers`, `environment` and
 /// `channel`) or `rate_law` (`{"iid": {rate: p}}`). The same seed gives the same output.
