@@ -9,15 +9,29 @@ use crate::http::AppState;
 /// Liveness or readiness.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct Health {
-    /// `ok`, `ready` or `draining`.
-    pub status: &'static str,
+    /// The service's state.
+    pub status: HealthStatus,
+}
+
+/// What `/healthz` and `/readyz` say.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HealthStatus {
+    /// `/healthz`: the process is up and answering.
+    Ok,
+    /// `/readyz`: accepting work.
+    Ready,
+    /// `/readyz`: shutdown has begun; no new work is accepted.
+    Draining,
 }
 
 /// Liveness: the process is up and answering.
 #[utoipa::path(get, path = "/healthz", tag = "service",
     responses((status = 200, description = "The service is alive", body = Health)))]
 pub async fn healthz() -> Json<Health> {
-    Json(Health { status: "ok" })
+    Json(Health {
+        status: HealthStatus::Ok,
+    })
 }
 
 /// Readiness: 200 while accepting work, 503 once shutdown has begun.
@@ -28,11 +42,18 @@ pub async fn healthz() -> Json<Health> {
     ))]
 pub async fn readyz(State(state): State<AppState>) -> (StatusCode, Json<Health>) {
     if state.is_ready() {
-        (StatusCode::OK, Json(Health { status: "ready" }))
+        (
+            StatusCode::OK,
+            Json(Health {
+                status: HealthStatus::Ready,
+            }),
+        )
     } else {
         (
             StatusCode::SERVICE_UNAVAILABLE,
-            Json(Health { status: "draining" }),
+            Json(Health {
+                status: HealthStatus::Draining,
+            }),
         )
     }
 }
