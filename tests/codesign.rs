@@ -12,8 +12,8 @@ use sdmc_codesign::analysis::evaluate;
 use sdmc_codesign::control::{Control, Progress};
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
-    BoxedSimplex, Codesign, DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex,
-    SolveError, SolveOptions, Status, Verification, codesign,
+    BoxedSimplex, Codesign, DefaultEngine, InteriorPoint, LinearProgram, LpEngine, LpFailure,
+    LpOutcome, Method, Model, Simplex, SolveError, SolveOptions, Status, Verification, codesign,
 };
 use support::SplitMix;
 use support::instances::{parse, random_instance};
@@ -269,24 +269,64 @@ fn limits_and_cancellation_are_outcomes() {
     let out = support::exact_joint(&spec, &control, &Simplex);
     assert_eq!(out.status, Status::Cancelled);
 
+    // 288 variables with stability binding: a certified solve takes about 0.2 s of hundreds of
+    // LPs with hundreds of rows (benches/codesign.rs), far more than 2 ms allow.
     let mut rng = SplitMix(11);
     let (json, _) = random_instance(&mut rng, 4, 6, 3, 4);
     let big = parse(&json);
+    let unlimited = solve(&big, Model::Joint, Method::Exact, 0.75);
+    assert_eq!(unlimited.status, Status::Optimal);
+    assert!(unlimited.nodes > 1, "{} nodes", unlimited.nodes);
     let options = SolveOptions {
-        time_limit: Duration::from_millis(30),
+        time_limit: Duration::from_millis(2),
         gap: 1e-9,
         ..SolveOptions::default()
     };
     let out = solve_with(&big, Model::Joint, Method::Exact, 0.75, &options);
-    assert!(
-        matches!(
-            out.status,
-            Status::TimeLimit | Status::Optimal | Status::Infeasible
-        ),
-        "{:?}",
-        out.status
-    );
-    assert!(out.elapsed < Duration::from_secs(2), "{:?}", out.elapsed);
+    assert_eq!(out.status, Status::TimeLimit);
+    assert!(out.elapsed < Duration::from_secs(1), "{:?}", out.elapsed);
+    if let Some(bound) = out.lower_bound {
+        assert!(bound <= total(&unlimited) * (1.0 + 1e-9));
+    }
+}
+
+/// An engine that never answers.
+struct Failing;
+
+impl LpEngine for Failing {
+    fn solve(&self, _: &LinearProgram, _: Duration) -> LpOutcome {
+        LpOutcome::Failed(LpFailure::Numerical("always"))
+    }
+
+    fn name(&self) -> &'static str {
+        "failing"
+    }
+}
+
+/// When no LP can be solved, no method claims optimality or infeasibility.
+#[test]
+fn engine_failures_are_numerical_errors() {
+    let spec = worked();
+    let control = Control::with_time_limit(Duration::from_secs(10));
+    for (model, method) in [
+        (Model::Joint, Method::Exact),
+        (Model::Paper, Method::Exact),
+        (Model::Joint, Method::Lp),
+        (Model::Joint, Method::Separation),
+    ] {
+        let out = codesign(
+            &spec,
+            model,
+            method,
+            0.9,
+            &SolveOptions::default(),
+            &control,
+            &Failing,
+        )
+        .unwrap();
+        assert_eq!(out.status, Status::NumericalError, "{model:?} {method:?}");
+        assert!(out.policy.is_none(), "{model:?} {method:?}");
+    }
 }
 
 #[test]

@@ -203,10 +203,14 @@ async fn non_finite_numbers_cannot_be_sent() {
         body,
     )
     .await;
-    assert!(
-        reply.status == 400 || reply.status == 422,
-        "{}",
-        reply.status
-    );
+    assert_eq!(reply.status, 400, "{:?}", reply.body);
     assert_eq!(reply.headers["content-type"], "application/problem+json");
+    assert_eq!(
+        reply.body["type"],
+        "urn:sdmc-codesign:problem:malformed-json"
+    );
+    assert_eq!(
+        reply.body["detail"],
+        "invalid JSON: number out of range at line 1 column 11"
+    );
 }

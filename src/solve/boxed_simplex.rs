@@ -17,7 +17,7 @@
 
 use std::time::{Duration, Instant};
 
-use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Sense, Solved};
+use super::lp::{Basis, LinearProgram, LpEngine, LpFailure, LpOutcome, Sense, Solved};
 use super::sensitivity::{Reduced, Sensitivity};
 use crate::control::deadline_after;
 
@@ -66,7 +66,7 @@ impl LpEngine for BoxedSimplex {
         let mut outcome = None;
         if start.is_some() && it.primal_start() {
             match it.run_primal(lp, deadline) {
-                LpOutcome::Failed(_) if Instant::now() < deadline => it.certificate = None,
+                LpOutcome::Failed(LpFailure::Numerical(_)) => it.certificate = None,
                 answer => outcome = Some(answer),
             }
         }
@@ -187,16 +187,16 @@ impl Iterate {
         let (n, m) = (lp.n_vars(), lp.rows.len());
         let width = n + m;
         if m > MAX_ROWS {
-            return Err(LpOutcome::Failed("boxed simplex: LP too large".into()));
+            return Err(LpOutcome::Failed(LpFailure::Declined("too many rows")));
         }
         let mut lower = Vec::with_capacity(width);
         let mut upper = Vec::with_capacity(width);
         for j in 0..n {
             let (l, u) = (lp.lower[j], lp.upper[j]);
             if !l.is_finite() || !u.is_finite() {
-                return Err(LpOutcome::Failed(
-                    "boxed simplex: unbounded variable".into(),
-                ));
+                return Err(LpOutcome::Failed(LpFailure::Declined(
+                    "an unbounded variable",
+                )));
             }
             if l > u + ACCEPT {
                 return Err(LpOutcome::Infeasible);
@@ -510,7 +510,7 @@ impl Iterate {
     /// basic values, so that round-off does not build up.
     fn between_iterations(&mut self, iteration: usize, deadline: Instant) -> Result<(), LpOutcome> {
         if iteration % 16 == 15 && Instant::now() >= deadline {
-            return Err(LpOutcome::Failed("time limit".into()));
+            return Err(LpOutcome::Failed(LpFailure::TimeLimit));
         }
         if iteration % REFRESH == REFRESH - 1 {
             self.refresh();
@@ -553,7 +553,7 @@ impl Iterate {
                 return failed;
             }
         }
-        LpOutcome::Failed("boxed simplex: dual iteration limit".into())
+        LpOutcome::Failed(LpFailure::Numerical("dual iteration limit"))
     }
 
     /// Column `q` replaces the basic column of row `r`, with `alpha_row` and `alpha_col` loaded
@@ -562,9 +562,9 @@ impl Iterate {
     fn exchange(&mut self, r: usize, q: usize) -> Result<(), LpOutcome> {
         let alpha = self.alpha_col[r];
         if (alpha - self.alpha_row[q]).abs() > 1e-7 * (1.0 + alpha.abs()) {
-            return Err(LpOutcome::Failed(
-                "boxed simplex: inaccurate basis inverse".into(),
-            ));
+            return Err(LpOutcome::Failed(LpFailure::Numerical(
+                "inaccurate basis inverse",
+            )));
         }
         let theta = self.d[q] / alpha;
         self.d
@@ -677,7 +677,7 @@ impl Iterate {
                 return failed;
             }
         }
-        LpOutcome::Failed("boxed simplex: primal iteration limit".into())
+        LpOutcome::Failed(LpFailure::Numerical("primal iteration limit"))
     }
 
     /// `sum_j` of the least of `coef_j x_j` over the box, for `coef` on every column.
@@ -695,7 +695,7 @@ impl Iterate {
             .map(|j| self.x[j].clamp(self.lower[j], self.upper[j]))
             .collect();
         if lp.max_violation(&x) > ACCEPT {
-            return LpOutcome::Failed("boxed simplex: inaccurate point".into());
+            return LpOutcome::Failed(LpFailure::Numerical("inaccurate point"));
         }
         let objective = lp.objective(&x);
         let reduced = self.reduced_costs();
@@ -704,7 +704,7 @@ impl Iterate {
             && bound.is_finite()
             && objective - bound <= ACCEPT * objective.abs().max(1.0);
         if !proven {
-            return LpOutcome::Failed("boxed simplex: optimality not proven".into());
+            return LpOutcome::Failed(LpFailure::Numerical("optimality not proven"));
         }
         self.certificate = Some((reduced, bound));
         LpOutcome::Optimal { x, objective }
@@ -735,7 +735,7 @@ impl Iterate {
         if lowest.is_finite() && highest.is_finite() && (lowest > ACCEPT || highest < -ACCEPT) {
             LpOutcome::Infeasible
         } else {
-            LpOutcome::Failed("boxed simplex: infeasibility not proven".into())
+            LpOutcome::Failed(LpFailure::Numerical("infeasibility not proven"))
         }
     }
 

@@ -6,7 +6,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use super::fixed::fixed_marginal_lp;
-use super::lp::{Basis, LinearProgram, LpOutcome, Sense, Solved};
+use super::lp::{Basis, LinearProgram, LpFailure, LpOutcome, Sense, Solved};
 use super::one_norm::one_norm_lp;
 use super::options::SolveOptions;
 use super::outcome::{MethodResult, Solver, Status};
@@ -108,7 +108,7 @@ impl Search<'_, '_, '_> {
                 sensitivity,
             }),
             LpOutcome::Infeasible => None,
-            LpOutcome::Failed(_) if self.solver.control.is_expired() => {
+            LpOutcome::Failed(LpFailure::TimeLimit) => {
                 self.timed_out = true;
                 None
             }
@@ -291,6 +291,45 @@ impl Search<'_, '_, '_> {
     }
 }
 
+/// Why the search stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Ending {
+    /// Nothing is left to explore: every box was split to the end, pruned within the gap, or
+    /// found empty.
+    Closed,
+    /// The control was cancelled.
+    Cancelled,
+    /// The deadline passed between nodes.
+    Deadline,
+    /// `options.max_nodes` were processed.
+    NodeLimit,
+}
+
+/// The one place the search's status is decided. `unproven_leaf`: a box was closed (too small
+/// to split) with a finite bound while no incumbent exists, so infeasibility is not proven;
+/// `timed_out`: an LP was cut short by the deadline; `failures`: LPs that failed numerically.
+/// A failed or cut-short LP loses its node (the bound stays valid, held by its parent), so it
+/// leaves optimality and infeasibility unproven.
+fn final_status(
+    ending: Ending,
+    has_incumbent: bool,
+    unproven_leaf: bool,
+    timed_out: bool,
+    failures: u64,
+) -> Status {
+    match ending {
+        Ending::Cancelled => Status::Cancelled,
+        _ if timed_out => Status::TimeLimit,
+        Ending::Deadline => Status::TimeLimit,
+        Ending::NodeLimit => Status::NodeLimit,
+        Ending::Closed if failures > 0 || (unproven_leaf && !has_incumbent) => {
+            Status::NumericalError
+        }
+        Ending::Closed if has_incumbent => Status::Optimal,
+        Ending::Closed => Status::Infeasible,
+    }
+}
+
 /// Solves the infinity-norm program to a relative gap of `options.gap`.
 pub fn branch_and_bound(
     program: &OccupationProgram,
@@ -307,17 +346,19 @@ pub fn branch_and_bound(
         failures: 0,
         timed_out: false,
     };
-    let finish = |search: Search, status: Status, lower_bound: Option<f64>, nodes: u64| {
+    let finish = |search: Search,
+                  ending: Ending,
+                  unproven_leaf: bool,
+                  lower_bound: Option<f64>,
+                  nodes: u64| {
         let lp_solves = search.solver.solves;
-        // An LP cut short by the deadline, or failed, leaves optimality and infeasibility
-        // unproven; the bound stays valid (a lost node counts with its parent's bound).
-        let status = if search.timed_out && status != Status::Cancelled {
-            Status::TimeLimit
-        } else if search.failures > 0 && matches!(status, Status::Optimal | Status::Infeasible) {
-            Status::NumericalError
-        } else {
-            status
-        };
+        let status = final_status(
+            ending,
+            search.incumbent.is_some(),
+            unproven_leaf,
+            search.timed_out,
+            search.failures,
+        );
         MethodResult {
             status,
             lower_bound: lower_bound.map(|b| b * search.program.cost_scale),
@@ -329,7 +370,7 @@ pub fn branch_and_bound(
     };
 
     let Some(root_box) = search.root_box() else {
-        return finish(search, Status::Infeasible, None, 0);
+        return finish(search, Ending::Closed, false, None, 0);
     };
     // The one-norm optimum is feasible for the infinity norm: a cheap first incumbent.
     if let Some(optimum) = search.solve(&one_norm_lp(program, lambda_bar), None) {
@@ -340,11 +381,8 @@ pub fn branch_and_bound(
     // again. A box left empty holds no point cheaper than the incumbent, if there is one.
     let nothing_left = |search: Search| {
         let upper = search.upper();
-        if upper.is_finite() {
-            finish(search, Status::Optimal, Some(upper), 1)
-        } else {
-            finish(search, Status::Infeasible, None, 1)
-        }
+        let bound = upper.is_finite().then_some(upper);
+        finish(search, Ending::Closed, false, bound, 1)
     };
     let Some(first) = search.relax(root_box.clone(), None) else {
         return nothing_left(search);
@@ -381,31 +419,20 @@ pub fn branch_and_bound(
             elapsed: search.solver.control.elapsed(),
         });
         if open.is_empty() || (upper.is_finite() && relative_gap(upper, lower) <= options.gap) {
-            let status = if upper.is_finite() {
-                Status::Optimal
-            } else if leaf_bound.is_finite() {
-                Status::NumericalError
-            } else {
-                Status::Infeasible
-            };
-            let bound = if upper.is_finite() {
-                Some(lower.min(upper))
-            } else {
-                None
-            };
-            return finish(search, status, bound, nodes);
+            let bound = upper.is_finite().then(|| lower.min(upper));
+            return finish(search, Ending::Closed, leaf_bound.is_finite(), bound, nodes);
         }
         let limit = if search.solver.control.is_cancelled() {
-            Some(Status::Cancelled)
+            Some(Ending::Cancelled)
         } else if search.solver.control.is_expired() {
-            Some(Status::TimeLimit)
+            Some(Ending::Deadline)
         } else if nodes >= options.max_nodes {
-            Some(Status::NodeLimit)
+            Some(Ending::NodeLimit)
         } else {
             None
         };
-        if let Some(status) = limit {
-            return finish(search, status, Some(lower), nodes);
+        if let Some(ending) = limit {
+            return finish(search, ending, false, Some(lower), nodes);
         }
 
         let mut node = open.pop().expect("checked non-empty");
@@ -463,6 +490,37 @@ pub fn branch_and_bound(
             } else {
                 open.push(child);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn final_status_table() {
+        use Ending::*;
+        // (ending, incumbent, unproven leaf, timed out, failures) -> status
+        let cases = [
+            (Closed, true, false, false, 0, Status::Optimal),
+            (Closed, false, false, false, 0, Status::Infeasible),
+            (Closed, true, true, false, 0, Status::Optimal),
+            (Closed, false, true, false, 0, Status::NumericalError),
+            (Closed, true, false, false, 2, Status::NumericalError),
+            (Closed, false, false, false, 2, Status::NumericalError),
+            (Closed, true, false, true, 0, Status::TimeLimit),
+            (Deadline, true, false, false, 0, Status::TimeLimit),
+            (NodeLimit, true, false, false, 3, Status::NodeLimit),
+            (NodeLimit, true, false, true, 0, Status::TimeLimit),
+            (Cancelled, true, false, true, 1, Status::Cancelled),
+        ];
+        for (ending, incumbent, leaf, timed_out, failures, expected) in cases {
+            assert_eq!(
+                final_status(ending, incumbent, leaf, timed_out, failures),
+                expected,
+                "{ending:?} {incumbent} {leaf} {timed_out} {failures}"
+            );
         }
     }
 }

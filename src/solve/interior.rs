@@ -9,7 +9,7 @@ use clarabel::solver::{
 };
 
 use super::conic::ConicRows;
-use super::lp::{LinearProgram, LpEngine, LpOutcome, Sense};
+use super::lp::{LinearProgram, LpEngine, LpFailure, LpOutcome, Sense};
 
 /// Clarabel's interior-point method on the LP (no PSD cone involved).
 #[derive(Debug, Clone, Copy, Default)]
@@ -55,11 +55,11 @@ impl LpEngine for InteriorPoint {
             .build()
         {
             Ok(s) => s,
-            Err(e) => return LpOutcome::Failed(format!("clarabel settings: {e:?}")),
+            Err(_) => return LpOutcome::Failed(LpFailure::Numerical("clarabel settings")),
         };
         let mut solver = match DefaultSolver::new(&p, &lp.cost, &a, &b, &cones, settings) {
             Ok(s) => s,
-            Err(e) => return LpOutcome::Failed(format!("clarabel setup: {e:?}")),
+            Err(_) => return LpOutcome::Failed(LpFailure::Numerical("clarabel setup")),
         };
         solver.solve();
         match solver.solution.status {
@@ -73,7 +73,8 @@ impl LpEngine for InteriorPoint {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 LpOutcome::Infeasible
             }
-            other => LpOutcome::Failed(format!("clarabel: {other:?}")),
+            SolverStatus::MaxTime => LpOutcome::Failed(LpFailure::TimeLimit),
+            _ => LpOutcome::Failed(LpFailure::Numerical("clarabel")),
         }
     }
 

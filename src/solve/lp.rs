@@ -122,8 +122,21 @@ pub enum LpOutcome {
     },
     /// No point meets the constraints.
     Infeasible,
-    /// The engine stopped without an answer (time limit, numerical trouble); the text says why.
-    Failed(String),
+    /// The engine stopped without an answer.
+    Failed(LpFailure),
+}
+
+/// Why an engine gave no answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LpFailure {
+    /// The time limit ran out.
+    TimeLimit,
+    /// Numerical trouble: an iteration limit, an inaccurate basis, an answer the engine could not
+    /// prove; the text says which.
+    Numerical(&'static str),
+    /// The engine does not take LPs of this form (too many rows, an unbounded variable); the text
+    /// says which.
+    Declined(&'static str),
 }
 
 /// A simplex basis, to start a solve of an LP of the same shape from: the basic column of every
@@ -229,8 +242,8 @@ pub(crate) mod tests {
     }
 }
 
-/// Solves with `A`, and with `B` where `A` fails for numerical reasons (not where it proves
-/// infeasibility or runs out of time).
+/// Solves with `A`, and with `B` where `A` fails for numerical reasons or declines (not where it
+/// proves infeasibility or runs out of time).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Fallback<A, B>(pub A, pub B);
 
@@ -247,17 +260,17 @@ impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
     ) -> Solved {
         let started = std::time::Instant::now();
         let first = self.0.solve_from(lp, time_limit, start);
-        let LpOutcome::Failed(why) = &first.outcome else {
-            return first;
-        };
         let left = time_limit.saturating_sub(started.elapsed());
-        if left.is_zero() {
-            return first;
-        }
-        let second = self.1.solve_from(lp, left, start);
-        match &second.outcome {
-            LpOutcome::Failed(then) => LpOutcome::Failed(format!("{why}; then {then}")).into(),
-            _ => second,
+        match first.outcome {
+            LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_))
+                if !left.is_zero() =>
+            {
+                self.1.solve_from(lp, left, start)
+            }
+            LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_)) => {
+                LpOutcome::Failed(LpFailure::TimeLimit).into()
+            }
+            _ => first,
         }
     }
 

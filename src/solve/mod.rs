@@ -27,7 +27,7 @@ mod verification;
 pub use boxed_simplex::BoxedSimplex;
 pub use codesign::{Codesign, Method, SolveError, codesign};
 pub use interior::InteriorPoint;
-pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpOutcome, Row, Sense, Solved};
+pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};
 pub use sensitivity::{Reduced, Sensitivity};
 
 /// The engine the service uses: the boxed simplex, then microlp's simplex where it declines

@@ -1,6 +1,6 @@
 //! `lp`: the one-norm program of Theorem 4 / Proposition 1, a single LP.
 
-use super::lp::{LinearProgram, LpOutcome, Sense};
+use super::lp::{LinearProgram, LpFailure, LpOutcome, Sense};
 use super::outcome::{MethodResult, Solver, Status};
 use super::program::OccupationProgram;
 
@@ -39,9 +39,7 @@ pub fn solve_one_norm(
             ..MethodResult::bare(Status::Optimal)
         },
         LpOutcome::Infeasible => MethodResult::bare(Status::Infeasible),
-        LpOutcome::Failed(_) if solver.control.is_expired() => {
-            MethodResult::bare(Status::TimeLimit)
-        }
+        LpOutcome::Failed(LpFailure::TimeLimit) => MethodResult::bare(Status::TimeLimit),
         LpOutcome::Failed(_) => MethodResult::bare(Status::NumericalError),
     };
     result.lp_solves = solver.solves;

@@ -9,7 +9,7 @@ use microlp::{ComparisonOp, Error, OptimizationDirection, Problem, SolveOptions,
 /// the default `1e-7` would show as a `1e-7` excess of the required level.
 const FEASIBILITY: f64 = 1e-10;
 
-use super::lp::{LinearProgram, LpEngine, LpOutcome, Sense};
+use super::lp::{LinearProgram, LpEngine, LpFailure, LpOutcome, Sense};
 
 /// Dual simplex from the `microlp` crate.
 #[derive(Debug, Clone, Copy, Default)]
@@ -40,9 +40,9 @@ impl LpEngine for Simplex {
                     x,
                 }
             }
-            Ok(SolveOutcome::Interrupted(_)) => LpOutcome::Failed("time limit".into()),
+            Ok(SolveOutcome::Interrupted(_)) => LpOutcome::Failed(LpFailure::TimeLimit),
             Err(Error::Infeasible) => LpOutcome::Infeasible,
-            Err(e) => LpOutcome::Failed(format!("simplex: {e:?}")),
+            Err(_) => LpOutcome::Failed(LpFailure::Numerical("microlp")),
         }
     }
 
