@@ -74,10 +74,7 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            println!(
-                "curl replay: {} passed, {failed} failed",
-                cases.len() - failed
-            );
+            println!("replay: {} passed, {failed} failed", cases.len() - failed);
             if failed == 0 {
                 ExitCode::SUCCESS
             } else {

@@ -117,5 +117,5 @@ with Client(base_url=base, timeout=120.0) as client:
         else:
             print(f"ok   {name}")
 
-print(f"generated client: {len(CASES) - failed} passed, {failed} failed")
+print(f"client: {len(CASES) - failed} passed, {failed} failed")
 sys.exit(1 if failed else 0)

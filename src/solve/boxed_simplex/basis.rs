@@ -1,0 +1,253 @@
+//! The iterate of the boxed simplex: the scaled data, the basis and its dense inverse, and what
+//! follows from them (columns and rows of the tableau, values, duals, reduced costs).
+
+use super::Iterate;
+use super::{ACCEPT, MAX_ROWS, REBUILD_PIVOT_TOL, Sparse};
+use crate::solve::lp::{Basis, LinearProgram, LpFailure, LpOutcome, Sense};
+
+impl Iterate {
+    /// The slack basis of `lp`, or the outcome where none is needed (or possible).
+    pub(super) fn new(lp: &LinearProgram) -> Result<Self, LpOutcome> {
+        let (n, m) = (lp.n_vars(), lp.rows.len());
+        let width = n + m;
+        if m > MAX_ROWS {
+            return Err(LpOutcome::Failed(LpFailure::Declined("too many rows")));
+        }
+        let mut lower = Vec::with_capacity(width);
+        let mut upper = Vec::with_capacity(width);
+        for j in 0..n {
+            let (l, u) = (lp.lower[j], lp.upper[j]);
+            if !l.is_finite() || !u.is_finite() {
+                return Err(LpOutcome::Failed(LpFailure::Declined(
+                    "an unbounded variable",
+                )));
+            }
+            if l > u + ACCEPT {
+                return Err(LpOutcome::Infeasible);
+            }
+            lower.push(l);
+            upper.push(u.max(l));
+        }
+        let mut rows = Sparse::with_capacity(m, lp.rows.iter().map(|r| r.terms.len()).sum());
+        for row in &lp.rows {
+            let largest = row.terms.iter().fold(0.0_f64, |a, (_, c)| a.max(c.abs()));
+            let scale = if largest > 0.0 { 1.0 / largest } else { 1.0 };
+            let (mut lo, mut hi) = (0.0, 0.0);
+            for (j, c) in &row.terms {
+                let c = c * scale;
+                rows.push(*j, c);
+                let (a, b) = (c * lower[*j], c * upper[*j]);
+                lo += a.min(b);
+                hi += a.max(b);
+            }
+            let rhs = row.rhs * scale;
+            let (want_lo, want_hi) = match row.sense {
+                Sense::Eq => (rhs, rhs),
+                Sense::Le => (lo, rhs),
+                Sense::Ge => (rhs, hi),
+            };
+            let (mut l, mut u) = (want_lo.max(lo), want_hi.min(hi));
+            if l > u + ACCEPT {
+                // No point of the box meets this row.
+                return Err(LpOutcome::Infeasible);
+            }
+            if l > u {
+                let mid = 0.5 * (l + u);
+                (l, u) = (mid, mid);
+            }
+            lower.push(-u);
+            upper.push(-l);
+            rows.end_line();
+        }
+        let cols = rows.transpose(n);
+        let mut binv = vec![0.0; m * m];
+        for k in 0..m {
+            binv[k * m + k] = 1.0;
+        }
+        let mut cost = lp.cost.clone();
+        cost.resize(width, 0.0);
+        let mut is_basic = vec![false; width];
+        is_basic[n..].iter_mut().for_each(|b| *b = true);
+        Ok(Self {
+            n,
+            m,
+            width,
+            rows,
+            cols,
+            binv,
+            head: (n..width).collect(),
+            is_basic,
+            at_upper: vec![false; width],
+            lower,
+            upper,
+            cost,
+            x: vec![0.0; width],
+            d: vec![0.0; width],
+            alpha_row: vec![0.0; width],
+            alpha_col: vec![0.0; m],
+            certificate: None,
+        })
+    }
+
+    /// Column `k` of `B^-1`.
+    pub(super) fn binv_column(&self, k: usize) -> &[f64] {
+        &self.binv[k * self.m..(k + 1) * self.m]
+    }
+
+    /// `alpha_col = B^-1 a_j`.
+    pub(super) fn load_column(&mut self, j: usize) {
+        let m = self.m;
+        if j >= self.n {
+            let k = j - self.n;
+            self.alpha_col
+                .copy_from_slice(&self.binv[k * m..(k + 1) * m]);
+            return;
+        }
+        self.alpha_col.iter_mut().for_each(|v| *v = 0.0);
+        for (k, c) in self.cols.line(j) {
+            let column = &self.binv[k * m..(k + 1) * m];
+            self.alpha_col
+                .iter_mut()
+                .zip(column)
+                .for_each(|(a, b)| *a += c * b);
+        }
+    }
+
+    /// `w' [A | I]` for weights `w` on the rows, added to `out`.
+    pub(super) fn add_combination(&self, weights: &[f64], out: &mut [f64]) {
+        for (k, wk) in weights.iter().enumerate() {
+            if *wk != 0.0 {
+                for (j, c) in self.rows.line(k) {
+                    out[j] += wk * c;
+                }
+                out[self.n + k] += wk;
+            }
+        }
+    }
+
+    /// Row `r` of `B^-1`.
+    pub(super) fn binv_row(&self, r: usize) -> Vec<f64> {
+        (0..self.m).map(|k| self.binv[k * self.m + r]).collect()
+    }
+
+    /// `alpha_row` = row `r` of `B^-1 [A | I]`.
+    pub(super) fn load_row(&mut self, r: usize) {
+        let weights = self.binv_row(r);
+        let mut row = std::mem::take(&mut self.alpha_row);
+        row.iter_mut().for_each(|v| *v = 0.0);
+        self.add_combination(&weights, &mut row);
+        self.alpha_row = row;
+    }
+
+    /// Makes column `q` basic in row `r`; `alpha_col` must hold `B^-1 a_q`.
+    pub(super) fn pivot(&mut self, r: usize, q: usize) {
+        let m = self.m;
+        let inv = 1.0 / self.alpha_col[r];
+        for k in 0..m {
+            let column = &mut self.binv[k * m..(k + 1) * m];
+            let p = column[r] * inv;
+            if p != 0.0 {
+                column
+                    .iter_mut()
+                    .zip(&self.alpha_col)
+                    .for_each(|(v, a)| *v -= p * a);
+                column[r] = p;
+            }
+        }
+        self.is_basic[self.head[r]] = false;
+        self.is_basic[q] = true;
+        self.head[r] = q;
+    }
+
+    /// Pivots the structural columns of `basis` into the slack basis, each into the row (still
+    /// held by an unwanted logical) where its column has its largest entry. A column without a
+    /// usable entry stays out: the logical keeps its row, and the basis stays regular.
+    pub(super) fn rebuild(&mut self, basis: &Basis) {
+        let mut wanted = vec![false; self.width];
+        for &j in &basis.head {
+            if j < self.width {
+                wanted[j] = true;
+            }
+        }
+        let n = self.n;
+        for &j in basis.head.iter().filter(|&&j| j < n) {
+            self.load_column(j);
+            let mut best: Option<(usize, f64)> = None;
+            for r in 0..self.m {
+                let h = self.head[r];
+                if h < self.n || wanted[h] {
+                    continue;
+                }
+                let v = self.alpha_col[r].abs();
+                if v > REBUILD_PIVOT_TOL && best.is_none_or(|(_, b)| v > b) {
+                    best = Some((r, v));
+                }
+            }
+            if let Some((r, _)) = best {
+                self.pivot(r, j);
+            }
+        }
+        for j in 0..self.width.min(basis.at_upper.len()) {
+            self.at_upper[j] = basis.at_upper[j];
+        }
+    }
+
+    /// `y' = c_B' B^-1`, the duals of the scaled rows.
+    pub(super) fn duals(&self) -> Vec<f64> {
+        let basic_cost: Vec<f64> = self.head.iter().map(|j| self.cost[*j]).collect();
+        (0..self.m)
+            .map(|k| {
+                let column = self.binv_column(k);
+                column.iter().zip(&basic_cost).map(|(b, c)| b * c).sum()
+            })
+            .collect()
+    }
+
+    /// `c - [A | I]' y` for the current duals, from the data.
+    pub(super) fn reduced_costs(&self) -> Vec<f64> {
+        let minus_y: Vec<f64> = self.duals().iter().map(|v| -v).collect();
+        let mut d = self.cost.clone();
+        d[self.n..].iter_mut().for_each(|c| *c = 0.0);
+        self.add_combination(&minus_y, &mut d);
+        d
+    }
+
+    /// Nonbasic columns at their bounds, basic ones from `x_B = -B^-1 N x_N`.
+    pub(super) fn refresh(&mut self) {
+        let (n, m) = (self.n, self.m);
+        for j in 0..self.width {
+            if !self.is_basic[j] {
+                self.x[j] = if self.at_upper[j] {
+                    self.upper[j]
+                } else {
+                    self.lower[j]
+                };
+            }
+        }
+        let mut basic = vec![0.0; m];
+        for k in 0..m {
+            let slack = if self.is_basic[n + k] {
+                0.0
+            } else {
+                self.x[n + k]
+            };
+            let terms = self.rows.line(k).filter(|(j, _)| !self.is_basic[*j]);
+            let v = slack + terms.map(|(j, c)| c * self.x[j]).sum::<f64>();
+            if v != 0.0 {
+                let column = self.binv_column(k);
+                basic.iter_mut().zip(column).for_each(|(x, b)| *x -= v * b);
+            }
+        }
+        for (r, value) in basic.into_iter().enumerate() {
+            self.x[self.head[r]] = value;
+        }
+    }
+
+    /// The current basis, for a warm start.
+    pub(super) fn basis(&self) -> Basis {
+        Basis {
+            head: self.head.clone(),
+            at_upper: self.at_upper.clone(),
+        }
+    }
+}

@@ -1,0 +1,59 @@
+//! A sparse matrix stored by lines, for the rows and columns of the boxed simplex.
+
+/// A sparse matrix stored by lines (rows or columns): `(index, value)` pairs, line after line.
+pub(super) struct Sparse {
+    /// Where each line starts in `entries`, and where the last ends.
+    starts: Vec<usize>,
+    entries: Vec<(usize, f64)>,
+}
+
+impl Sparse {
+    pub(super) fn with_capacity(lines: usize, entries: usize) -> Self {
+        let mut starts = Vec::with_capacity(lines + 1);
+        starts.push(0);
+        Self {
+            starts,
+            entries: Vec::with_capacity(entries),
+        }
+    }
+
+    /// Adds an entry to the current line.
+    pub(super) fn push(&mut self, index: usize, value: f64) {
+        self.entries.push((index, value));
+    }
+
+    /// Closes the current line.
+    pub(super) fn end_line(&mut self) {
+        self.starts.push(self.entries.len());
+    }
+
+    /// The entries of line `k`.
+    pub(super) fn line(&self, k: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.entries[self.starts[k]..self.starts[k + 1]]
+            .iter()
+            .copied()
+    }
+
+    /// The same matrix by the other lines, of which there are `lines`.
+    pub(super) fn transpose(&self, lines: usize) -> Self {
+        let mut counts = vec![0usize; lines + 1];
+        for (j, _) in &self.entries {
+            counts[j + 1] += 1;
+        }
+        for j in 0..lines {
+            counts[j + 1] += counts[j];
+        }
+        let mut next = counts.clone();
+        let mut entries = vec![(0, 0.0); self.entries.len()];
+        for k in 0..self.starts.len() - 1 {
+            for (j, c) in self.line(k) {
+                entries[next[j]] = (k, c);
+                next[j] += 1;
+            }
+        }
+        Self {
+            starts: counts,
+            entries,
+        }
+    }
+}
