@@ -2,7 +2,7 @@
 //!
 //! - the worked instance (mathematics section 8), `exact` on both models, with the service's engine (the
 //!   warm-started boxed simplex) and with each fallback engine alone (microlp's simplex, clarabel's
-//!   interior point), and the other methods;
+//!   interior point), the other methods, and the almost-sure co-design LP;
 //! - a random joint instance with 4 rates, 6 states, 3 actions and 4 powers (288 occupation
 //!   variables), certified to 1e-6, with the service's engine and with microlp alone.
 
@@ -16,7 +16,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use sdmc_codesign::control::Control;
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
-    DefaultEngine, InteriorPoint, LpEngine, Method, Model, Simplex, SolveOptions, Status, codesign,
+    DefaultEngine, InteriorPoint, IntervalTarget, LpEngine, Method, Model, Simplex, SolveOptions,
+    Status, codesign, codesign_almost_sure,
 };
 
 fn run(
@@ -61,6 +62,28 @@ fn worked_instance(c: &mut Criterion) {
     ] {
         group.bench_function(format!("{name}_joint"), |b| {
             b.iter(|| run(&spec, Model::Joint, method, 0.9, &DefaultEngine::default()))
+        });
+    }
+    // The almost-sure co-design (mathematics section 9): one LP, then the policy's check on
+    // every reachable closed class; at one interval and at the largest.
+    for (name, target) in [
+        ("almost_sure_joint_0.02", IntervalTarget::Interval(0.02)),
+        ("almost_sure_joint_largest", IntervalTarget::Largest),
+    ] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let control = Control::with_time_limit(Duration::from_secs(60));
+                let out = codesign_almost_sure(
+                    &spec,
+                    Model::Joint,
+                    17.887,
+                    target,
+                    (0, 0),
+                    &control,
+                    &DefaultEngine::default(),
+                );
+                black_box(out.status)
+            })
         });
     }
     group.finish();

@@ -100,11 +100,8 @@ fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
         }
     }
     let level = out.required_lambda_bar.unwrap();
-    assert!(
-        level <= out.lambda_bar + 1e-9,
-        "{level} > {}",
-        out.lambda_bar
-    );
+    let lambda_bar = out.lambda_bar.expect("a design at a level");
+    assert!(level <= lambda_bar + 1e-9, "{level} > {lambda_bar}");
     // Re-evaluated here, independently of the answer's own verification.
     let policy = &out
         .policy
@@ -127,7 +124,7 @@ fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
         assert!(matches_program);
         // The joint model is exact: the policy in the real loop is what the program says.
         assert!(
-            eval.required_lambda_bar <= out.lambda_bar + 1e-9,
+            eval.required_lambda_bar <= lambda_bar + 1e-9,
             "{}",
             eval.required_lambda_bar
         );

@@ -9,7 +9,7 @@ use sdmc_codesign::control::Control;
 use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::{SearchStatus, SimReport};
-use sdmc_codesign::solve::{DefaultEngine, Method, Model, SolveOptions, Status};
+use sdmc_codesign::solve::{DefaultEngine, Method, Model, Requirement, SolveOptions, Status};
 use serde_json::{Value, json};
 
 fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -> Value {
@@ -138,13 +138,11 @@ fn the_optimal_policy_behaves_as_predicted() {
         &sdmc_codesign::http::dto::codesign::CodesignInput {
             spec: spec.clone(),
             params: Default::default(),
-            lambda_bar: 0.9,
+            requirement: Requirement::Level(0.9),
             model: Model::Joint,
             method: Method::Exact,
             options: SolveOptions::default(),
         },
-        Default::default(),
-        Default::default(),
         &solved,
     );
     let mut body = batch_reactor(0.01, 50.0, 200, [0, 2]);

@@ -6,6 +6,7 @@
 //! powers) at once, which iterators would only obscure.
 #![allow(clippy::needless_range_loop)]
 
+mod box_certificates;
 mod chain;
 mod conditions;
 mod evaluate;
@@ -14,12 +15,19 @@ mod params;
 mod pbar;
 mod stationary;
 
+pub use box_certificates::{
+    BoxCertificates, ClassCertificate, box_certificates, certifies, policy_certificates,
+    reachable_from, theorem1_linear_level, theorem1_linear_mati,
+};
 pub use chain::rate_state_chain;
 pub use conditions::{
     LEVEL_TOLERANCE, meets_level, required_lambda_bar, required_lambda_bar_one_norm,
 };
 pub use evaluate::{Evaluation, EvaluationError, evaluate};
 pub use mati::{Regime, largest_lambda_bar, mati, regime};
-pub use params::{StabilityParams, check_lambda_bar, lambda_bar_for_interval};
+pub use params::{
+    Certificate, LinearLoop, StabilityFields, StabilityParams, check_box_rates, check_lambda_bar,
+    lambda_bar_for_interval,
+};
 pub use pbar::RateTransitions;
 pub use stationary::{StationaryError, closed_classes, stationary};

@@ -1,5 +1,91 @@
+use super::box_certificates::{theorem1_linear_level, theorem1_linear_mati};
 use super::mati::{largest_lambda_bar, mati};
-use crate::model::{ValidationError, positive};
+use crate::model::{Growth, Plant, Rate, ValidationError, positive};
+
+/// Which stability certificate a request designs for or asks about (mathematics sections 2 and 9).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Certificate {
+    /// Theorem 1 for nonlinear plants: a level `lambda_bar` and its MATI with `L`, `zeta`.
+    #[default]
+    Theorem1,
+    /// Theorem 1 for a linear plant, `zeta -> 0`: MATI `ln(1/lambda_bar) / L_b`.
+    Theorem1Linear,
+    /// Almost-sure stability of the box-quantizer loop: `T_as = sum_r pi(r) ln(1/lambda_r) / L_b`.
+    AlmostSure,
+    /// Stability of `E[xi]`: `T_1 = ln(1/rho(D_1 P)) / L_b` (evaluation only).
+    FirstMoment,
+    /// Stability of `E[xi^2]`: `T_2 = ln(1/rho(D_2 P)) / (2 L_b)` (evaluation only).
+    MeanSquare,
+}
+
+impl Certificate {
+    /// The name used in requests.
+    pub fn name(self) -> &'static str {
+        match self {
+            Certificate::Theorem1 => "theorem1",
+            Certificate::Theorem1Linear => "theorem1_linear",
+            Certificate::AlmostSure => "almost_sure",
+            Certificate::FirstMoment => "first_moment",
+            Certificate::MeanSquare => "mean_square",
+        }
+    }
+}
+
+/// A linear plant's constants, for the certificates that need one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearLoop {
+    /// `||A||_inf`.
+    pub l_inf: f64,
+    /// `mu_inf(A)`, the log-norm.
+    pub log_norm: f64,
+    /// Which growth rate the box (and so the certificates) use.
+    pub growth: Growth,
+    /// `L_b`: `l_inf` or `log_norm`, by `growth`; always `> 0`.
+    pub growth_rate: f64,
+}
+
+impl LinearLoop {
+    /// The constants of `plant`, which must stabilise its loop (`A + BK` Hurwitz), with the box
+    /// growing at `growth`; `field` names the growth in errors.
+    pub fn new(plant: &Plant, growth: Growth, field: &str) -> Result<Self, ValidationError> {
+        plant.check_stabilising()?;
+        let growth_rate = plant.growth_rate(growth);
+        if growth_rate.is_nan() || growth_rate <= 0.0 {
+            return Err(ValidationError::new(
+                field,
+                format!(
+                    "the box's growth rate must be positive, got {growth_rate}: with it the box \
+                     never grows, so no interval needs a certificate"
+                ),
+            ));
+        }
+        Ok(Self {
+            l_inf: plant.a_inf_norm(),
+            log_norm: plant.log_norm_inf(),
+            growth,
+            growth_rate,
+        })
+    }
+}
+
+/// Checks that each rate's `lambda` is at least `2^-bits`, the factor by which a packet of that
+/// rate really shrinks the box: a smaller `lambda` would certify more than the loop does.
+pub fn check_box_rates(rates: &[Rate]) -> Result<(), ValidationError> {
+    for (i, rate) in rates.iter().enumerate() {
+        let shrink = 0.5f64.powi(rate.bits as i32);
+        if rate.lambda < shrink {
+            return Err(ValidationError::new(
+                format!("rates[{i}].lambda"),
+                format!(
+                    "must be at least 2^-bits = {shrink} (bits = {}) for a certificate of the box \
+                     quantizer, which shrinks the box by that factor and no more; got {}",
+                    rate.bits, rate.lambda
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// The stability parameters of a request (mathematics section 1): the contraction level `lambda_bar` of
 /// Theorem 1, given directly or as the largest level whose MATI covers a required interval, and
@@ -12,9 +98,138 @@ pub struct StabilityParams {
     pub interval_s: Option<f64>,
     /// Assumption 1 constants `(L, zeta)`, both `> 0`.
     pub growth: Option<(f64, f64)>,
+    /// The certificate asked for.
+    pub certificate: Certificate,
+    /// The linear plant's constants, when a plant is given.
+    pub linear: Option<LinearLoop>,
+    /// For an almost-sure design: find the largest certified interval.
+    pub maximize_interval: bool,
+}
+
+/// The stability fields of a request, as given.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StabilityFields {
+    /// `lambda_bar`.
+    pub lambda_bar: Option<f64>,
+    /// `interval_s`.
+    pub interval_s: Option<f64>,
+    /// `L`.
+    pub l: Option<f64>,
+    /// `zeta`.
+    pub zeta: Option<f64>,
+    /// `certificate`.
+    pub certificate: Certificate,
+    /// `maximize_interval`.
+    pub maximize_interval: bool,
 }
 
 impl StabilityParams {
+    /// Checks the parameters found under `field` for `certificate`, with the plant's constants
+    /// `linear` when a plant was given; resolves `interval_s` into `lambda_bar` for the Theorem 1
+    /// certificates (`theorem1_linear`: `lambda_bar = exp(-L_b T)`).
+    pub fn resolve(
+        field: &str,
+        given: StabilityFields,
+        linear: Option<LinearLoop>,
+    ) -> Result<Self, ValidationError> {
+        let needs_plant = || {
+            ValidationError::new(
+                "plant",
+                format!(
+                    "is required by {field}.certificate {}: that certificate is for a linear plant",
+                    given.certificate.name()
+                ),
+            )
+        };
+        if given.maximize_interval && given.certificate != Certificate::AlmostSure {
+            return Err(ValidationError::new(
+                format!("{field}.maximize_interval"),
+                "needs certificate almost_sure",
+            ));
+        }
+        match given.certificate {
+            Certificate::Theorem1 => {
+                let l = given.l.or(linear.map(|p| p.l_inf));
+                let mut out =
+                    Self::parse(field, given.lambda_bar, given.interval_s, l, given.zeta)?;
+                out.linear = linear;
+                Ok(out)
+            }
+            Certificate::Theorem1Linear => {
+                let linear = linear.ok_or_else(needs_plant)?;
+                let lambda_bar = match (given.lambda_bar, given.interval_s) {
+                    (Some(_), Some(_)) => {
+                        return Err(ValidationError::new(
+                            format!("{field}.interval_s"),
+                            "give lambda_bar or interval_s, not both",
+                        ));
+                    }
+                    (Some(lb), None) => Some(check_lambda_bar(&format!("{field}.lambda_bar"), lb)?),
+                    (None, Some(t)) => {
+                        positive(&format!("{field}.interval_s"), t)?;
+                        Some(theorem1_linear_level(t, linear.growth_rate))
+                    }
+                    (None, None) => None,
+                };
+                Ok(Self {
+                    lambda_bar,
+                    interval_s: given.interval_s,
+                    growth: None,
+                    certificate: given.certificate,
+                    linear: Some(linear),
+                    maximize_interval: false,
+                })
+            }
+            Certificate::AlmostSure | Certificate::FirstMoment | Certificate::MeanSquare => {
+                let linear = linear.ok_or_else(needs_plant)?;
+                if given.lambda_bar.is_some() {
+                    return Err(ValidationError::new(
+                        format!("{field}.lambda_bar"),
+                        format!(
+                            "is not used by certificate {}, which certifies intervals: give \
+                             interval_s{}",
+                            given.certificate.name(),
+                            if given.certificate == Certificate::AlmostSure {
+                                " or maximize_interval"
+                            } else {
+                                ""
+                            }
+                        ),
+                    ));
+                }
+                if given.maximize_interval && given.interval_s.is_some() {
+                    return Err(ValidationError::new(
+                        format!("{field}.interval_s"),
+                        "give interval_s or maximize_interval, not both",
+                    ));
+                }
+                if let Some(t) = given.interval_s {
+                    positive(&format!("{field}.interval_s"), t)?;
+                }
+                Ok(Self {
+                    lambda_bar: None,
+                    interval_s: given.interval_s,
+                    growth: None,
+                    certificate: given.certificate,
+                    linear: Some(linear),
+                    maximize_interval: given.maximize_interval,
+                })
+            }
+        }
+    }
+
+    /// The MATI the request's certificate gives at level `lambda_bar` (Theorem 1 and its linear
+    /// form), when its constants are known and `lambda_bar < 1`.
+    pub fn certified_mati_at(&self, lambda_bar: f64) -> Option<f64> {
+        match (self.certificate, self.linear) {
+            (Certificate::Theorem1Linear, Some(linear)) => {
+                (lambda_bar < 1.0).then(|| theorem1_linear_mati(lambda_bar, linear.growth_rate))
+            }
+            (Certificate::Theorem1, _) => self.mati_at(lambda_bar),
+            _ => None,
+        }
+    }
+
     /// Checks the parameters found under `field` and resolves `interval_s` into `lambda_bar`.
     pub fn parse(
         field: &str,
@@ -54,6 +269,9 @@ impl StabilityParams {
             lambda_bar,
             interval_s,
             growth,
+            certificate: Certificate::Theorem1,
+            linear: None,
+            maximize_interval: false,
         })
     }
 

@@ -1,4 +1,5 @@
-//! Validated domain types: the SD-MC channel, the environment MDP, costs and policies.
+//! Validated domain types: the SD-MC channel, the environment MDP, costs, policies and the linear
+//! plant.
 //!
 //! Everything here is built once from client input (see `crate::http::dto`), with names resolved to
 //! indices and every distribution checked. The analysis and solver code trusts these types.
@@ -8,6 +9,7 @@ mod environment;
 mod error;
 mod limits;
 mod names;
+mod plant;
 mod policy;
 mod spec;
 
@@ -16,5 +18,6 @@ pub use environment::Environment;
 pub use error::{MAX_COST, ValidationError, cost, non_negative, positive};
 pub use limits::SizeLimits;
 pub use names::Names;
+pub use plant::{Growth, MAX_STATE_DIM, Plant};
 pub use policy::{Policy, PowerRule};
 pub use spec::{Channel, Power, Rate, Spec};

@@ -5,7 +5,6 @@
 //! powers) at once, which iterators would only obscure.
 #![allow(clippy::needless_range_loop)]
 
-mod plant;
 mod quantizer;
 mod rng;
 mod run;
@@ -13,7 +12,6 @@ mod search;
 mod setup;
 mod simulate;
 
-pub use plant::Plant;
 pub use quantizer::BoxQuantizer;
 pub use rng::Xoshiro;
 pub use run::{RateLaw, RunSetup};

@@ -28,7 +28,7 @@ pub struct RunSetup {
     pub interval_s: f64,
     /// `expm([[A, BK], [0, A+BK]] T)`, row-major `2n x 2n`.
     pub phi: Vec<f64>,
-    /// `exp(||A||_inf T)`, the growth of the quantizer box over an interval.
+    /// `exp(L_b T)`, the growth of the quantizer box over an interval.
     pub growth: f64,
     /// Bits per state dimension of each rate.
     pub bits: Vec<u32>,
@@ -113,6 +113,19 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
     let (mut r, mut s) = (setup.initial_rate, setup.initial_state);
     let mut sample = 0;
     for k in 0..=setup.steps {
+        if out.diverged {
+            // The plant is lost, but the rate and state chain runs on to the horizon, so that
+            // its frequencies, cost and the box's exponent are measured over every run's whole
+            // horizon rather than a window that ends when the run is unlucky.
+            if k == setup.steps {
+                break;
+            }
+            out.rate_counts[r] += 1;
+            out.state_counts[s] += 1;
+            out.transmissions += 1;
+            (r, s) = next_rate_and_state(setup, (r, s), rng, &mut out.cost_sum);
+            continue;
+        }
         let (x, xhat) = z.split_at_mut(n);
         while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
             out.norms[sample] = inf_norm(x);
@@ -139,18 +152,7 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
         out.rate_counts[r] += 1;
         out.state_counts[s] += 1;
         out.transmissions += 1;
-        match &setup.law {
-            RateLaw::Channel { spec, policy } => {
-                let np = spec.n_powers();
-                let choice = rng.pick(policy.row(r, s));
-                let (a, p) = (choice / np, choice % np);
-                out.cost_sum += spec.comm_cost(r, s, p) + spec.control_cost(s, a);
-                let r2 = rng.pick(spec.channel().next_rate(r, s, p));
-                s = rng.pick(spec.environment().next_state(s, a));
-                r = r2;
-            }
-            RateLaw::Iid(probs) => r = rng.pick(probs),
-        }
+        (r, s) = next_rate_and_state(setup, (r, s), rng, &mut out.cost_sum);
         // Between transmissions: (x, xhat) advance exactly, the box grows.
         for (i, slot) in next.iter_mut().enumerate() {
             let row = &setup.phi[i * 2 * n..(i + 1) * 2 * n];
@@ -161,8 +163,28 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
         let norm = inf_norm(&z[..n]);
         if norm.is_nan() || norm > setup.divergence_threshold {
             out.diverged = true;
-            break;
         }
     }
     out
+}
+
+/// The draws of transmission `k` at `(r, s)`: power and action from the policy (their cost added
+/// to `cost_sum`), then the next rate and state.
+fn next_rate_and_state(
+    setup: &RunSetup,
+    (r, s): (usize, usize),
+    rng: &mut Xoshiro,
+    cost_sum: &mut f64,
+) -> (usize, usize) {
+    match &setup.law {
+        RateLaw::Channel { spec, policy } => {
+            let np = spec.n_powers();
+            let choice = rng.pick(policy.row(r, s));
+            let (a, p) = (choice / np, choice % np);
+            *cost_sum += spec.comm_cost(r, s, p) + spec.control_cost(s, a);
+            let r2 = rng.pick(spec.channel().next_rate(r, s, p));
+            (r2, rng.pick(spec.environment().next_state(s, a)))
+        }
+        RateLaw::Iid(probs) => (rng.pick(probs), s),
+    }
 }

@@ -1,13 +1,14 @@
 //! A validated simulation of the loop (mathematics section 7), before its interval is fixed: what
 //! `/v1/simulate` runs at one interval and `/v1/simulate/mati` at many.
 
-use super::plant::Plant;
 use super::run::{RateLaw, RunSetup};
 use super::search::{MatiSearch, empirical_mati};
 use super::simulate::{SimConfig, SimReport, simulate};
-use crate::analysis::{EvaluationError, check_lambda_bar, evaluate, mati};
+use crate::analysis::{
+    EvaluationError, check_lambda_bar, evaluate, mati, rate_state_chain, stationary,
+};
 use crate::control::Control;
-use crate::model::{Names, ValidationError, positive};
+use crate::model::{Growth, Names, Plant, Policy, Spec, ValidationError, positive};
 
 /// Runs when none are asked for.
 pub const DEFAULT_RUNS: usize = 1000;
@@ -56,6 +57,8 @@ pub struct SimulationInput {
     pub initial_state: usize,
     /// Divergence factor (default [`DEFAULT_DIVERGENCE_FACTOR`]).
     pub divergence_factor: Option<f64>,
+    /// How the box grows between transmissions.
+    pub growth: Growth,
     /// `(zeta, lambda_bar)` for Theorem 1's sufficient MATI.
     pub theorem1: Option<(f64, f64)>,
     /// Most `runs x steps` of one simulation.
@@ -90,6 +93,7 @@ pub struct Simulation {
     initial_rate: usize,
     initial_state: usize,
     divergence_threshold: f64,
+    growth: Growth,
     prediction: Option<Result<Prediction, EvaluationError>>,
     sufficient_mati_s: Option<f64>,
     max_steps: u64,
@@ -130,6 +134,48 @@ fn predict(law: &RateLaw) -> Option<Result<Prediction, EvaluationError>> {
             average_cost: e.total_cost(),
         }
     }))
+}
+
+/// Most `states^2` multiply-adds spent on the transient of [`mean_bits_from`]; past it the chain
+/// is taken as stationary (its transient has long decayed on chains small enough to matter).
+const TRANSIENT_WORK: usize = 50_000_000;
+
+/// `(1/K) sum_{k<K} E[bits(R_k)]` for the (rate, state) chain of `policy` started at `initial`:
+/// the stationary mean plus the decaying transient `sum_k (d_k - pi) bits`.
+fn mean_bits_from(
+    spec: &Spec,
+    policy: &Policy,
+    bits: &[u32],
+    initial: (usize, usize),
+    k: usize,
+) -> Option<f64> {
+    let ns = spec.n_states();
+    let chain = rate_state_chain(spec, policy);
+    let pi = stationary(&chain).ok()?;
+    let n = pi.len();
+    let f: Vec<f64> = (0..n).map(|y| f64::from(bits[y / ns])).collect();
+    let long_run: f64 = pi.iter().zip(&f).map(|(p, b)| p * b).sum();
+    let mut d = vec![0.0; n];
+    d[initial.0 * ns + initial.1] = 1.0;
+    let mut transient = 0.0;
+    let steps = k.min(TRANSIENT_WORK / (n * n).max(1));
+    for _ in 0..steps {
+        let gap: f64 = d.iter().zip(&pi).map(|(a, b)| (a - b).abs()).sum();
+        if gap < 1e-14 {
+            break;
+        }
+        transient += d
+            .iter()
+            .zip(&pi)
+            .zip(&f)
+            .map(|((a, p), b)| (a - p) * b)
+            .sum::<f64>();
+        let next: Vec<f64> = (0..n)
+            .map(|z| (0..n).map(|y| d[y] * chain[(y, z)]).sum())
+            .collect();
+        d = next;
+    }
+    Some(long_run + transient / k as f64)
 }
 
 impl Simulation {
@@ -198,6 +244,7 @@ impl Simulation {
             initial_rate: input.initial_rate,
             initial_state: input.initial_state,
             divergence_threshold: divergence_factor * x0_norm.max(f64::MIN_POSITIVE),
+            growth: input.growth,
             sufficient_mati_s,
             max_steps: input.max_steps,
         })
@@ -227,7 +274,7 @@ impl Simulation {
             n: self.plant.dim(),
             interval_s,
             phi: self.plant.transition(interval_s),
-            growth: (self.plant.a_inf_norm() * interval_s).exp(),
+            growth: (self.growth_rate() * interval_s).exp(),
             bits: self.bits.clone(),
             law: self.law.clone(),
             x0: self.x0.clone(),
@@ -312,6 +359,43 @@ impl Simulation {
     /// `||A||_inf`, the `L` of Assumption 1 for this plant.
     pub fn l(&self) -> f64 {
         self.plant.a_inf_norm()
+    }
+
+    /// How the box grows.
+    pub fn growth(&self) -> Growth {
+        self.growth
+    }
+
+    /// `L_b`, the box's growth rate per second.
+    pub fn growth_rate(&self) -> f64 {
+        self.plant.growth_rate(self.growth)
+    }
+
+    /// The box's Lyapunov exponent per transmission that the chain predicts for `setup`:
+    /// `L_b T - (ln 2 / K) sum_{k<K} E[bits(R_k)]` over the `K` transmissions of a run from the
+    /// initial rate and state (the long-run `L_b T - ln 2 sum_r pi(r) bits(r)` plus the start's
+    /// transient); absent when the policy's long run is not unique.
+    pub fn predicted_box_exponent(&self, setup: &RunSetup) -> Option<f64> {
+        let k = setup.steps.max(1);
+        let mean_bits = match (&self.law, &self.prediction) {
+            (RateLaw::Iid(probs), _) => {
+                let long_run: f64 = probs
+                    .iter()
+                    .zip(&self.bits)
+                    .map(|(p, b)| p * f64::from(*b))
+                    .sum();
+                (f64::from(self.bits[self.initial_rate]) + (k - 1) as f64 * long_run) / k as f64
+            }
+            (RateLaw::Channel { spec, policy }, Some(Ok(_))) => mean_bits_from(
+                spec,
+                policy,
+                &self.bits,
+                (self.initial_rate, self.initial_state),
+                k,
+            )?,
+            _ => return None,
+        };
+        Some(self.growth_rate() * setup.interval_s - std::f64::consts::LN_2 * mean_bits)
     }
 
     /// Theorem 1's sufficient MATI, when `zeta` and `lambda_bar` were given.

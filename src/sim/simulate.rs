@@ -56,6 +56,10 @@ pub struct SimReport {
     pub state_frequency: Vec<Estimate>,
     /// Average cost per transmission.
     pub average_cost: Estimate,
+    /// The box's Lyapunov exponent per transmission, `ln(xi_K / xi_0) / K` over each run's `K`
+    /// transmissions: `ln(growth) - ln 2 * (mean bits per packet)`, exactly (the box's floor
+    /// against underflow is not counted).
+    pub box_exponent: Estimate,
     /// Whether the quantizer box held `x` at every transmission of every run.
     pub contained: bool,
     /// Whether the simulation was cancelled before all runs were done.
@@ -124,6 +128,7 @@ struct RunScalars {
     rate_share: Vec<f64>,
     state_share: Vec<f64>,
     average_cost: f64,
+    box_exponent: f64,
     contained: bool,
 }
 
@@ -172,6 +177,14 @@ pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimRe
                         rate_share: r.rate_counts.iter().map(|c| *c as f64 / t).collect(),
                         state_share: r.state_counts.iter().map(|c| *c as f64 / t).collect(),
                         average_cost: r.cost_sum / t,
+                        box_exponent: setup.growth.ln()
+                            - std::f64::consts::LN_2
+                                * r.rate_counts
+                                    .iter()
+                                    .zip(&setup.bits)
+                                    .map(|(c, b)| *c as f64 * f64::from(*b))
+                                    .sum::<f64>()
+                                / t,
                         contained: r.contained,
                     },
                 ));
@@ -207,6 +220,7 @@ pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimRe
             .map(|k| estimate(runs.iter().map(move |r| r.state_share[k])))
             .collect(),
         average_cost: estimate(runs.iter().map(|r| r.average_cost)),
+        box_exponent: estimate(runs.iter().map(|r| r.box_exponent)),
         contained: runs.iter().all(|r| r.contained),
         cancelled: runs.len() < config.runs,
     }

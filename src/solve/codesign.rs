@@ -5,17 +5,20 @@ use std::time::Duration;
 
 use thiserror::Error;
 
+use super::almost_sure::{IntervalTarget, almost_sure, steer_unvisited};
 use super::branch::{branch_and_bound, relative_gap};
 use super::lp::LpEngine;
 use super::one_norm::solve_one_norm;
 use super::options::SolveOptions;
+use super::outcome::MethodResult;
 use super::outcome::{SdpDiagnostics, Solver, Status};
 use super::program::{Model, OccupationProgram};
 use super::report::{SolvedPolicy, clean, policies};
+use super::requirement::Requirement;
 use super::sdp::{MAX_SDP_VARS, sdp};
 use super::separation::separation;
 use super::verification::{Verification, verify};
-use crate::analysis::RateTransitions;
+use crate::analysis::{BoxCertificates, RateTransitions, policy_certificates};
 use crate::control::Control;
 use crate::model::Spec;
 
@@ -52,8 +55,13 @@ pub struct Codesign {
     pub status: Status,
     /// The model solved.
     pub model: Model,
-    /// The contraction level the solve used.
-    pub lambda_bar: f64,
+    /// The contraction level the solve used (Theorem 1's condition); none for an almost-sure
+    /// design.
+    pub lambda_bar: Option<f64>,
+    /// The interval an almost-sure design certifies: the one asked for, or the largest.
+    pub interval_s: Option<f64>,
+    /// The almost-sure certificates of the returned policy (almost-sure designs).
+    pub almost_sure: Option<AlmostSureVerification>,
     /// Cleaned occupation measure of the answer, in the model's layout.
     pub occupation: Option<Vec<f64>>,
     /// Long-run (communication, control) cost of the occupation measure.
@@ -78,6 +86,37 @@ pub struct Codesign {
     pub elapsed: Duration,
     /// `sdp` diagnostics.
     pub sdp: Option<SdpDiagnostics>,
+}
+
+/// Solves the co-design problem of `spec` under `requirement`: at a level with `method`, or
+/// almost surely by one LP.
+pub fn design(
+    spec: &Spec,
+    model: Model,
+    method: Method,
+    requirement: Requirement,
+    options: &SolveOptions,
+    control: &Control,
+    engine: &dyn LpEngine,
+) -> Result<Codesign, SolveError> {
+    match requirement {
+        Requirement::Level(lambda_bar) => {
+            codesign(spec, model, method, lambda_bar, options, control, engine)
+        }
+        Requirement::AlmostSure {
+            growth_rate,
+            target,
+            initial,
+        } => Ok(codesign_almost_sure(
+            spec,
+            model,
+            growth_rate,
+            target,
+            initial,
+            control,
+            engine,
+        )),
+    }
 }
 
 /// Solves the co-design problem of `spec` at `lambda_bar` with `method` on `model`.
@@ -106,19 +145,94 @@ pub fn codesign(
         Method::Sdp => sdp(&program, lambda_bar, options, &mut solver),
         Method::Separation => separation(spec, model, lambda_bar, options, &mut solver),
     };
-    let occupation = result.x.as_ref().map(|x| clean(&program, spec, x));
+    let mut out = answer(spec, &program, result, control);
+    out.verification = verify_answer(spec, &out, Some(lambda_bar));
+    out.lambda_bar = Some(lambda_bar);
+    Ok(out)
+}
+
+/// The cheapest policy whose loop is almost surely stable at the interval `target` asks for
+/// (mathematics section 9), one LP on `model`; `growth_rate` is the box's `L_b` and `initial` the
+/// `(rate, state)` the loop starts in. The policy's zero-mass states are steered into the
+/// certified class (joint model), and its certificates are checked on every closed class the
+/// chain reaches from `initial`.
+pub fn codesign_almost_sure(
+    spec: &Spec,
+    model: Model,
+    growth_rate: f64,
+    target: IntervalTarget,
+    initial: (usize, usize),
+    control: &Control,
+    engine: &dyn LpEngine,
+) -> Codesign {
+    let program = OccupationProgram::new(spec, model);
+    let mut solver = Solver::new(engine, control);
+    let (result, interval_s) = almost_sure(&program, growth_rate, target, &mut solver);
+    let mut out = answer(spec, &program, result, control);
+    out.interval_s = interval_s;
+    let steered = out
+        .policy
+        .as_mut()
+        .map(|p| steer_unvisited(spec, p))
+        .unwrap_or_default();
+    out.verification = verify_answer(spec, &out, None);
+    out.almost_sure = out.policy.as_ref().zip(interval_s).map(|(p, t)| {
+        let certificates = policy_certificates(spec, &p.policy, initial, growth_rate).ok();
+        let all_classes_certified = certificates.as_ref().is_some_and(|c| {
+            c.classes
+                .iter()
+                .all(|class| class.mati_s(growth_rate) >= t * (1.0 - INTERVAL_TOLERANCE))
+        });
+        AlmostSureVerification {
+            growth_rate,
+            certificates,
+            all_classes_certified,
+            steered,
+        }
+    });
+    if let (Some(Verification::Evaluated { satisfied, .. }), Some(check)) =
+        (out.verification.as_mut(), out.almost_sure.as_ref())
+    {
+        *satisfied = check.all_classes_certified;
+    }
+    out
+}
+
+/// Relative slack on `T <= T_as` when a returned policy's classes are checked: the LP meets its
+/// row to its feasibility tolerance.
+pub const INTERVAL_TOLERANCE: f64 = 1e-9;
+
+/// What an almost-sure design's policy certifies on the closed classes it reaches.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlmostSureVerification {
+    /// The box growth rate `L_b` used.
+    pub growth_rate: f64,
+    /// The certificates of every reachable closed class; none when the chain could not be
+    /// solved.
+    pub certificates: Option<BoxCertificates>,
+    /// Whether every reachable closed class is certified at the interval designed for.
+    pub all_classes_certified: bool,
+    /// The zero-mass `(rate, state)` rows steered into the certified class.
+    pub steered: Vec<(usize, usize)>,
+}
+
+/// The answer for `result` of a method on `program`, before it is verified.
+fn answer(
+    spec: &Spec,
+    program: &OccupationProgram,
+    result: MethodResult,
+    control: &Control,
+) -> Codesign {
+    let occupation = result.x.as_ref().map(|x| clean(program, spec, x));
     let cost = occupation.as_ref().map(|x| program.cost_breakdown(x));
-    let policy = occupation.as_ref().map(|x| policies(&program, spec, x));
+    let policy = occupation.as_ref().map(|x| policies(program, spec, x));
     let total = cost.map(|(c, m)| c + m);
-    let required_lambda_bar = occupation.as_ref().map(|x| program.required_lambda_bar(x));
-    let verification = policy
-        .as_ref()
-        .zip(total.zip(required_lambda_bar))
-        .map(|(p, (c, level))| verify(spec, &p.policy, lambda_bar, c, level));
-    Ok(Codesign {
+    Codesign {
         status: result.status,
-        model,
-        lambda_bar,
+        model: program.model,
+        lambda_bar: None,
+        interval_s: None,
+        almost_sure: None,
         // In the program's cost unit, where the gap's floor of 1e-12 is meaningful.
         gap: total
             .zip(result.lower_bound)
@@ -126,13 +240,22 @@ pub fn codesign(
         lower_bound: result.lower_bound,
         cost,
         pbar: occupation.as_ref().map(|x| program.pbar(x)),
-        required_lambda_bar,
-        verification,
+        required_lambda_bar: occupation.as_ref().map(|x| program.required_lambda_bar(x)),
+        verification: None,
         occupation,
         policy,
         nodes: result.nodes,
         lp_solves: result.lp_solves,
         elapsed: control.elapsed(),
         sdp: result.sdp,
-    })
+    }
+}
+
+/// The returned policy re-evaluated, against `lambda_bar` when the design had one.
+fn verify_answer(spec: &Spec, out: &Codesign, lambda_bar: Option<f64>) -> Option<Verification> {
+    let total = out.cost.map(|(c, m)| c + m);
+    out.policy
+        .as_ref()
+        .zip(total.zip(out.required_lambda_bar))
+        .map(|(p, (c, level))| verify(spec, &p.policy, lambda_bar, c, level))
 }

@@ -5,6 +5,7 @@
 //! powers) at once, which iterators would only obscure.
 #![allow(clippy::needless_range_loop)]
 
+mod almost_sure;
 mod boxed_simplex;
 mod branch;
 mod codesign;
@@ -18,16 +19,22 @@ mod outcome;
 mod program;
 mod relaxation;
 mod report;
+mod requirement;
 mod sdp;
 mod sensitivity;
 mod separation;
 mod simplex;
 mod verification;
 
+pub use almost_sure::{IntervalTarget, almost_sure_lp};
 pub use boxed_simplex::BoxedSimplex;
-pub use codesign::{Codesign, Method, SolveError, codesign};
+pub use codesign::{
+    AlmostSureVerification, Codesign, INTERVAL_TOLERANCE, Method, SolveError, codesign,
+    codesign_almost_sure, design,
+};
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};
+pub use requirement::Requirement;
 pub use sensitivity::{Reduced, Sensitivity};
 
 /// The engine the service uses: the boxed simplex, then microlp's simplex where it declines

@@ -18,7 +18,8 @@ pub enum Verification {
         cost: f64,
         /// Smallest `lambda_bar` the policy meets in the closed loop (infinity norm).
         required_lambda_bar: f64,
-        /// Whether it meets the level designed for, within [`LEVEL_TOLERANCE`].
+        /// Whether it meets the level designed for, within [`LEVEL_TOLERANCE`]; for a design
+        /// without a level (almost sure), whether every reachable closed class is certified.
         satisfied: bool,
         /// Whether its cost (within [`COST_TOLERANCE`] relative) and level (within
         /// [`LEVEL_TOLERANCE`]) are the program's. Always true for the joint model; the paper
@@ -30,11 +31,11 @@ pub enum Verification {
 }
 
 /// Evaluates `policy` on `spec` and compares it with the program's `cost` and
-/// `required_lambda_bar` at the level `lambda_bar` designed for.
+/// `required_lambda_bar`, and with the level `lambda_bar` designed for, if any.
 pub fn verify(
     spec: &Spec,
     policy: &Policy,
-    lambda_bar: f64,
+    lambda_bar: Option<f64>,
     cost: f64,
     required_lambda_bar: f64,
 ) -> Verification {
@@ -47,7 +48,7 @@ pub fn verify(
             Verification::Evaluated {
                 cost: eval_cost,
                 required_lambda_bar: eval.required_lambda_bar,
-                satisfied: meets_level(eval.required_lambda_bar, lambda_bar),
+                satisfied: lambda_bar.is_some_and(|lb| meets_level(eval.required_lambda_bar, lb)),
                 matches_program: level_close && cost_close,
             }
         }

@@ -5,12 +5,15 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::policy::PolicyDto;
-use super::spec::spec_request;
+use super::spec::{CertificateDto, spec_request};
 use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
-use crate::analysis::StabilityParams;
+use crate::analysis::{BoxCertificates, Certificate, StabilityParams, check_box_rates};
 use crate::model::{Spec, ValidationError};
-use crate::solve::{Codesign, Method, Model, SolveOptions, SolvedPolicy, Status, Verification};
+use crate::solve::{
+    AlmostSureVerification, Codesign, Method, Model, Requirement, SolveOptions, SolvedPolicy,
+    Status, Verification,
+};
 
 /// Which occupation-measure program to solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -97,9 +100,10 @@ spec_request! {
         /// `joint` (default) or `paper`.
         #[serde(default)]
         pub model: ModelDto,
-        /// `exact` (default), `lp`, `sdp` or `separation`.
+        /// `exact` (default), `lp`, `sdp` or `separation`; with certificate `almost_sure` the
+        /// design is one LP, and `lp` is the only method.
         #[serde(default)]
-        pub method: MethodDto,
+        pub method: Option<MethodDto>,
         /// Limits of the solve.
         #[serde(default)]
         pub options: Option<OptionsDto>,
@@ -112,11 +116,11 @@ pub struct CodesignInput {
     pub spec: Spec,
     /// Its stability parameters, `lambda_bar` resolved.
     pub params: StabilityParams,
-    /// The contraction level to design for.
-    pub lambda_bar: f64,
+    /// What the policy must certify.
+    pub requirement: Requirement,
     /// The model.
     pub model: Model,
-    /// The method.
+    /// The method (`lp` for an almost-sure design).
     pub method: Method,
     /// The limits.
     pub options: SolveOptions,
@@ -131,12 +135,24 @@ impl CodesignRequest {
     ) -> Result<CodesignInput, ValidationError> {
         let spec = self.to_spec(limits)?;
         let params = self.stability_params()?;
-        let lambda_bar = params.lambda_bar.ok_or_else(|| {
-            ValidationError::new(
-                "stability.lambda_bar",
-                "is required: give lambda_bar, or interval_s with L and zeta",
-            )
-        })?;
+        if params.linear.is_some() && params.certificate != Certificate::Theorem1 {
+            check_box_rates(spec.rates())?;
+        }
+        let requirement = Requirement::from_params(&params, self.initial(&spec)?)?;
+        let method = match (requirement, self.method) {
+            (Requirement::AlmostSure { .. }, None | Some(MethodDto::Lp)) => MethodDto::Lp,
+            (Requirement::AlmostSure { .. }, Some(other)) => {
+                return Err(ValidationError::new(
+                    "method",
+                    format!(
+                        "certificate almost_sure makes the co-design one LP: leave method out or \
+                         give lp, got {}",
+                        serde_json::to_value(other).unwrap_or_default()
+                    ),
+                ));
+            }
+            (Requirement::Level(_), method) => method.unwrap_or_default(),
+        };
         let given = self.options.clone().unwrap_or_default();
         let defaults = SolveOptions::default();
         let options = SolveOptions {
@@ -151,12 +167,12 @@ impl CodesignRequest {
         Ok(CodesignInput {
             spec,
             params,
-            lambda_bar,
+            requirement,
             model: match self.model {
                 ModelDto::Joint => Model::Joint,
                 ModelDto::Paper => Model::Paper,
             },
-            method: match self.method {
+            method: match method {
                 MethodDto::Exact => Method::Exact,
                 MethodDto::Lp => Method::Lp,
                 MethodDto::Sdp => Method::Sdp,
@@ -210,6 +226,77 @@ pub struct VerificationDto {
     /// Why the policy could not be evaluated, when it could not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub problem: Option<String>,
+    /// Certificate `almost_sure`: the returned policy's certificates on every closed class its
+    /// chain reaches from the initial rate and state.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub almost_sure: Option<AlmostSureCheckDto>,
+}
+
+/// An almost-sure design's policy, checked on the closed classes it reaches.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct AlmostSureCheckDto {
+    /// The least almost-sure MATI over the reachable closed classes, seconds: what the policy
+    /// certifies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mati_s: Option<f64>,
+    /// Whether every reachable closed class is certified at the interval designed for. False
+    /// when the policy meets the condition only on the LP's support.
+    pub all_classes_certified: bool,
+    /// Every closed class reachable from the initial rate and state.
+    pub classes: Vec<ClassDto>,
+    /// States `r/s` that had no occupation and were steered into the certified class (their
+    /// `policy.joint` row picks the action and power that lead there soonest).
+    pub steered_rows: Vec<String>,
+}
+
+/// A closed class of the (rate, state) chain under a policy.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ClassDto {
+    /// Its states, as `rate/state`.
+    pub states: Vec<String>,
+    /// Long-run share of transmissions at each rate within the class.
+    pub rate_frequency: IndexMap<String, f64>,
+    /// Its almost-sure MATI `sum_r pi(r) ln(1/lambda_r) / L_b`, seconds.
+    pub mati_s: f64,
+}
+
+/// The classes of `certificates` in names of `spec`.
+pub fn class_dtos(spec: &Spec, certificates: &BoxCertificates) -> Vec<ClassDto> {
+    let (rates, states) = (spec.rate_names(), spec.environment().states());
+    let ns = states.len();
+    certificates
+        .classes
+        .iter()
+        .map(|c| ClassDto {
+            states: c
+                .states
+                .iter()
+                .map(|y| format!("{}/{}", rates.name(y / ns), states.name(y % ns)))
+                .collect(),
+            rate_frequency: named(rates, c.rate_frequency.clone()),
+            mati_s: c.mati_s(certificates.growth_rate),
+        })
+        .collect()
+}
+
+impl AlmostSureCheckDto {
+    fn new(spec: &Spec, check: &AlmostSureVerification) -> Self {
+        let states = spec.environment().states();
+        Self {
+            mati_s: check.certificates.as_ref().map(|c| c.almost_sure_mati_s),
+            all_classes_certified: check.all_classes_certified,
+            classes: check
+                .certificates
+                .as_ref()
+                .map(|c| class_dtos(spec, c))
+                .unwrap_or_default(),
+            steered_rows: check
+                .steered
+                .iter()
+                .map(|(r, s)| format!("{}/{}", spec.rate_names().name(*r), states.name(*s)))
+                .collect(),
+        }
+    }
 }
 
 /// Effort of the solve.
@@ -247,14 +334,24 @@ pub struct CodesignResponse {
     pub model: ModelDto,
     /// The method used.
     pub method: MethodDto,
-    /// The contraction level designed for.
-    pub lambda_bar: f64,
-    /// The interval `lambda_bar` was derived from, if it was.
+    /// The certificate designed for.
+    pub certificate: CertificateDto,
+    /// The contraction level designed for (certificates `theorem1`, `theorem1_linear`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda_bar: Option<f64>,
+    /// The interval `lambda_bar` was derived from, if it was; for `almost_sure`, the interval
+    /// designed for (the largest certified one with `maximize_interval`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interval_s: Option<f64>,
-    /// MATI bound at `lambda_bar`, when `L` and `zeta` are known.
+    /// The MATI the certificate gives the answer, seconds: at `lambda_bar` for `theorem1` (when
+    /// `L` and `zeta` are known) and `theorem1_linear`; the returned policy's almost-sure MATI
+    /// on its reachable closed classes for `almost_sure`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mati_s: Option<f64>,
+    /// The box's growth rate `L_b` the certificate used, per second, for the certificates of a
+    /// linear plant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub growth_rate: Option<f64>,
     /// Long-run cost of the returned occupation measure.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cost: Option<f64>,
@@ -295,17 +392,44 @@ pub struct CodesignResponse {
 
 impl CodesignResponse {
     /// The response for `out`, solved on `input`.
-    pub fn new(input: &CodesignInput, method: MethodDto, model: ModelDto, out: &Codesign) -> Self {
+    pub fn new(input: &CodesignInput, out: &Codesign) -> Self {
         let spec = &input.spec;
         let rates = spec.rate_names();
         let cost = out.cost.map(|(c, m)| c + m);
+        let model = match input.model {
+            Model::Joint => ModelDto::Joint,
+            Model::Paper => ModelDto::Paper,
+        };
+        let mut verification = out.verification.as_ref().map(VerificationDto::from);
+        if let (Some(v), Some(check)) = (verification.as_mut(), out.almost_sure.as_ref()) {
+            v.almost_sure = Some(AlmostSureCheckDto::new(spec, check));
+        }
+        let mati_s = match out.lambda_bar {
+            Some(lb) => input.params.certified_mati_at(lb),
+            None => out
+                .almost_sure
+                .as_ref()
+                .and_then(|c| c.certificates.as_ref())
+                .map(|c| c.almost_sure_mati_s),
+        };
         Self {
             status: out.status.into(),
             model,
-            method,
+            method: match input.method {
+                Method::Exact => MethodDto::Exact,
+                Method::Lp => MethodDto::Lp,
+                Method::Sdp => MethodDto::Sdp,
+                Method::Separation => MethodDto::Separation,
+            },
+            certificate: input.params.certificate.into(),
             lambda_bar: out.lambda_bar,
-            interval_s: input.params.interval_s,
-            mati_s: input.params.mati_at(out.lambda_bar),
+            interval_s: out.interval_s.or(input.params.interval_s),
+            mati_s,
+            growth_rate: input
+                .params
+                .linear
+                .filter(|_| input.params.certificate != Certificate::Theorem1)
+                .map(|l| l.growth_rate),
             cost,
             cost_breakdown: out.cost.map(|(communication, control)| CostBreakdownDto {
                 communication,
@@ -325,7 +449,7 @@ impl CodesignResponse {
                 .occupation
                 .as_ref()
                 .map(|x| occupation_dto(spec, model, x)),
-            verification: out.verification.as_ref().map(VerificationDto::from),
+            verification,
             solver: SolverStatsDto {
                 nodes: out.nodes,
                 lp_solves: out.lp_solves,
@@ -356,6 +480,7 @@ impl From<&Verification> for VerificationDto {
                 satisfied: *satisfied,
                 matches_program: *matches_program,
                 problem: None,
+                almost_sure: None,
             },
             Verification::Failed(e) => Self {
                 cost: None,
@@ -363,6 +488,7 @@ impl From<&Verification> for VerificationDto {
                 satisfied: false,
                 matches_program: false,
                 problem: Some(e.to_string()),
+                almost_sure: None,
             },
         }
     }

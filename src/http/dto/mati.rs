@@ -4,11 +4,16 @@ use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::spec::RateDto;
+use super::certificates::CertificatesDto;
+use super::simulate::RateLawDto;
+use super::spec::{GrowthDto, PlantDto, RateDto};
 use super::tables::{Table2, by_name, distribution};
+use nalgebra::DMatrix;
+
 use crate::analysis::{
-    RateTransitions, Regime, check_lambda_bar, lambda_bar_for_interval, mati, regime,
-    required_lambda_bar, required_lambda_bar_one_norm,
+    LinearLoop, RateTransitions, Regime, StabilityParams, box_certificates, check_box_rates,
+    check_lambda_bar, lambda_bar_for_interval, mati, regime, required_lambda_bar,
+    required_lambda_bar_one_norm,
 };
 use crate::model::{Names, Rate, SizeLimits, ValidationError, positive};
 
@@ -27,12 +32,27 @@ pub struct MatiRequest {
     /// The largest `lambda_bar` whose MATI is at least this interval, in seconds.
     #[serde(default)]
     pub interval_s: Option<f64>,
-    /// Rates with their `lambda` (other rate fields are accepted and ignored); needs `pbar`.
+    /// Rates with their `lambda` (and `bits`, for the certificates of a `plant`); needs `pbar` or
+    /// `rate_law`.
     #[serde(default)]
     pub rates: Option<Vec<RateDto>>,
     /// `pbar[from][to]` = `P(R_{k+1} = to | R_k = from)`; every row sums to 1.
     #[serde(default)]
     pub pbar: Option<IndexMap<String, IndexMap<String, f64>>>,
+    /// Instead of `pbar`: rates drawn i.i.d. from `rate_law.iid` (every row of `Pbar` is it).
+    #[serde(default)]
+    pub rate_law: Option<RateLawDto>,
+    /// A linear plant, for the certificates of its box-quantizer loop beside Theorem 1 (with
+    /// `rates` and `pbar` or `rate_law`); the rates' `bits` say how far each packet shrinks the
+    /// box.
+    #[serde(default)]
+    pub plant: Option<PlantDto>,
+    /// How the box grows (default `norm`), with `plant`.
+    #[serde(default)]
+    pub growth: Option<GrowthDto>,
+    /// The rate the loop starts in (default the first), with `plant`.
+    #[serde(default)]
+    pub initial_rate: Option<String>,
 }
 
 /// The branch of the MATI formula.
@@ -80,6 +100,10 @@ pub struct MatiResponse {
     pub required_lambda_bar_one_norm: Option<f64>,
     /// Branch of the MATI formula.
     pub regime: RegimeDto,
+    /// With `plant`: every certificate's MATI for this rate chain, side by side, on the closed
+    /// classes reachable from the initial rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificates: Option<CertificatesDto>,
 }
 
 impl MatiRequest {
@@ -94,8 +118,29 @@ impl MatiRequest {
             required_lambda_bar: None,
             required_lambda_bar_one_norm: None,
             regime: regime(l, zeta).into(),
+            certificates: None,
         };
-        match (self.lambda_bar, self.interval_s, &self.rates, &self.pbar) {
+        if self.plant.is_some()
+            && (self.rates.is_none() || (self.pbar.is_none() && self.rate_law.is_none()))
+        {
+            return Err(ValidationError::new(
+                "plant",
+                "is used with rates and pbar (or rate_law): the certificates of a linear plant \
+                 are about a rate chain",
+            ));
+        }
+        let pbar = match (&self.pbar, &self.rate_law) {
+            (Some(_), Some(_)) => {
+                return Err(ValidationError::new(
+                    "rate_law",
+                    "give pbar or rate_law, not both",
+                ));
+            }
+            (Some(p), None) => Some(Chain::Pbar(p)),
+            (None, Some(law)) => Some(Chain::Iid(&law.iid)),
+            (None, None) => None,
+        };
+        match (self.lambda_bar, self.interval_s, &self.rates, pbar) {
             (Some(lb), None, None, None) => {
                 let lb = check_lambda_bar("lambda_bar", lb)?;
                 out.lambda_bar = Some(lb);
@@ -108,14 +153,45 @@ impl MatiRequest {
                 out.lambda_bar = Some(lb);
                 out.mati_s = Some(mati(lb, l, zeta));
             }
-            (None, None, Some(rates), Some(pbar)) => {
+            (None, None, Some(rates), Some(chain)) => {
                 limits.check(rates.len(), 1, 1, 1)?;
-                let (lambdas, pbar) = rates_and_pbar(rates, pbar)?;
+                let (parsed, names, pbar) = rates_and_pbar(rates, chain)?;
+                let lambdas: Vec<f64> = parsed.iter().map(|r| r.lambda).collect();
                 let inf = required_lambda_bar(&lambdas, &pbar);
                 out.required_lambda_bar = Some(inf);
                 out.required_lambda_bar_one_norm =
                     Some(required_lambda_bar_one_norm(&lambdas, &pbar));
                 out.mati_s = (inf < 1.0).then(|| mati(inf, l, zeta));
+                if let Some(plant) = &self.plant {
+                    let growth = self.growth.unwrap_or_default().into();
+                    let linear = LinearLoop::new(&plant.to_plant()?, growth, "growth")?;
+                    check_box_rates(&parsed)?;
+                    let initial = match &self.initial_rate {
+                        None => 0,
+                        Some(name) => names.index_of(name).ok_or_else(|| {
+                            ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
+                        })?,
+                    };
+                    let m = lambdas.len();
+                    let t = DMatrix::from_fn(m, m, |i, j| pbar.row(i).map_or(0.0, |row| row[j]));
+                    let rate_of: Vec<usize> = (0..m).collect();
+                    let certificates =
+                        box_certificates(&t, &rate_of, &lambdas, initial, linear.growth_rate)
+                            .map_err(|_| {
+                                ValidationError::new(
+                                    "pbar",
+                                    "the stationary equations of this rate chain could not be \
+                                     solved accurately",
+                                )
+                            })?;
+                    let params = StabilityParams {
+                        growth: Some((l, zeta)),
+                        linear: Some(linear),
+                        ..StabilityParams::default()
+                    };
+                    out.certificates =
+                        CertificatesDto::new(&params, inf, &certificates, (&names, None));
+                }
             }
             (None, None, Some(_), None) => {
                 return Err(ValidationError::new("pbar", "is required with rates"));
@@ -134,25 +210,38 @@ impl MatiRequest {
     }
 }
 
+/// Where the rate chain comes from.
+#[derive(Clone, Copy)]
+enum Chain<'a> {
+    /// `pbar[from][to]`.
+    Pbar(&'a Table2),
+    /// Every row the same law.
+    Iid(&'a IndexMap<String, f64>),
+}
+
 fn rates_and_pbar(
     rates: &[RateDto],
-    pbar: &Table2,
-) -> Result<(Vec<f64>, RateTransitions), ValidationError> {
+    chain: Chain<'_>,
+) -> Result<(Vec<Rate>, Names, RateTransitions), ValidationError> {
     let names = Names::parse("rates", rates.iter().map(|r| r.name.clone()).collect())?;
-    let lambdas = rates
+    let parsed = rates
         .iter()
         .enumerate()
-        .map(|(i, r)| {
-            Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost).map(|r| r.lambda)
-        })
+        .map(|(i, r)| Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost))
         .collect::<Result<Vec<_>, _>>()?;
-    let rows = by_name("pbar", pbar, &names, "rate")?
-        .into_iter()
-        .enumerate()
-        .map(|(j, row)| {
-            distribution(&format!("pbar.{}", names.name(j)), row, &names, "rate")
-                .map(|d| Some(d.probs().to_vec()))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok((lambdas, RateTransitions::from_rows(rows)))
+    let rows = match chain {
+        Chain::Pbar(pbar) => by_name("pbar", pbar, &names, "rate")?
+            .into_iter()
+            .enumerate()
+            .map(|(j, row)| {
+                distribution(&format!("pbar.{}", names.name(j)), row, &names, "rate")
+                    .map(|d| Some(d.probs().to_vec()))
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+        Chain::Iid(law) => {
+            let law = distribution("rate_law.iid", Some(law), &names, "rate")?;
+            vec![Some(law.probs().to_vec()); names.len()]
+        }
+    };
+    Ok((parsed, names, RateTransitions::from_rows(rows)))
 }

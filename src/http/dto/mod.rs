@@ -4,6 +4,7 @@
 //! utoipa describes a field from its literal type, and an alias would become a bogus schema.
 #![allow(clippy::type_complexity)]
 
+pub mod certificates;
 pub mod codesign;
 pub mod mati;
 pub mod policy;

@@ -5,27 +5,12 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::policy::PolicyDto;
-use super::spec::{EnvironmentDto, PowerDto, RateDto, spec_from_parts};
+use super::spec::{EnvironmentDto, GrowthDto, PlantDto, PowerDto, RateDto, spec_from_parts};
 use super::tables::{Table3, Table4, distribution, named};
-use crate::model::{Names, SizeLimits, ValidationError};
+use crate::model::{Names, Plant, SizeLimits, ValidationError};
 use crate::sim::{
-    MatiSearch, Plant, RateLaw, RunSetup, SearchStatus, SimReport, Simulation, SimulationInput,
+    MatiSearch, RateLaw, RunSetup, SearchStatus, SimReport, Simulation, SimulationInput,
 };
-
-/// The plant `x' = A x + B u`, `u = K xhat`, matrices row-major.
-#[derive(Debug, Clone, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct PlantDto {
-    /// `A`, n x n.
-    #[serde(rename = "A")]
-    pub a: Vec<Vec<f64>>,
-    /// `B`, n x m.
-    #[serde(rename = "B")]
-    pub b: Vec<Vec<f64>>,
-    /// `K`, m x n.
-    #[serde(rename = "K")]
-    pub k: Vec<Vec<f64>>,
-}
 
 /// A rate law without a channel.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
@@ -106,6 +91,11 @@ macro_rules! simulation_request {
             /// Contraction level, for Theorem 1's sufficient MATI (with `zeta`).
             #[serde(default)]
             pub lambda_bar: Option<f64>,
+            /// How the quantizer's box grows between transmissions (default `norm`, at
+            /// `||A||_inf`); `log_norm` grows it at `mu_inf(A)`, as the certificates with the same
+            /// `growth` assume.
+            #[serde(default)]
+            pub growth: Option<GrowthDto>,
             $($(#[$fmeta])* pub $field: $ty,)*
         }
 
@@ -139,6 +129,7 @@ macro_rules! simulation_request {
                         divergence_factor: self.divergence_factor,
                         zeta: self.zeta,
                         lambda_bar: self.lambda_bar,
+                        growth: self.growth,
                     },
                     limits,
                     max_steps,
@@ -196,6 +187,7 @@ struct SimulationFields<'a> {
     divergence_factor: Option<f64>,
     zeta: Option<f64>,
     lambda_bar: Option<f64>,
+    growth: Option<GrowthDto>,
 }
 
 /// Parses the shared fields into the core's [`Simulation`]: names resolved, the spec and policy
@@ -289,6 +281,7 @@ fn simulation(
         initial_rate,
         initial_state,
         divergence_factor: f.divergence_factor,
+        growth: f.growth.unwrap_or_default().into(),
         theorem1,
         max_steps,
     })
@@ -356,9 +349,35 @@ impl SimulateResponse {
             prediction_problem,
             l: sim.l(),
             sufficient_mati_s: sim.sufficient_mati_s(),
+            box_exponent: BoxExponentDto {
+                growth: sim.growth().into(),
+                growth_rate: sim.growth_rate(),
+                empirical: report.box_exponent.mean,
+                standard_error: report.box_exponent.standard_error,
+                predicted: sim.predicted_box_exponent(setup),
+            },
             cancelled: report.cancelled,
         }
     }
+}
+
+/// The box's Lyapunov exponent per transmission, `lim (1/K) ln(xi_K / xi_0)`: negative when the
+/// box, and with it the estimation error, shrinks to 0 almost surely.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct BoxExponentDto {
+    /// How the box grew.
+    pub growth: GrowthDto,
+    /// `L_b`, per second.
+    pub growth_rate: f64,
+    /// The mean over runs of `ln(xi_K / xi_0) / K`.
+    pub empirical: f64,
+    /// Its standard error.
+    pub standard_error: f64,
+    /// What the chain predicts over the runs' horizon from the initial rate and state:
+    /// `L_b T - (ln 2 / K) sum_k E[bits(R_k)]`, which tends to `L_b T - ln 2 sum_r pi(r) bits(r)`
+    /// (absent where the policy's long run is not unique).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predicted: Option<f64>,
 }
 
 /// Envelope of one state component.
@@ -463,6 +482,8 @@ pub struct SimulateResponse {
     /// Sufficient MATI of Theorem 1 (with `zeta`, `lambda_bar`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sufficient_mati_s: Option<f64>,
+    /// The box's Lyapunov exponent per transmission, measured and predicted.
+    pub box_exponent: BoxExponentDto,
     /// Whether the client went away before all runs were done.
     pub cancelled: bool,
 }

@@ -1,12 +1,14 @@
 //! The co-design instance as JSON (mathematics section 1) and its conversion into [`Spec`].
 
 use indexmap::IndexMap;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::tables::{Table3, Table4, by_name, distribution, numbers};
-use crate::analysis::StabilityParams;
-use crate::model::{Channel, Environment, Names, Power, Rate, SizeLimits, Spec, ValidationError};
+use crate::analysis::{Certificate, LinearLoop, StabilityFields, StabilityParams};
+use crate::model::{
+    Channel, Environment, Growth, Names, Plant, Power, Rate, SizeLimits, Spec, ValidationError,
+};
 
 /// A channel data rate.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
@@ -52,6 +54,103 @@ pub struct EnvironmentDto {
     pub cost: Option<IndexMap<String, IndexMap<String, f64>>>,
 }
 
+/// The plant `x' = A x + B u`, `u = K xhat`, matrices row-major.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PlantDto {
+    /// `A`, n x n.
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    /// `B`, n x m.
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    /// `K`, m x n.
+    #[serde(rename = "K")]
+    pub k: Vec<Vec<f64>>,
+}
+
+impl PlantDto {
+    /// The validated plant.
+    pub fn to_plant(&self) -> Result<Plant, ValidationError> {
+        Plant::parse(&self.a, &self.b, &self.k)
+    }
+}
+
+/// How fast the quantizer's box grows between transmissions.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GrowthDto {
+    /// At `||A||_inf`, the largest absolute row sum of `A` (the paper's quantizer).
+    #[default]
+    Norm,
+    /// At the log-norm `mu_inf(A) = max_i (a_ii + sum_{j != i} |a_ij|)`, the least rate that
+    /// keeps the box around the state.
+    LogNorm,
+}
+
+impl From<Growth> for GrowthDto {
+    fn from(g: Growth) -> Self {
+        match g {
+            Growth::Norm => GrowthDto::Norm,
+            Growth::LogNorm => GrowthDto::LogNorm,
+        }
+    }
+}
+
+impl From<GrowthDto> for Growth {
+    fn from(g: GrowthDto) -> Self {
+        match g {
+            GrowthDto::Norm => Growth::Norm,
+            GrowthDto::LogNorm => Growth::LogNorm,
+        }
+    }
+}
+
+/// A stability certificate.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CertificateDto {
+    /// Theorem 1 of the paper, for nonlinear plants: the infinity-norm condition at
+    /// `lambda_bar`, with the MATI its `L` and `zeta` give.
+    #[default]
+    Theorem1,
+    /// Theorem 1 for a linear `plant` in the limit `zeta -> 0`: MATI `ln(1/lambda_bar) / L_b`;
+    /// an `interval_s` asks for `lambda_bar = exp(-L_b interval_s)`.
+    Theorem1Linear,
+    /// Almost-sure stability of the linear plant's box-quantizer loop, exact for that loop:
+    /// `T_as = sum_r pi(r) ln(1/lambda_r) / L_b` on every closed class the chain reaches. A
+    /// co-design under it is one LP, at `interval_s` or with `maximize_interval`.
+    AlmostSure,
+    /// Decay of the box's mean: `T_1 = ln(1/rho(D_1 P)) / L_b` (evaluation only).
+    FirstMoment,
+    /// Decay of the box's mean square: `T_2 = ln(1/rho(D_2 P)) / (2 L_b)` (evaluation only).
+    MeanSquare,
+}
+
+impl From<CertificateDto> for Certificate {
+    fn from(c: CertificateDto) -> Self {
+        match c {
+            CertificateDto::Theorem1 => Certificate::Theorem1,
+            CertificateDto::Theorem1Linear => Certificate::Theorem1Linear,
+            CertificateDto::AlmostSure => Certificate::AlmostSure,
+            CertificateDto::FirstMoment => Certificate::FirstMoment,
+            CertificateDto::MeanSquare => Certificate::MeanSquare,
+        }
+    }
+}
+
+impl From<Certificate> for CertificateDto {
+    fn from(c: Certificate) -> Self {
+        match c {
+            Certificate::Theorem1 => CertificateDto::Theorem1,
+            Certificate::Theorem1Linear => CertificateDto::Theorem1Linear,
+            Certificate::AlmostSure => CertificateDto::AlmostSure,
+            Certificate::FirstMoment => CertificateDto::FirstMoment,
+            Certificate::MeanSquare => CertificateDto::MeanSquare,
+        }
+    }
+}
+
 /// Stability parameters: `lambda_bar` directly, or `interval_s` with `L` and `zeta` for the largest
 /// `lambda_bar` whose MATI is at least that interval.
 #[derive(Debug, Clone, Default, Deserialize, ToSchema)]
@@ -69,6 +168,16 @@ pub struct StabilityDto {
     /// Assumption 1 constant `zeta > 0`.
     #[serde(default)]
     pub zeta: Option<f64>,
+    /// The certificate (default `theorem1`); all but `theorem1` need `plant`.
+    #[serde(default)]
+    pub certificate: Option<CertificateDto>,
+    /// How the box grows (default `norm`), for the certificates of a linear plant.
+    #[serde(default)]
+    pub growth: Option<GrowthDto>,
+    /// With certificate `almost_sure` in `/v1/codesign`: find the largest certified interval and
+    /// the cheapest policy at it, instead of giving `interval_s`.
+    #[serde(default)]
+    pub maximize_interval: Option<bool>,
 }
 
 /// Declares a request body made of the instance's fields (rates, powers, environment, channel,
@@ -102,6 +211,17 @@ macro_rules! spec_request {
             /// Stability parameters.
             #[serde(default)]
             pub stability: Option<$crate::http::dto::spec::StabilityDto>,
+            /// The linear plant `x' = A x + B u`, `u = K xhat`, for the certificates of a linear
+            /// plant (`stability.certificate`); its `||A||_inf` is `L` when `L` is not given.
+            #[serde(default)]
+            pub plant: Option<$crate::http::dto::spec::PlantDto>,
+            /// The rate the loop starts in (default the first), for the certificates of a linear
+            /// plant: they hold on the closed classes reachable from the initial rate and state.
+            #[serde(default)]
+            pub initial_rate: Option<String>,
+            /// The environment state the loop starts in (default the first).
+            #[serde(default)]
+            pub initial_state: Option<String>,
             $($(#[$fmeta])* pub $field: $ty,)*
         }
 
@@ -125,7 +245,22 @@ macro_rules! spec_request {
             pub fn stability_params(
                 &self,
             ) -> Result<$crate::analysis::StabilityParams, $crate::model::ValidationError> {
-                self.stability.clone().unwrap_or_default().to_params()
+                self.stability
+                    .clone()
+                    .unwrap_or_default()
+                    .to_params(self.plant.as_ref())
+            }
+
+            /// The `(rate, state)` the loop starts in, as indices of `spec`.
+            pub fn initial(
+                &self,
+                spec: &$crate::model::Spec,
+            ) -> Result<(usize, usize), $crate::model::ValidationError> {
+                $crate::http::dto::spec::initial_indices(
+                    spec,
+                    self.initial_rate.as_deref(),
+                    self.initial_state.as_deref(),
+                )
             }
         }
     };
@@ -139,16 +274,46 @@ spec_request! {
 }
 
 impl StabilityDto {
-    /// Checks the parameters and resolves `interval_s`.
-    pub fn to_params(&self) -> Result<StabilityParams, ValidationError> {
-        StabilityParams::parse(
+    /// Checks the parameters, with `plant` where one is given, and resolves `interval_s`.
+    pub fn to_params(&self, plant: Option<&PlantDto>) -> Result<StabilityParams, ValidationError> {
+        let growth = self.growth.unwrap_or_default().into();
+        let linear = plant
+            .map(|p| LinearLoop::new(&p.to_plant()?, growth, "stability.growth"))
+            .transpose()?;
+        StabilityParams::resolve(
             "stability",
-            self.lambda_bar,
-            self.interval_s,
-            self.l,
-            self.zeta,
+            StabilityFields {
+                lambda_bar: self.lambda_bar,
+                interval_s: self.interval_s,
+                l: self.l,
+                zeta: self.zeta,
+                certificate: self.certificate.unwrap_or_default().into(),
+                maximize_interval: self.maximize_interval.unwrap_or(false),
+            },
+            linear,
         )
     }
+}
+
+/// The indices of the initial rate and state, the first of each by default.
+pub fn initial_indices(
+    spec: &Spec,
+    rate: Option<&str>,
+    state: Option<&str>,
+) -> Result<(usize, usize), ValidationError> {
+    let r = match rate {
+        None => 0,
+        Some(name) => spec.rate_names().index_of(name).ok_or_else(|| {
+            ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
+        })?,
+    };
+    let s = match state {
+        None => 0,
+        Some(name) => spec.environment().states().index_of(name).ok_or_else(|| {
+            ValidationError::new("initial_state", format!("unknown state {name:?}"))
+        })?,
+    };
+    Ok((r, s))
 }
 
 /// Validates an instance given by its parts against `limits` and resolves every name.

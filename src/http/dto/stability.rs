@@ -4,10 +4,11 @@ use indexmap::IndexMap;
 use serde::Serialize;
 use utoipa::ToSchema;
 
+use super::certificates::CertificatesDto;
 use super::policy::PolicyDto;
 use super::spec::spec_request;
 use super::tables::{Table2, named, table2};
-use crate::analysis::{Evaluation, RateTransitions, StabilityParams};
+use crate::analysis::{BoxCertificates, Evaluation, RateTransitions, StabilityParams};
 use crate::model::Spec;
 
 spec_request! {
@@ -62,11 +63,20 @@ pub struct StabilityResponse {
     pub mati_at_required_s: Option<f64>,
     /// Long-run average costs.
     pub cost: CostDto,
+    /// With a `plant`: every certificate's MATI side by side, on the closed classes reachable
+    /// from the initial rate and state.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificates: Option<CertificatesDto>,
 }
 
 impl StabilityResponse {
     /// The response for `eval` of a policy on `spec` under `params`.
-    pub fn new(spec: &Spec, params: &StabilityParams, eval: &Evaluation) -> Self {
+    pub fn new(
+        spec: &Spec,
+        params: &StabilityParams,
+        eval: &Evaluation,
+        certificates: Option<&BoxCertificates>,
+    ) -> Self {
         let (rates, states) = (spec.rate_names(), spec.environment().states());
         let stationary = table2(rates, states, &eval.stationary);
         let lambda_bar = params.lambda_bar;
@@ -89,6 +99,8 @@ impl StabilityResponse {
                 control: eval.control_cost,
                 total: eval.total_cost(),
             },
+            certificates: certificates
+                .and_then(|c| CertificatesDto::for_spec(spec, params, eval.required_lambda_bar, c)),
         }
     }
 }

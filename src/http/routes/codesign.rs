@@ -6,7 +6,7 @@ use axum::extract::State;
 use crate::control::Control;
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
-use crate::solve::{DefaultEngine, codesign};
+use crate::solve::{DefaultEngine, design};
 
 /// Co-designs the control and transmission-power policies: the cheapest joint policy whose rate
 /// transitions meet the stability condition at `lambda_bar`.
@@ -33,18 +33,16 @@ pub async fn codesign_handler(
         let max_time = Duration::from_millis(settings.max_time_limit_ms);
         let input = req.to_input(&settings.limits, max_time)?;
         let control = Control::new(cancel, input.options.time_limit);
-        let solved = codesign(
+        let solved = design(
             &input.spec,
             input.model,
             input.method,
-            input.lambda_bar,
+            input.requirement,
             &input.options,
             &control,
             &DefaultEngine::default(),
         )?;
-        Ok(CodesignResponse::new(
-            &input, req.method, req.model, &solved,
-        ))
+        Ok(CodesignResponse::new(&input, &solved))
     })
     .await?;
     Ok(Json(out))

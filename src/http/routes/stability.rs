@@ -1,7 +1,7 @@
 use axum::Json;
 use axum::extract::State;
 
-use crate::analysis::evaluate;
+use crate::analysis::{check_box_rates, evaluate, policy_certificates};
 use crate::http::dto::stability::{StabilityRequest, StabilityResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 
@@ -31,7 +31,25 @@ pub async fn stability(
         let params = req.stability_params()?;
         let policy = req.policy.to_policy(&spec)?;
         let eval = evaluate(&spec, &policy)?;
-        Ok(StabilityResponse::new(&spec, &params, &eval))
+        let certificates = match params.linear {
+            Some(linear) => {
+                check_box_rates(spec.rates())?;
+                let initial = req.initial(&spec)?;
+                Some(policy_certificates(
+                    &spec,
+                    &policy,
+                    initial,
+                    linear.growth_rate,
+                )?)
+            }
+            None => None,
+        };
+        Ok(StabilityResponse::new(
+            &spec,
+            &params,
+            &eval,
+            certificates.as_ref(),
+        ))
     })
     .await?;
     Ok(Json(out))

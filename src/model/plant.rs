@@ -1,8 +1,21 @@
-//! The linear plant `x' = A x + B u` with state feedback `u = K xhat`.
+//! The linear plant `x' = A x + B u` with state feedback `u = K xhat`, and the growth rates of its
+//! estimation error `e' = A e` that the certificates for linear plants use (mathematics section 9).
 
 use nalgebra::DMatrix;
 
-use crate::model::ValidationError;
+use super::ValidationError;
+
+/// The growth rate `L_b` of the quantizer's box between transmissions: `xi` grows by
+/// `exp(L_b T)` over an interval `T`. Any `L_b >= mu_inf(A)` keeps the box around `x`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Growth {
+    /// `||A||_inf`, the largest absolute row sum (the paper's quantizer).
+    #[default]
+    Norm,
+    /// `mu_inf(A) = max_i (a_ii + sum_{j != i} |a_ij|)`, the log-norm: the least rate that keeps
+    /// the box around `x`.
+    LogNorm,
+}
 
 /// Largest state dimension accepted.
 pub const MAX_STATE_DIM: usize = 32;
@@ -99,6 +112,57 @@ impl Plant {
             .fold(0.0, f64::max)
     }
 
+    /// `mu_inf(A) = max_i (a_ii + sum_{j != i} |a_ij|)`, the infinity log-norm of `A`:
+    /// `||e(t)||_inf <= exp(mu_inf(A) t) ||e(0)||_inf` for `e' = A e`.
+    pub fn log_norm_inf(&self) -> f64 {
+        (0..self.dim())
+            .map(|i| {
+                let off: f64 = (0..self.dim())
+                    .filter(|&j| j != i)
+                    .map(|j| self.a[(i, j)].abs())
+                    .sum();
+                self.a[(i, i)] + off
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The box growth rate `L_b` of `growth`.
+    pub fn growth_rate(&self, growth: Growth) -> f64 {
+        match growth {
+            Growth::Norm => self.a_inf_norm(),
+            Growth::LogNorm => self.log_norm_inf(),
+        }
+    }
+
+    /// The eigenvalue of `A + BK` with the largest real part, as `(re, im)`.
+    pub fn slowest_closed_loop_eigenvalue(&self) -> (f64, f64) {
+        let closed = &self.a + &self.b * &self.k;
+        closed
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| (z.re, z.im))
+            .fold((f64::NEG_INFINITY, 0.0), |best, z| {
+                if z.0 > best.0 { z } else { best }
+            })
+    }
+
+    /// Checks that `A + BK` is Hurwitz (every eigenvalue in the open left half-plane), as the
+    /// certificates for linear plants need: with it, a vanishing estimation error brings `x` to 0.
+    pub fn check_stabilising(&self) -> Result<(), ValidationError> {
+        let (re, im) = self.slowest_closed_loop_eigenvalue();
+        if re.is_finite() && re < 0.0 {
+            return Ok(());
+        }
+        Err(ValidationError::new(
+            "plant.K",
+            format!(
+                "A + BK must be Hurwitz so that the loop is stable without quantization, but it has the eigenvalue {re} {sign} {abs}i",
+                sign = if im < 0.0 { "-" } else { "+" },
+                abs = im.abs()
+            ),
+        ))
+    }
+
     /// `expm([[A, BK], [0, A + BK]] T)`, which advances `(x, xhat)` exactly over an interval `T`
     /// between transmissions. Row-major, `2n x 2n`.
     pub fn transition(&self, interval_s: f64) -> Vec<f64> {
@@ -132,6 +196,51 @@ mod tests {
         // The off-diagonal term: bk (e^{(a+bk)T} - e^{aT}) / bk.
         let expected = ((a + bk) * 0.1).exp() - (a * 0.1).exp();
         assert!((phi[1] - expected).abs() < 1e-14);
+    }
+
+    /// The paper's batch reactor.
+    fn batch_reactor() -> Plant {
+        Plant::parse(
+            &[
+                vec![1.38, -0.2077, 6.715, -5.676],
+                vec![-0.5814, -4.29, 0.0, 0.675],
+                vec![1.067, 4.273, -6.654, 5.893],
+                vec![0.048, 4.273, 1.343, -2.104],
+            ],
+            &[
+                vec![0.0, 0.0],
+                vec![5.679, 0.0],
+                vec![1.136, -3.146],
+                vec![1.136, 0.0],
+            ],
+            &[
+                vec![0.6961, 0.8133, 0.5639, -1.8492],
+                vec![2.6908, 1.1764, -1.2762, 0.9968],
+            ],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn batch_reactor_growth_rates() {
+        let plant = batch_reactor();
+        assert!((plant.growth_rate(Growth::Norm) - 17.887).abs() < 1e-12);
+        // mathematics section 9: mu_inf(A) = 13.9787 (row 1: 1.38 + 0.2077 + 6.715 + 5.676).
+        assert!((plant.growth_rate(Growth::LogNorm) - 13.9787).abs() < 1e-12);
+        assert!(plant.check_stabilising().is_ok());
+        assert!(plant.slowest_closed_loop_eigenvalue().0 < 0.0);
+    }
+
+    #[test]
+    fn a_non_stabilising_gain_is_named() {
+        let plant = Plant::parse(&[vec![0.5]], &[vec![1.0]], &[vec![0.25]]).unwrap();
+        let err = plant.check_stabilising().unwrap_err();
+        assert_eq!(err.field, "plant.K");
+        assert!(
+            err.message.contains("eigenvalue 0.75 + 0i"),
+            "{}",
+            err.message
+        );
     }
 
     #[test]

@@ -1,0 +1,158 @@
+//! Every certificate's MATI for one policy, side by side: the answer's `certificates` block.
+
+use indexmap::IndexMap;
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use super::spec::GrowthDto;
+use super::tables::named;
+use crate::analysis::{BoxCertificates, StabilityParams, certifies, theorem1_linear_mati};
+use crate::model::Spec;
+
+/// The MATI each certificate gives the policy, seconds; absent where a certificate does not
+/// apply (`theorem1` without `zeta`) or certifies no positive interval.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CertifiedMatiDto {
+    /// Theorem 1 at the policy's `required_lambda_bar`, with `L` and `zeta`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem1: Option<f64>,
+    /// Theorem 1 for the linear plant (`zeta -> 0`): `ln(1/required_lambda_bar) / L_b`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem1_linear: Option<f64>,
+    /// Almost-sure stability, exact for the box quantizer: the least `T_as` over the closed
+    /// classes reachable from the initial rate and state.
+    pub almost_sure: f64,
+    /// Decay of the box's mean, `T_1`.
+    pub first_moment: f64,
+    /// Decay of the box's mean square, `T_2`.
+    pub mean_square: f64,
+}
+
+/// Whether each certificate covers `interval_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CertifiedAtDto {
+    /// Theorem 1 (with `zeta`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem1: Option<bool>,
+    /// Theorem 1 for the linear plant.
+    pub theorem1_linear: bool,
+    /// Almost-sure stability.
+    pub almost_sure: bool,
+    /// Decay of the mean.
+    pub first_moment: bool,
+    /// Decay of the mean square.
+    pub mean_square: bool,
+}
+
+/// A closed class the loop can end in, and the box's Lyapunov exponent there.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ClassExponentDto {
+    /// Its states, as `rate/state` (just the rate for a rate chain).
+    pub states: Vec<String>,
+    /// Long-run share of transmissions at each rate within the class.
+    pub rate_frequency: IndexMap<String, f64>,
+    /// Its almost-sure MATI, seconds.
+    pub mati_s: f64,
+    /// At `interval_s`: `lim (1/k) ln xi_k = L_b T - sum_r pi(r) ln(1/lambda_r)`, per transmission;
+    /// negative means the box, and with it the error, vanishes almost surely.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_exponent: Option<f64>,
+}
+
+/// The certificates of a linear plant's box-quantizer loop for one policy.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CertificatesDto {
+    /// The growth the box (and so the certificates) use.
+    pub growth: GrowthDto,
+    /// `L_b`, per second: `L_inf` or `log_norm`, by `growth`.
+    pub growth_rate: f64,
+    /// `||A||_inf`.
+    #[serde(rename = "L_inf")]
+    pub l_inf: f64,
+    /// `mu_inf(A)`, the log-norm of `A`.
+    pub log_norm: f64,
+    /// Each certificate's MATI.
+    pub mati_s: CertifiedMatiDto,
+    /// The interval asked about (`stability.interval_s`), seconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interval_s: Option<f64>,
+    /// Whether each certificate covers `interval_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certified: Option<CertifiedAtDto>,
+    /// The closed classes reachable from the initial rate and state.
+    pub classes: Vec<ClassExponentDto>,
+}
+
+impl CertificatesDto {
+    /// The block for `certificates` of a policy that needs level `required_lambda_bar`, under
+    /// `params` (which hold the plant's constants); `spec_names` names the chain's rates and, for
+    /// a (rate, state) chain, its states.
+    pub fn new(
+        params: &StabilityParams,
+        required_lambda_bar: f64,
+        certificates: &BoxCertificates,
+        spec_names: (&crate::model::Names, Option<&crate::model::Names>),
+    ) -> Option<Self> {
+        let linear = params.linear?;
+        let l_b = linear.growth_rate;
+        let mati_s = CertifiedMatiDto {
+            theorem1: params.mati_at(required_lambda_bar),
+            theorem1_linear: (required_lambda_bar < 1.0)
+                .then(|| theorem1_linear_mati(required_lambda_bar, l_b)),
+            almost_sure: certificates.almost_sure_mati_s,
+            first_moment: certificates.first_moment_mati_s,
+            mean_square: certificates.mean_square_mati_s,
+        };
+        let certified = params.interval_s.map(|t| CertifiedAtDto {
+            theorem1: mati_s.theorem1.map(|m| certifies(m, t)),
+            theorem1_linear: mati_s.theorem1_linear.is_some_and(|m| certifies(m, t)),
+            almost_sure: certifies(mati_s.almost_sure, t),
+            first_moment: certifies(mati_s.first_moment, t),
+            mean_square: certifies(mati_s.mean_square, t),
+        });
+        let (rates, states) = spec_names;
+        let ns = states.map_or(1, |s| s.len());
+        let classes = certificates
+            .classes
+            .iter()
+            .map(|c| ClassExponentDto {
+                states: c
+                    .states
+                    .iter()
+                    .map(|y| match states {
+                        Some(s) => format!("{}/{}", rates.name(y / ns), s.name(y % ns)),
+                        None => rates.name(*y).to_string(),
+                    })
+                    .collect(),
+                rate_frequency: named(rates, c.rate_frequency.clone()),
+                mati_s: c.mati_s(l_b),
+                lyapunov_exponent: params.interval_s.map(|t| c.exponent(l_b, t)),
+            })
+            .collect();
+        Some(Self {
+            growth: linear.growth.into(),
+            growth_rate: l_b,
+            l_inf: linear.l_inf,
+            log_norm: linear.log_norm,
+            mati_s,
+            interval_s: params.interval_s,
+            certified,
+            classes,
+        })
+    }
+
+    /// The block for a policy on `spec`.
+    pub fn for_spec(
+        spec: &Spec,
+        params: &StabilityParams,
+        required_lambda_bar: f64,
+        certificates: &BoxCertificates,
+    ) -> Option<Self> {
+        Self::new(
+            params,
+            required_lambda_bar,
+            certificates,
+            (spec.rate_names(), Some(spec.environment().states())),
+        )
+    }
+}

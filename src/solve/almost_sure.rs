@@ -1,0 +1,178 @@
+//! Co-design under the almost-sure certificate of the box-quantizer loop (mathematics section 9):
+//! the rate marginals `m_r` of the occupation measure are the chain's rate frequencies, so the
+//! condition `sum_r m_r ln(1/lambda_r) >= L_b T` is one linear row and the whole design is one
+//! LP, in either model, for any number of rates.
+
+use super::lp::{LinearProgram, LpFailure, LpOutcome, Sense};
+use super::outcome::{MethodResult, Solver, Status};
+use super::program::OccupationProgram;
+use super::report::SolvedPolicy;
+use crate::model::{Distribution, Policy, Spec};
+
+/// Relative slack kept below the largest certified interval when the cheapest policy at it is
+/// sought: the LP's own feasibility tolerance, so that the second LP is not infeasible by
+/// round-off.
+const AT_THE_LARGEST: f64 = 1e-9;
+
+/// What interval to design for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IntervalTarget {
+    /// The cheapest policy certified at this interval, seconds.
+    Interval(f64),
+    /// The largest certified interval, and the cheapest policy at it.
+    Largest,
+}
+
+/// `sum_r ln(1/lambda_r) m_r(x)` as a linear form.
+fn contraction_form(program: &OccupationProgram) -> Vec<(usize, f64)> {
+    program
+        .marginal
+        .iter()
+        .zip(&program.lambda_sq)
+        .flat_map(|(form, l2)| {
+            let weight = -0.5 * l2.ln();
+            form.iter().map(move |(v, c)| (*v, weight * c))
+        })
+        .collect()
+}
+
+/// The base program plus the almost-sure row at `interval_s`.
+pub fn almost_sure_lp(
+    program: &OccupationProgram,
+    growth_rate: f64,
+    interval_s: f64,
+) -> LinearProgram {
+    let mut lp = program.base.clone();
+    lp.add_row(
+        contraction_form(program),
+        Sense::Ge,
+        growth_rate * interval_s,
+    );
+    lp
+}
+
+/// Solves the almost-sure design; returns the result and the interval it designed for (the
+/// largest certified one for [`IntervalTarget::Largest`]).
+pub fn almost_sure(
+    program: &OccupationProgram,
+    growth_rate: f64,
+    target: IntervalTarget,
+    solver: &mut Solver,
+) -> (MethodResult, Option<f64>) {
+    let interval_s = match target {
+        IntervalTarget::Interval(t) => t,
+        IntervalTarget::Largest => {
+            let mut widest = program.base.clone();
+            widest.cost = vec![0.0; widest.n_vars()];
+            for (v, c) in contraction_form(program) {
+                widest.cost[v] -= c;
+            }
+            match solver.solve(&widest) {
+                LpOutcome::Optimal { objective, .. } => {
+                    let largest = (-objective / growth_rate).max(0.0);
+                    largest * (1.0 - AT_THE_LARGEST)
+                }
+                other => return (failed(other, solver), None),
+            }
+        }
+    };
+    let outcome = solver.solve(&almost_sure_lp(program, growth_rate, interval_s));
+    let result = match outcome {
+        LpOutcome::Optimal { x, objective } => MethodResult {
+            x: Some(x),
+            lower_bound: Some(objective * program.cost_scale),
+            lp_solves: solver.solves,
+            ..MethodResult::bare(Status::Optimal)
+        },
+        other => failed(other, solver),
+    };
+    (result, Some(interval_s))
+}
+
+fn failed(outcome: LpOutcome, solver: &Solver) -> MethodResult {
+    let status = match outcome {
+        LpOutcome::Infeasible => Status::Infeasible,
+        LpOutcome::Failed(LpFailure::TimeLimit) => Status::TimeLimit,
+        _ => Status::NumericalError,
+    };
+    MethodResult {
+        lp_solves: solver.solves,
+        ..MethodResult::bare(status)
+    }
+}
+
+/// Where the occupation measure has no mass (a joint-model state whose row is uniform), chooses
+/// the action and power that lead soonest into the states that have mass: backwards from them,
+/// each such state takes the deterministic `(a, p)` with the largest probability of entering the
+/// states already settled. Uniform rows can create closed classes the LP never saw; steered
+/// rows lead into the certified one. Returns the steered `(r, s)` states.
+pub fn steer_unvisited(spec: &Spec, solved: &mut SolvedPolicy) -> Vec<(usize, usize)> {
+    let Some(joint) = solved.joint.as_mut() else {
+        return Vec::new();
+    };
+    let (_, ns, na, np) = spec.dims();
+    let width = na * np;
+    let mut settled = vec![true; joint.len() / width];
+    for (r, s) in solved
+        .uniform
+        .iter()
+        .filter_map(|(r, s)| r.map(|r| (r, *s)))
+    {
+        settled[r * ns + s] = false;
+    }
+    let mut steered = Vec::new();
+    loop {
+        let mut best: Option<(usize, usize, f64)> = None;
+        for y in (0..settled.len()).filter(|&y| !settled[y]) {
+            let (r, s) = (y / ns, y % ns);
+            for a in 0..na {
+                for p in 0..np {
+                    let enter: f64 = spec
+                        .channel()
+                        .next_rate(r, s, p)
+                        .iter()
+                        .enumerate()
+                        .flat_map(|(r2, pr)| {
+                            let settled = &settled;
+                            spec.environment()
+                                .next_state(s, a)
+                                .iter()
+                                .enumerate()
+                                .filter(move |(s2, _)| settled[r2 * ns + s2])
+                                .map(move |(_, ps)| pr * ps)
+                        })
+                        .sum();
+                    if enter > 0.0 && best.is_none_or(|(_, _, b)| enter > b) {
+                        best = Some((y, a * np + p, enter));
+                    }
+                }
+            }
+        }
+        let Some((y, choice, _)) = best else {
+            break;
+        };
+        let row = &mut joint[y * width..(y + 1) * width];
+        row.fill(0.0);
+        row[choice] = 1.0;
+        settled[y] = true;
+        steered.push((y / ns, y % ns));
+    }
+    if !steered.is_empty() {
+        solved
+            .uniform
+            .retain(|(r, s)| !r.is_some_and(|r| steered.contains(&(r, *s))));
+        for &(r, s) in &steered {
+            let y = r * ns + s;
+            let row = &joint[y * width..(y + 1) * width];
+            for p in 0..np {
+                solved.power_by_state[y * np + p] = (0..na).map(|a| row[a * np + p]).sum();
+            }
+        }
+        let rows = joint
+            .chunks(width)
+            .map(|row| Distribution::parse("policy", row.to_vec()).expect("a distribution"))
+            .collect();
+        solved.policy = Policy::joint(spec, rows);
+    }
+    steered
+}

@@ -1,0 +1,229 @@
+//! The exact certificates for linear plants (mathematics section 9): the almost-sure co-design LP
+//! on the worked instance against the reference values, and invariants on random instances.
+
+mod support;
+
+use std::time::Duration;
+
+use sdmc_codesign::analysis::{evaluate, mati, policy_certificates, theorem1_linear_mati};
+use sdmc_codesign::control::Control;
+use sdmc_codesign::http::dto::codesign::{CodesignInput, CodesignResponse};
+use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
+use sdmc_codesign::model::SizeLimits;
+use sdmc_codesign::solve::{
+    Codesign, DefaultEngine, IntervalTarget, Method, Model, Requirement, SolveOptions, Status,
+    codesign_almost_sure,
+};
+use serde_json::json;
+use support::SplitMix;
+use support::instances::{parse, random_instance};
+
+/// `||A||_inf` of the paper's batch reactor.
+const L_INF: f64 = 17.887;
+
+fn design(spec: &serde_json::Value, model: Model, target: IntervalTarget) -> Codesign {
+    let control = Control::with_time_limit(Duration::from_secs(10));
+    codesign_almost_sure(
+        &parse(spec),
+        model,
+        L_INF,
+        target,
+        (0, 0),
+        &control,
+        &DefaultEngine::default(),
+    )
+}
+
+fn total(out: &Codesign) -> f64 {
+    out.cost.map(|(c, m)| c + m).expect("a cost")
+}
+
+/// The reference values are printed to 7 decimals: equal within half a unit of the last.
+fn assert_close(actual: f64, expected: f64, what: &str) {
+    assert!(
+        (actual - expected).abs() <= 5e-8,
+        "{what}: {actual} vs {expected}"
+    );
+}
+
+#[test]
+fn worked_instance_reference_costs() {
+    let worked = support::worked_instance();
+    for (t, expected) in [(0.01, 1.4048101), (0.02, 1.4719206), (0.03, 1.5694490)] {
+        let out = design(&worked, Model::Joint, IntervalTarget::Interval(t));
+        assert_eq!(out.status, Status::Optimal, "T = {t}");
+        assert_close(total(&out), expected, &format!("T = {t}"));
+        let check = out.almost_sure.as_ref().unwrap();
+        assert!(check.all_classes_certified, "T = {t}: {check:?}");
+    }
+    let beyond = design(&worked, Model::Joint, IntervalTarget::Interval(0.0330));
+    assert_eq!(beyond.status, Status::Infeasible);
+    let largest = design(&worked, Model::Joint, IntervalTarget::Largest);
+    assert_eq!(largest.status, Status::Optimal);
+    assert_close(largest.interval_s.unwrap(), 0.0329387, "largest interval");
+
+    // lambda = 2^-bits = (1, 0.25): the box's own factors.
+    let mut exact_box = worked.clone();
+    exact_box["rates"][1]["lambda"] = json!(0.25);
+    for (t, expected) in [(0.01, 1.3873913), (0.02, 1.4048101), (0.03, 1.4319256)] {
+        let out = design(&exact_box, Model::Joint, IntervalTarget::Interval(t));
+        assert_close(total(&out), expected, &format!("T = {t}, lambda 0.25"));
+    }
+}
+
+/// On random instances: the LP's cost does not fall as the interval grows, the paper model
+/// relaxes the joint one, and every returned joint policy is certified on every closed class it
+/// reaches.
+#[test]
+fn invariants_on_random_instances() {
+    let mut rng = SplitMix(5);
+    for case in 0..25 {
+        let (m, ns, na, np) = (2 + case % 3, 1 + case % 3, 1 + case % 2, 1 + case % 3);
+        let (spec, _) = random_instance(&mut rng, m, ns, na, np);
+        let largest = design(&spec, Model::Joint, IntervalTarget::Largest);
+        let Some(t_max) = largest.interval_s.filter(|t| *t > 0.0) else {
+            continue;
+        };
+        let mut last = f64::NEG_INFINITY;
+        for k in 1..=5 {
+            let t = t_max * k as f64 / 5.0;
+            let joint = design(&spec, Model::Joint, IntervalTarget::Interval(t));
+            assert_eq!(joint.status, Status::Optimal, "case {case}, T = {t}");
+            let cost = total(&joint);
+            assert!(
+                cost >= last - 1e-9 * cost.abs().max(1.0),
+                "case {case}: not monotone"
+            );
+            last = cost;
+            let paper = design(&spec, Model::Paper, IntervalTarget::Interval(t));
+            assert!(
+                total(&paper) <= cost + 1e-9 * cost.abs().max(1.0),
+                "case {case}"
+            );
+            let check = joint.almost_sure.as_ref().unwrap();
+            assert!(
+                check.all_classes_certified,
+                "case {case}, T = {t}: {check:?}"
+            );
+        }
+    }
+}
+
+/// The batch reactor with the i.i.d. law `P(r1) = 0.2`, bits (0, 2), as a simulation body.
+fn iid_simulation() -> serde_json::Value {
+    let text = include_str!("../examples/requests/simulate-batch-reactor.json");
+    serde_json::from_str(text).unwrap()
+}
+
+fn simulate(body: &serde_json::Value) -> SimulateResponse {
+    let req: SimulateRequest = serde_json::from_value(body.clone()).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let control = Control::with_time_limit(Duration::from_secs(600));
+    let (setup, report) = sim.run(req.interval_s, &control).unwrap();
+    SimulateResponse::new(&sim, &setup, &report)
+}
+
+/// The box's empirical Lyapunov exponent agrees with the chain's prediction within 4 standard
+/// errors, at three intervals on both sides of the almost-sure MATI, for the i.i.d. law and for
+/// the worked instance's optimal joint policy.
+#[test]
+fn monte_carlo_exponent_matches_the_prediction() {
+    let worked = support::worked_instance();
+    let control = Control::with_time_limit(Duration::from_secs(10));
+    let solved = support::exact_joint(&parse(&worked), &control, &DefaultEngine::default());
+    let response = CodesignResponse::new(
+        &CodesignInput {
+            spec: parse(&worked),
+            params: Default::default(),
+            requirement: Requirement::Level(0.9),
+            model: Model::Joint,
+            method: Method::Exact,
+            options: SolveOptions::default(),
+        },
+        &solved,
+    );
+    let mut joint = iid_simulation();
+    let obj = joint.as_object_mut().unwrap();
+    obj.remove("rate_law");
+    for key in ["rates", "powers", "environment", "channel"] {
+        obj.insert(key.into(), worked[key].clone());
+    }
+    obj.insert(
+        "policy".into(),
+        serde_json::to_value(response.policy.unwrap()).unwrap(),
+    );
+    for (name, mut body) in [("iid", iid_simulation()), ("joint policy", joint)] {
+        for t in [0.02, 0.05, 0.07] {
+            body["interval_s"] = json!(t);
+            body["horizon_s"] = json!(20.0);
+            body["runs"] = json!(300);
+            let e = simulate(&body).box_exponent;
+            let predicted = e.predicted.expect("a unique long run");
+            assert!(
+                (e.empirical - predicted).abs() <= 4.0 * e.standard_error,
+                "{name} at T = {t}: {} vs {predicted} (se {})",
+                e.empirical,
+                e.standard_error
+            );
+        }
+    }
+}
+
+/// With half the runs allowed to diverge, over a 30 s horizon, the empirical MATI of the i.i.d.
+/// loop lies within 5% of the almost-sure MATI 0.0620023 s, as the certificate is sharp.
+#[test]
+fn empirical_mati_meets_the_almost_sure_mati() {
+    let mut body = iid_simulation();
+    let obj = body.as_object_mut().unwrap();
+    obj.remove("interval_s");
+    obj.insert("horizon_s".into(), json!(30.0));
+    obj.insert("runs".into(), json!(400));
+    obj.insert("lo_s".into(), json!(0.03));
+    obj.insert("hi_s".into(), json!(0.1));
+    let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let control = Control::with_time_limit(Duration::from_secs(600));
+    let search = sim
+        .empirical_mati((0.03, 0.1), Some(0.5), Some(16), &control)
+        .unwrap();
+    let empirical = search.stable.unwrap();
+    let ratio = empirical / 0.0620023;
+    assert!(
+        (0.95..=1.05).contains(&ratio),
+        "{empirical} s, ratio {ratio}"
+    );
+}
+
+/// On random instances and policies: `T_2 <= T_1 <= T_as`, and Theorem 1 with any `zeta` never
+/// certifies more than its linear limit.
+#[test]
+fn certificate_order_on_random_policies() {
+    let mut rng = SplitMix(17);
+    let mut checked = 0;
+    for case in 0..40 {
+        let (m, ns) = (2 + case % 3, 1 + case % 3);
+        let (spec_json, policy_json) = random_instance(&mut rng, m, ns, 2, 2);
+        let spec = parse(&spec_json);
+        let policy: sdmc_codesign::http::dto::policy::PolicyDto =
+            serde_json::from_value(policy_json).unwrap();
+        let policy = policy.to_policy(&spec).unwrap();
+        let growth_rate = 1.0 + 20.0 * rng.uniform();
+        let c = policy_certificates(&spec, &policy, (0, 0), growth_rate).unwrap();
+        assert!(
+            c.mean_square_mati_s <= c.first_moment_mati_s * (1.0 + 1e-12),
+            "{c:?}"
+        );
+        assert!(
+            c.first_moment_mati_s <= c.almost_sure_mati_s * (1.0 + 1e-12),
+            "{c:?}"
+        );
+        let required = evaluate(&spec, &policy).unwrap().required_lambda_bar;
+        if required < 1.0 {
+            let zeta = 50.0 * rng.uniform() + 1e-3;
+            let linear = theorem1_linear_mati(required, growth_rate);
+            assert!(mati(required, growth_rate, zeta) <= linear * (1.0 + 1e-12));
+            checked += 1;
+        }
+    }
+    assert!(checked > 5, "only {checked} policies had a level below 1");
+}
