@@ -42,6 +42,8 @@ pub struct LinearLoop {
     pub growth: Growth,
     /// `L_b`: `l_inf` or `log_norm`, by `growth`; always `> 0`.
     pub growth_rate: f64,
+    /// The largest real part of the eigenvalues of `A + BK` (negative: Hurwitz).
+    pub closed_loop_abscissa: f64,
 }
 
 impl LinearLoop {
@@ -49,6 +51,7 @@ impl LinearLoop {
     /// growing at `growth`; `field` names the growth in errors.
     pub fn new(plant: &Plant, growth: Growth, field: &str) -> Result<Self, ValidationError> {
         plant.check_stabilising()?;
+        let closed_loop_abscissa = plant.slowest_closed_loop_eigenvalue().0;
         let growth_rate = plant.growth_rate(growth);
         if growth_rate.is_nan() || growth_rate <= 0.0 {
             return Err(ValidationError::new(
@@ -64,6 +67,7 @@ impl LinearLoop {
             log_norm: plant.log_norm_inf(),
             growth,
             growth_rate,
+            closed_loop_abscissa,
         })
     }
 }

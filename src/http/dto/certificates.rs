@@ -6,7 +6,9 @@ use utoipa::ToSchema;
 
 use super::spec::GrowthDto;
 use super::tables::named;
-use crate::analysis::{BoxCertificates, StabilityParams, certifies, theorem1_linear_mati};
+use crate::analysis::{
+    BoxCertificates, LinearLoop, StabilityParams, certifies, theorem1_linear_mati,
+};
 use crate::model::Spec;
 
 /// The MATI each certificate gives the policy, seconds; absent where a certificate does not
@@ -59,9 +61,9 @@ pub struct ClassExponentDto {
     pub lyapunov_exponent: Option<f64>,
 }
 
-/// The certificates of a linear plant's box-quantizer loop for one policy.
+/// What the service derives from a linear plant for its certificates.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
-pub struct CertificatesDto {
+pub struct PlantSummaryDto {
     /// The growth the box (and so the certificates) use.
     pub growth: GrowthDto,
     /// `L_b`, per second: `L_inf` or `log_norm`, by `growth`.
@@ -71,6 +73,28 @@ pub struct CertificatesDto {
     pub l_inf: f64,
     /// `mu_inf(A)`, the log-norm of `A`.
     pub log_norm: f64,
+    /// The largest real part of the eigenvalues of `A + BK`: negative, since the feedback must
+    /// stabilise the loop.
+    pub closed_loop_abscissa: f64,
+}
+
+impl From<LinearLoop> for PlantSummaryDto {
+    fn from(l: LinearLoop) -> Self {
+        Self {
+            growth: l.growth.into(),
+            growth_rate: l.growth_rate,
+            l_inf: l.l_inf,
+            log_norm: l.log_norm,
+            closed_loop_abscissa: l.closed_loop_abscissa,
+        }
+    }
+}
+
+/// The certificates of a linear plant's box-quantizer loop for one policy.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CertificatesDto {
+    /// The plant's constants.
+    pub plant: PlantSummaryDto,
     /// Each certificate's MATI.
     pub mati_s: CertifiedMatiDto,
     /// The interval asked about (`stability.interval_s`), seconds.
@@ -130,10 +154,7 @@ impl CertificatesDto {
             })
             .collect();
         Some(Self {
-            growth: linear.growth.into(),
-            growth_rate: l_b,
-            l_inf: linear.l_inf,
-            log_norm: linear.log_norm,
+            plant: linear.into(),
             mati_s,
             interval_s: params.interval_s,
             certified,

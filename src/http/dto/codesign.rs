@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::policy::PolicyDto;
+use super::certificates::PlantSummaryDto;
 use super::spec::{CertificateDto, spec_request};
 use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
@@ -348,10 +349,10 @@ pub struct CodesignResponse {
     /// on its reachable closed classes for `almost_sure`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mati_s: Option<f64>,
-    /// The box's growth rate `L_b` the certificate used, per second, for the certificates of a
-    /// linear plant.
+    /// With a `plant`: what the service derives from it (`L_inf`, the log-norm, the growth rate
+    /// `L_b` the certificate used, the closed loop's spectral abscissa).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub growth_rate: Option<f64>,
+    pub plant: Option<PlantSummaryDto>,
     /// Long-run cost of the returned occupation measure.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cost: Option<f64>,
@@ -425,11 +426,7 @@ impl CodesignResponse {
             lambda_bar: out.lambda_bar,
             interval_s: out.interval_s.or(input.params.interval_s),
             mati_s,
-            growth_rate: input
-                .params
-                .linear
-                .filter(|_| input.params.certificate != Certificate::Theorem1)
-                .map(|l| l.growth_rate),
+            plant: input.params.linear.map(PlantSummaryDto::from),
             cost,
             cost_breakdown: out.cost.map(|(communication, control)| CostBreakdownDto {
                 communication,
