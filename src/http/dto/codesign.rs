@@ -4,8 +4,8 @@ use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::policy::PolicyDto;
 use super::certificates::PlantSummaryDto;
+use super::policy::PolicyDto;
 use super::spec::{CertificateDto, spec_request};
 use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
