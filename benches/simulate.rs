@@ -10,6 +10,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use sdmc_codesign::control::Control;
 use sdmc_codesign::http::dto::simulate::SimulateRequest;
 use sdmc_codesign::model::SizeLimits;
+use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::sim::{SimConfig, simulate};
 
 fn batch_reactor(c: &mut Criterion) {
@@ -21,7 +22,9 @@ fn batch_reactor(c: &mut Criterion) {
     let mut body: serde_json::Value = serde_json::from_str(&text).unwrap();
     body["interval_s"] = serde_json::json!(0.001);
     let req: SimulateRequest = serde_json::from_value(body).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
     let setup = sim.at("interval_s", 0.001).unwrap();
     assert_eq!(setup.steps, 10_000);
     let control = Control::with_time_limit(Duration::from_secs(600));

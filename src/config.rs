@@ -27,6 +27,8 @@ pub struct Settings {
     /// Largest `runs x steps` one simulation (or one probe of the MATI search) may ask for.
     /// Default 50,000,000; `SDMC_MAX_SIM_STEPS`.
     pub max_sim_steps: u64,
+    /// Most runs of one simulation, whatever their length. Default 1,000,000; `SDMC_MAX_RUNS`.
+    pub max_sim_runs: usize,
     /// Log lines as JSON instead of text. Default false; `SDMC_LOG_JSON=1`. The level comes from
     /// `RUST_LOG` (default `info`).
     pub log_json: bool,
@@ -42,6 +44,7 @@ impl Default for Settings {
             limits: SizeLimits::default(),
             max_time_limit_ms: 60_000,
             max_sim_steps: 50_000_000,
+            max_sim_runs: 1_000_000,
             log_json: false,
         }
     }
@@ -75,6 +78,7 @@ impl Settings {
         s.max_time_limit_ms =
             number("SDMC_MAX_TIME_LIMIT_MS", s.max_time_limit_ms as usize)? as u64;
         s.max_sim_steps = number("SDMC_MAX_SIM_STEPS", s.max_sim_steps as usize)? as u64;
+        s.max_sim_runs = number("SDMC_MAX_RUNS", s.max_sim_runs)?;
         if let Some(origins) = var("SDMC_CORS_ORIGINS") {
             s.cors_origins = origins
                 .split(',')
@@ -86,6 +90,14 @@ impl Settings {
         s.log_json = matches!(var("SDMC_LOG_JSON").as_deref(), Some("1" | "true"));
         s.validate()?;
         Ok(s)
+    }
+
+    /// The caps on one simulation.
+    pub fn sim_limits(&self) -> crate::sim::SimLimits {
+        crate::sim::SimLimits {
+            max_steps: self.max_sim_steps,
+            max_runs: self.max_sim_runs,
+        }
     }
 
     /// Defaults overridden by the process environment.
@@ -100,6 +112,9 @@ impl Settings {
         }
         if self.max_sim_steps == 0 {
             return Err("SDMC_MAX_SIM_STEPS must be at least 1".into());
+        }
+        if self.max_sim_runs == 0 {
+            return Err("SDMC_MAX_RUNS must be at least 1".into());
         }
         if self.max_time_limit_ms == 0 {
             return Err("SDMC_MAX_TIME_LIMIT_MS must be at least 1".into());

@@ -10,6 +10,7 @@ use sdmc_codesign::control::Control;
 use sdmc_codesign::http::dto::codesign::{CodesignInput, CodesignResponse};
 use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
+use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::solve::{
     Codesign, DefaultEngine, IntervalTarget, Method, Model, Requirement, SolveOptions, Status,
     codesign_almost_sure,
@@ -117,7 +118,9 @@ fn iid_simulation() -> serde_json::Value {
 
 fn simulate(body: &serde_json::Value) -> SimulateResponse {
     let req: SimulateRequest = serde_json::from_value(body.clone()).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
     let control = Control::with_time_limit(Duration::from_secs(600));
     let (setup, report) = sim.run(req.interval_s, &control).unwrap();
     SimulateResponse::new(&sim, &setup, &report)
@@ -181,7 +184,9 @@ fn empirical_mati_meets_the_almost_sure_mati() {
     obj.insert("lo_s".into(), json!(0.03));
     obj.insert("hi_s".into(), json!(0.1));
     let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
     let control = Control::with_time_limit(Duration::from_secs(600));
     let search = sim
         .empirical_mati((0.03, 0.1), Some(0.5), Some(16), &control)

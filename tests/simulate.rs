@@ -8,6 +8,7 @@ use std::time::Duration;
 use sdmc_codesign::control::Control;
 use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
+use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::sim::{SearchStatus, SimReport};
 use sdmc_codesign::solve::{DefaultEngine, Method, Model, Requirement, SolveOptions, Status};
 use serde_json::{Value, json};
@@ -27,7 +28,9 @@ fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -
 
 fn run(body: &Value) -> (SimReport, f64) {
     let req: SimulateRequest = serde_json::from_value(body.clone()).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
     let control = Control::with_time_limit(Duration::from_secs(600));
     let (_, report) = sim.run(req.interval_s, &control).unwrap();
     assert!(report.contained, "the quantizer box lost the state");
@@ -109,7 +112,9 @@ fn empirical_mati_is_4_to_8_times_the_sufficient_bound() {
     body["lo_s"] = json!(0.01);
     body["hi_s"] = json!(0.2);
     let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
     let control = Control::with_time_limit(Duration::from_secs(600));
     let search = sim
         .empirical_mati((0.01, 0.2), Some(0.0), Some(10), &control)
@@ -157,7 +162,9 @@ fn the_optimal_policy_behaves_as_predicted() {
         serde_json::to_value(response.policy.unwrap()).unwrap(),
     );
     let req: SimulateRequest = serde_json::from_value(body).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), u64::MAX).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
     assert_eq!(sim.runs(), 200);
     let (setup, report) = sim.run(0.01, &control).unwrap();
     let http = SimulateResponse::new(&sim, &setup, &report);
@@ -184,4 +191,50 @@ fn the_optimal_policy_behaves_as_predicted() {
         predicted.average_cost
     );
     assert!((predicted.average_cost - 1.5023279).abs() < 1e-5);
+}
+
+/// The loop is linear and the quantizer scale-invariant, so a start `2^-1000` times smaller gives
+/// exactly `2^-1000` times the envelope: the simulation keeps its arithmetic away from subnormal
+/// numbers (some 30 times slower, and imprecise) and from the box's floor against underflow,
+/// which otherwise held a tiny state near 1e-308 where it should have kept converging.
+#[test]
+fn a_tiny_start_scales_exactly() {
+    let scale = 2f64.powi(-1000);
+    let reference = batch_reactor(0.01, 20.0, 4, [0, 2]);
+    let mut tiny = reference.clone();
+    tiny["x0"] = json!([scale, scale, scale, scale]);
+    let ((big, _), (small, _)) = (run(&reference), run(&tiny));
+    assert_eq!(big.diverged_runs, small.diverged_runs);
+    let (expected, actual) = (&big.envelope.max, &small.envelope.max);
+    let mut compared = 0;
+    for (e, a) in expected.iter().zip(actual) {
+        let e = e * scale;
+        assert!(
+            (a - e).abs() <= 1e-12 * e.abs() + 2f64.powi(-1073),
+            "{a:e} vs {e:e}"
+        );
+        compared += usize::from(e > f64::MIN_POSITIVE);
+    }
+    assert!(compared > 3, "{compared} samples in the normal range");
+    assert!(
+        expected.last().unwrap() * scale < f64::MIN_POSITIVE,
+        "the run decays that far"
+    );
+}
+
+/// Runs are capped by themselves: memory grows with them, not with steps.
+#[test]
+fn runs_are_capped() {
+    let mut body = batch_reactor(0.01, 0.01, 50_000_000, [0, 2]);
+    body["samples"] = json!(2);
+    let req: SimulateRequest = serde_json::from_value(body).unwrap();
+    let limits = sdmc_codesign::config::Settings::default().sim_limits();
+    let err = req
+        .to_simulation(&SizeLimits::default(), limits)
+        .unwrap_err();
+    assert_eq!(err.field, "runs");
+    assert_eq!(
+        err.message,
+        "50000000 exceeds this service's limit of 1000000 runs (SDMC_MAX_RUNS)"
+    );
 }

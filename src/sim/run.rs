@@ -110,6 +110,7 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
     let mut z = [setup.x0.clone(), setup.xhat0.clone()].concat();
     let mut next = vec![0.0; 2 * n];
     let mut quantizer = BoxQuantizer { xi: setup.xi0 };
+    let mut rescale = Rescale::new();
     let (mut r, mut s) = (setup.initial_rate, setup.initial_state);
     let mut sample = 0;
     for k in 0..=setup.steps {
@@ -128,12 +129,17 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
         }
         let (x, xhat) = z.split_at_mut(n);
         while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
-            out.norms[sample] = inf_norm(x);
-            out.states[sample * n..(sample + 1) * n].copy_from_slice(x);
+            out.norms[sample] = rescale.actual(inf_norm(x));
+            for (slot, v) in out.states[sample * n..(sample + 1) * n]
+                .iter_mut()
+                .zip(x.iter())
+            {
+                *slot = rescale.actual(*v);
+            }
             sample += 1;
         }
         if k == setup.steps {
-            out.final_norm = inf_norm(x);
+            out.final_norm = rescale.actual(inf_norm(x));
             break;
         }
         // Transmission k: the packet at rate R_k updates the estimate, the cost accrues, and the
@@ -160,12 +166,59 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
         }
         std::mem::swap(&mut z, &mut next);
         quantizer.grow(setup.growth);
-        let norm = inf_norm(&z[..n]);
+        rescale.keep_normal(&mut z, &mut quantizer);
+        let norm = rescale.actual(inf_norm(&z[..n]));
         if norm.is_nan() || norm > setup.divergence_threshold {
             out.diverged = true;
         }
     }
     out
+}
+
+/// The loop is linear and the quantizer scale-invariant, so `(x, xhat, xi)` may be stored times
+/// any power of two: when all three fall below `2^-RESCALE_BITS` they are multiplied by
+/// `2^RESCALE_BITS` (exactly) and the factor is kept aside. The arithmetic then never meets
+/// subnormal numbers, which are some 30 times slower on common CPUs and lose precision, and the
+/// box's floor against underflow never acts on a state that is merely small; only the reported
+/// values, `actual`, can be that small.
+const RESCALE_BITS: i32 = 600;
+
+/// The power of two `(x, xhat, xi)` are stored at.
+struct Rescale {
+    /// Actual values are the stored ones times `2^exponent` (never positive).
+    exponent: i32,
+    /// `2^exponent`, possibly 0 once it underflows.
+    factor: f64,
+}
+
+impl Rescale {
+    fn new() -> Self {
+        Self {
+            exponent: 0,
+            factor: 1.0,
+        }
+    }
+
+    /// Rescales `z` and the box when everything in them has become tiny.
+    fn keep_normal(&mut self, z: &mut [f64], quantizer: &mut BoxQuantizer) {
+        let tiny = 2f64.powi(-RESCALE_BITS);
+        if quantizer.xi < tiny && z.iter().all(|v| v.abs() < tiny) {
+            let up = 2f64.powi(RESCALE_BITS);
+            z.iter_mut().for_each(|v| *v *= up);
+            quantizer.xi *= up;
+            self.exponent -= RESCALE_BITS;
+            self.factor = 2f64.powi(self.exponent.max(-2000));
+        }
+    }
+
+    /// The actual value of a stored one.
+    fn actual(&self, stored: f64) -> f64 {
+        if self.exponent == 0 {
+            stored
+        } else {
+            stored * self.factor
+        }
+    }
 }
 
 /// The draws of transmission `k` at `(r, s)`: power and action from the policy (their cost added

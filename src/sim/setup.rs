@@ -23,6 +23,24 @@ pub const MAX_PROBES: usize = 40;
 /// Bisection probes when none are asked for.
 pub const DEFAULT_PROBES: usize = 12;
 
+/// The service's caps on one simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SimLimits {
+    /// Most `runs x steps` of one simulation (or one probe of a MATI search).
+    pub max_steps: u64,
+    /// Most runs, whatever their length: memory grows with runs (8 bytes each, for the median
+    /// final norm), not with steps.
+    pub max_runs: usize,
+}
+
+impl SimLimits {
+    /// No caps (tests and benchmarks).
+    pub const UNLIMITED: Self = Self {
+        max_steps: u64::MAX,
+        max_runs: usize::MAX,
+    };
+}
+
 /// What a client asks to simulate, with names already resolved to indices; [`Simulation::new`]
 /// checks the rest.
 #[derive(Debug, Clone)]
@@ -61,8 +79,8 @@ pub struct SimulationInput {
     pub growth: Growth,
     /// `(zeta, lambda_bar)` for Theorem 1's sufficient MATI.
     pub theorem1: Option<(f64, f64)>,
-    /// Most `runs x steps` of one simulation.
-    pub max_steps: u64,
+    /// The service's caps.
+    pub limits: SimLimits,
 }
 
 /// The long-run values the evaluation engine predicts for a policy.
@@ -206,6 +224,15 @@ impl Simulation {
         if runs == 0 {
             return Err(ValidationError::new("runs", "must be at least 1"));
         }
+        if runs > input.limits.max_runs {
+            return Err(ValidationError::new(
+                "runs",
+                format!(
+                    "{runs} exceeds this service's limit of {} runs (SDMC_MAX_RUNS)",
+                    input.limits.max_runs
+                ),
+            ));
+        }
         let samples = input.samples.unwrap_or(DEFAULT_SAMPLES);
         if !(2..=MAX_SAMPLES).contains(&samples) {
             return Err(ValidationError::new(
@@ -246,7 +273,7 @@ impl Simulation {
             divergence_threshold: divergence_factor * x0_norm.max(f64::MIN_POSITIVE),
             growth: input.growth,
             sufficient_mati_s,
-            max_steps: input.max_steps,
+            max_steps: input.limits.max_steps,
         })
     }
 

@@ -121,107 +121,186 @@ impl SimReport {
     }
 }
 
-/// Scalars kept from each run, combined in run order so that sums do not depend on threads.
+/// Scalars kept from each run of a chunk, combined in run order so that sums do not depend on
+/// threads.
 struct RunScalars {
     diverged: bool,
     final_norm: f64,
-    rate_share: Vec<f64>,
-    state_share: Vec<f64>,
-    average_cost: f64,
+    rate_counts: Vec<u64>,
+    state_counts: Vec<u64>,
+    transmissions: u64,
+    cost_sum: f64,
     box_exponent: f64,
     contained: bool,
 }
 
-fn estimate(values: impl Iterator<Item = f64> + Clone) -> Estimate {
-    let n = values.clone().count().max(1) as f64;
-    let mean = values.clone().sum::<f64>() / n;
-    let var = values.map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0).max(1.0);
-    Estimate {
-        mean,
-        standard_error: (var / n).sqrt(),
+/// A mean and variance accumulated one value at a time (Welford), in a fixed order.
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: f64,
+    mean: f64,
+    m2: f64,
+}
+
+impl Moments {
+    fn add(&mut self, v: f64) {
+        self.n += 1.0;
+        let delta = v - self.mean;
+        self.mean += delta / self.n;
+        self.m2 += delta * (v - self.mean);
+    }
+
+    fn estimate(&self) -> Estimate {
+        let n = self.n.max(1.0);
+        let var = self.m2 / (self.n - 1.0).max(1.0);
+        Estimate {
+            mean: self.mean,
+            standard_error: (var / n).sqrt(),
+        }
     }
 }
 
-/// Runs `config.runs` simulations of `setup` in parallel.
+/// What the runs add up to, kept per run only where the answer needs it: the final norms, for
+/// their median (8 bytes a run).
+struct Totals {
+    runs: usize,
+    diverged: usize,
+    final_norms: Vec<f64>,
+    rate_frequency: Vec<Moments>,
+    state_frequency: Vec<Moments>,
+    average_cost: Moments,
+    box_exponent: Moments,
+    contained: bool,
+}
+
+impl Totals {
+    fn add(&mut self, r: &RunScalars) {
+        let t = r.transmissions.max(1) as f64;
+        self.runs += 1;
+        if r.diverged {
+            self.diverged += 1;
+        } else {
+            self.final_norms.push(r.final_norm);
+        }
+        for (m, c) in self.rate_frequency.iter_mut().zip(&r.rate_counts) {
+            m.add(*c as f64 / t);
+        }
+        for (m, c) in self.state_frequency.iter_mut().zip(&r.state_counts) {
+            m.add(*c as f64 / t);
+        }
+        self.average_cost.add(r.cost_sum / t);
+        self.box_exponent.add(r.box_exponent);
+        self.contained &= r.contained;
+    }
+}
+
+/// Runs simulated in parallel at a time: the per-run scalars of one chunk are all that is held
+/// beyond the totals, so memory does not grow with `runs`.
+const CHUNK: usize = 4096;
+
+/// Runs `config.runs` simulations of `setup` in parallel, `CHUNK` at a time.
 pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimReport {
     let n = setup.n;
     let samples = setup.sample_steps.len();
+    let n_states = match &setup.law {
+        super::run::RateLaw::Channel { spec, .. } => spec.n_states(),
+        super::run::RateLaw::Iid(_) => 1,
+    };
     let done = AtomicU64::new(0);
-    let (acc, mut scalars): (Acc, Vec<(usize, RunScalars)>) = (0..config.runs)
-        .into_par_iter()
-        .filter_map(|i| {
-            if control.is_cancelled() {
-                return None;
-            }
-            let mut rng = Xoshiro::for_run(config.seed, i as u64);
-            let result = run(setup, &mut rng);
-            let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if finished.is_multiple_of(64) {
-                control.report(&Progress::Runs {
-                    done: finished,
-                    total: config.runs as u64,
-                    elapsed: control.elapsed(),
-                });
-            }
-            Some((i, result))
-        })
-        .fold(
-            || (Acc::new(samples, n), Vec::new()),
-            |(acc, mut list), (i, r)| {
-                let t = r.transmissions.max(1) as f64;
-                list.push((
-                    i,
-                    RunScalars {
-                        diverged: r.diverged,
-                        final_norm: r.final_norm,
-                        rate_share: r.rate_counts.iter().map(|c| *c as f64 / t).collect(),
-                        state_share: r.state_counts.iter().map(|c| *c as f64 / t).collect(),
-                        average_cost: r.cost_sum / t,
-                        box_exponent: setup.growth.ln()
-                            - std::f64::consts::LN_2
-                                * r.rate_counts
-                                    .iter()
-                                    .zip(&setup.bits)
-                                    .map(|(c, b)| *c as f64 * f64::from(*b))
-                                    .sum::<f64>()
-                                / t,
-                        contained: r.contained,
-                    },
-                ));
-                (acc.add(&r, n), list)
-            },
-        )
-        .reduce(
-            || (Acc::new(samples, n), Vec::new()),
-            |(a, mut la), (b, lb)| {
-                la.extend(lb);
-                (a.merge(b), la)
-            },
-        );
-    scalars.sort_by_key(|(i, _)| *i);
-    let runs: Vec<&RunScalars> = scalars.iter().map(|(_, s)| s).collect();
-    let mut final_norms: Vec<f64> = runs
-        .iter()
-        .filter(|r| !r.diverged)
-        .map(|r| r.final_norm)
-        .collect();
-    final_norms.sort_by(f64::total_cmp);
-    let n_rates = setup.bits.len();
-    let n_states = runs.first().map_or(0, |r| r.state_share.len());
+    let mut acc = Acc::new(samples, n);
+    let mut totals = Totals {
+        runs: 0,
+        diverged: 0,
+        final_norms: Vec::new(),
+        rate_frequency: vec![Moments::default(); setup.bits.len()],
+        state_frequency: vec![Moments::default(); n_states],
+        average_cost: Moments::default(),
+        box_exponent: Moments::default(),
+        contained: true,
+    };
+    let ln_growth = setup.growth.ln();
+    for start in (0..config.runs).step_by(CHUNK) {
+        let end = (start + CHUNK).min(config.runs);
+        let (chunk_acc, mut scalars): (Acc, Vec<(usize, RunScalars)>) = (start..end)
+            .into_par_iter()
+            .filter_map(|i| {
+                if control.is_cancelled() {
+                    return None;
+                }
+                let mut rng = Xoshiro::for_run(config.seed, i as u64);
+                let result = run(setup, &mut rng);
+                let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if finished.is_multiple_of(64) {
+                    control.report(&Progress::Runs {
+                        done: finished,
+                        total: config.runs as u64,
+                        elapsed: control.elapsed(),
+                    });
+                }
+                Some((i, result))
+            })
+            .fold(
+                || (Acc::new(samples, n), Vec::new()),
+                |(acc, mut list), (i, r)| {
+                    let t = r.transmissions.max(1) as f64;
+                    let bits: f64 = r
+                        .rate_counts
+                        .iter()
+                        .zip(&setup.bits)
+                        .map(|(c, b)| *c as f64 * f64::from(*b))
+                        .sum();
+                    let acc = acc.add(&r, n);
+                    list.push((
+                        i,
+                        RunScalars {
+                            diverged: r.diverged,
+                            final_norm: r.final_norm,
+                            box_exponent: ln_growth - std::f64::consts::LN_2 * bits / t,
+                            rate_counts: r.rate_counts,
+                            state_counts: r.state_counts,
+                            transmissions: r.transmissions,
+                            cost_sum: r.cost_sum,
+                            contained: r.contained,
+                        },
+                    ));
+                    (acc, list)
+                },
+            )
+            .reduce(
+                || (Acc::new(samples, n), Vec::new()),
+                |(a, mut la), (b, lb)| {
+                    la.extend(lb);
+                    (a.merge(b), la)
+                },
+            );
+        acc = acc.merge(chunk_acc);
+        scalars.sort_by_key(|(i, _)| *i);
+        for (_, r) in &scalars {
+            totals.add(r);
+        }
+        if control.is_cancelled() {
+            break;
+        }
+    }
+    totals.final_norms.sort_by(f64::total_cmp);
     SimReport {
         envelope: acc.envelope,
-        diverged_runs: runs.iter().filter(|r| r.diverged).count(),
-        runs: runs.len(),
-        final_norms,
-        rate_frequency: (0..n_rates)
-            .map(|k| estimate(runs.iter().map(move |r| r.rate_share[k])))
+        diverged_runs: totals.diverged,
+        runs: totals.runs,
+        final_norms: totals.final_norms,
+        rate_frequency: totals
+            .rate_frequency
+            .iter()
+            .map(Moments::estimate)
             .collect(),
-        state_frequency: (0..n_states)
-            .map(|k| estimate(runs.iter().map(move |r| r.state_share[k])))
+        state_frequency: totals
+            .state_frequency
+            .iter()
+            .map(Moments::estimate)
             .collect(),
-        average_cost: estimate(runs.iter().map(|r| r.average_cost)),
-        box_exponent: estimate(runs.iter().map(|r| r.box_exponent)),
-        contained: runs.iter().all(|r| r.contained),
-        cancelled: runs.len() < config.runs,
+        average_cost: totals.average_cost.estimate(),
+        box_exponent: totals.box_exponent.estimate(),
+        contained: totals.contained,
+        cancelled: totals.runs < config.runs,
     }
 }

@@ -9,7 +9,7 @@ use super::spec::{EnvironmentDto, GrowthDto, PlantDto, PowerDto, RateDto, spec_f
 use super::tables::{Table3, Table4, distribution, named};
 use crate::model::{Names, Plant, SizeLimits, ValidationError};
 use crate::sim::{
-    MatiSearch, RateLaw, RunSetup, SearchStatus, SimReport, Simulation, SimulationInput,
+    MatiSearch, RateLaw, RunSetup, SearchStatus, SimLimits, SimReport, Simulation, SimulationInput,
 };
 
 /// A rate law without a channel.
@@ -100,12 +100,12 @@ macro_rules! simulation_request {
         }
 
         impl $name {
-            /// Resolves the names and checks the fields both endpoints share; `max_steps` caps
-            /// `runs x steps`.
+            /// Resolves the names and checks the fields both endpoints share, within the
+            /// service's caps.
             pub fn to_simulation(
                 &self,
                 limits: &SizeLimits,
-                max_steps: u64,
+                sim_limits: SimLimits,
             ) -> Result<Simulation, ValidationError> {
                 simulation(
                     SimulationFields {
@@ -132,7 +132,7 @@ macro_rules! simulation_request {
                         growth: self.growth,
                     },
                     limits,
-                    max_steps,
+                    sim_limits,
                 )
             }
         }
@@ -195,7 +195,7 @@ struct SimulationFields<'a> {
 fn simulation(
     f: SimulationFields<'_>,
     limits: &SizeLimits,
-    max_steps: u64,
+    sim_limits: SimLimits,
 ) -> Result<Simulation, ValidationError> {
     let plant = Plant::parse(&f.plant.a, &f.plant.b, &f.plant.k)?;
     limits.check(f.rates.len(), 1, 1, 1)?;
@@ -283,7 +283,7 @@ fn simulation(
         divergence_factor: f.divergence_factor,
         growth: f.growth.unwrap_or_default().into(),
         theorem1,
-        max_steps,
+        limits: sim_limits,
     })
 }
 

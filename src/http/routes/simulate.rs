@@ -29,7 +29,7 @@ pub async fn simulate_handler(
 ) -> Result<Json<SimulateResponse>, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
-        let sim = req.to_simulation(&settings.limits, settings.max_sim_steps)?;
+        let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
         let (setup, report) = sim.run(req.interval_s, &Control::new(cancel, Duration::MAX))?;
         Ok(SimulateResponse::new(&sim, &setup, &report))
     })
@@ -54,7 +54,7 @@ pub async fn simulate_mati_handler(
 ) -> Result<Json<SimulateMatiResponse>, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
-        let sim = req.to_simulation(&settings.limits, settings.max_sim_steps)?;
+        let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
         let search = sim.empirical_mati(
             (req.lo_s, req.hi_s),
             req.tolerance,
