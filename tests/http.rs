@@ -214,3 +214,45 @@ async fn non_finite_numbers_cannot_be_sent() {
         "invalid JSON: number out of range at line 1 column 11"
     );
 }
+
+/// Strict parsing: a body read by position, a repeated key and a degenerate constant are each a
+/// 422 that names the field (all three were answered 200 before).
+#[tokio::test]
+async fn lenient_bodies_are_refused() {
+    let reply = post_json(default_app(), "/v1/mati", &json!([17.887, 26.5415, 0.64])).await;
+    assert_eq!(reply.status, 422);
+    assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:invalid-body");
+    assert_eq!(
+        reply.body["detail"],
+        "invalid type: sequence, expected struct MatiRequest at line 1 column 0"
+    );
+
+    let body = br#"{"L": 17.887, "zeta": 26.5415, "rates": [{"name": "r1", "lambda": 1.0}, {"name": "r2", "lambda": 0.5}], "pbar": {"r1": {"r1": 0.2, "r2": 0.8}, "r2": {"r1": 0.2, "r2": 0.8}, "r1": {"r1": 1.0}}}"#;
+    let reply = send(
+        default_app(),
+        "POST",
+        "/v1/mati",
+        Some("application/json"),
+        body.to_vec(),
+    )
+    .await;
+    assert_eq!(reply.status, 422);
+    assert_eq!(reply.body["field"], "pbar.r1");
+    assert_eq!(
+        reply.body["detail"],
+        "pbar.r1: duplicate key `r1`: each key may appear once at line 1 column 177"
+    );
+
+    let reply = post_json(
+        default_app(),
+        "/v1/mati",
+        &json!({"L": 1e-320, "zeta": 1e-320, "lambda_bar": 0.64}),
+    )
+    .await;
+    assert_eq!(reply.status, 422);
+    assert_eq!(reply.body["field"], "L");
+    assert_eq!(
+        reply.body["detail"],
+        "L: must be at least 2.2250738585072014e-308, the smallest normal number, got 1e-320"
+    );
+}

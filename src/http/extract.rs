@@ -8,6 +8,7 @@ use serde::de::DeserializeOwned;
 
 use super::ApiError;
 use super::state::AppState;
+use super::strict::Strict;
 
 /// A JSON request body of type `T`. Rejections: 415 without a JSON content type, 413 past the
 /// body limit, 400 for malformed JSON, 422 naming the field for JSON of the wrong shape.
@@ -47,9 +48,10 @@ fn is_json(content_type: &str) -> bool {
 }
 
 /// Parses a JSON document, telling syntax errors (400) from shape errors (422, with the path).
+/// Parsing is strict: a struct must be an object and no object may repeat a key.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    let value = serde_path_to_error::deserialize(&mut de).map_err(|err| {
+    let value = serde_path_to_error::deserialize(Strict(&mut de)).map_err(|err| {
         let path = err.path().to_string();
         let inner = err.into_inner();
         if inner.is_syntax() || inner.is_eof() {

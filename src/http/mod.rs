@@ -9,6 +9,7 @@ mod openapi;
 mod problem;
 pub mod routes;
 mod state;
+mod strict;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;

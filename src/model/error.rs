@@ -68,6 +68,18 @@ pub fn positive(field: &str, value: f64) -> Result<f64, ValidationError> {
             format!("must be a finite number > 0, got {}", shown(value)),
         ));
     }
+    // A subnormal constant is degenerate: its reciprocal overflows, and a bound computed from it
+    // would be infinite.
+    if value < f64::MIN_POSITIVE {
+        return Err(ValidationError::new(
+            field,
+            format!(
+                "must be at least {:e}, the smallest normal number, got {}",
+                f64::MIN_POSITIVE,
+                shown(value)
+            ),
+        ));
+    }
     Ok(value)
 }
 

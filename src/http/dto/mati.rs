@@ -206,6 +206,12 @@ impl MatiRequest {
                 ));
             }
         }
+        if out.mati_s.is_some_and(|t| !t.is_finite()) {
+            return Err(ValidationError::new(
+                "L",
+                format!("with L = {l} and zeta = {zeta} the MATI bound overflows"),
+            ));
+        }
         Ok(out)
     }
 }
