@@ -45,22 +45,21 @@ async fn full_pool_answers_503_with_retry_after() {
         ..Settings::default()
     });
     let _held = state.slots.clone().try_acquire_owned().unwrap();
-    let reply = post_json(
-        app(state.clone()),
-        "/v1/mati",
-        &json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5}),
-    )
-    .await;
+    let worked = support::worked_instance();
+    let reply = post_json(app(state.clone()), "/v1/codesign", &worked).await;
     assert_eq!(reply.status, 503);
     assert_eq!(reply.headers["retry-after"], "1");
     assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:busy");
+    // Microsecond work needs no slot: it is answered while every slot is taken.
+    let mati = json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5});
+    let reply = post_json(app(state.clone()), "/v1/mati", &mati).await;
+    assert_eq!(reply.status, 200);
+    let text = include_str!("../examples/requests/rayleigh.json");
+    let rayleigh: serde_json::Value = serde_json::from_str(text).unwrap();
+    let reply = post_json(app(state.clone()), "/v1/channels/rayleigh", &rayleigh).await;
+    assert_eq!(reply.status, 200);
     drop(_held);
-    let reply = post_json(
-        app(state),
-        "/v1/mati",
-        &json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5}),
-    )
-    .await;
+    let reply = post_json(app(state), "/v1/codesign", &worked).await;
     assert_eq!(reply.status, 200);
 }
 

@@ -16,18 +16,14 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field, named in `field`", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn rayleigh(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<RayleighRequest>,
 ) -> Result<Json<RayleighResponse>, ApiError> {
-    let limits = state.settings.limits;
-    let out = crate::http::run_blocking(&state, move || {
-        let input = req.to_input(&limits)?;
-        let channel = rayleigh_channel(&input.params)?;
-        Ok(input.response(&channel))
-    })
-    .await?;
-    Ok(Json(out))
+    // Microseconds of work (at most 16 rates x 64 states x 16 powers): answered on the request's
+    // task, without a computation slot.
+    let input = req.to_input(&state.settings.limits)?;
+    let channel = rayleigh_channel(&input.params)?;
+    Ok(Json(input.response(&channel)))
 }

@@ -17,13 +17,12 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field, named in `field`", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn mati(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<MatiRequest>,
 ) -> Result<Json<MatiResponse>, ApiError> {
-    let limits = state.settings.limits;
-    let out = crate::http::run_blocking(&state, move || Ok(req.answer(&limits)?)).await?;
-    Ok(Json(out))
+    // Microseconds of work: answered on the request's task, without a computation slot, so that
+    // long solves holding every slot do not turn it away.
+    Ok(Json(req.answer(&state.settings.limits)?))
 }
