@@ -255,3 +255,28 @@ async fn lenient_bodies_are_refused() {
         "L: must be at least 2.2250738585072014e-308, the smallest normal number, got 1e-320"
     );
 }
+
+/// Every request example the OpenAPI document shows is a valid request: it answers 200.
+#[tokio::test]
+async fn documented_examples_are_valid_requests() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    let mut checked = 0;
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        let Some(post) = item.get("post") else {
+            continue;
+        };
+        let schema = post["requestBody"]["content"]["application/json"]["schema"]["$ref"]
+            .as_str()
+            .unwrap();
+        let name = schema.rsplit('/').next().unwrap();
+        let examples = doc["components"]["schemas"][name]["examples"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{name} has no examples"));
+        for example in examples {
+            let reply = post_json(default_app(), path, example).await;
+            assert_eq!(reply.status, 200, "{path}: {}", reply.body);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 8);
+}

@@ -4,6 +4,7 @@
 mod blocking;
 pub mod dto;
 mod error;
+mod examples;
 mod extract;
 mod openapi;
 mod problem;

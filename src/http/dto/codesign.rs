@@ -85,18 +85,25 @@ impl From<Status> for StatusDto {
 pub struct OptionsDto {
     /// Relative optimality gap, in [1e-9, 1). Default 1e-6.
     #[serde(default)]
+    #[schema(minimum = 1e-9, exclusive_maximum = 1)]
     pub gap: Option<f64>,
     /// Time limit in milliseconds. Default 10000; at most the service's `SDMC_MAX_TIME_LIMIT_MS`.
     #[serde(default)]
+    #[schema(minimum = 1)]
     pub time_limit_ms: Option<u64>,
     /// Most branch-and-bound nodes. Default 1000000.
     #[serde(default)]
+    #[schema(minimum = 1)]
     pub max_nodes: Option<u64>,
 }
 
 spec_request! {
     /// A co-design instance with the model, method and limits of the solve. `stability` must give
     /// `lambda_bar`, or `interval_s` with `L` and `zeta`.
+    #[schema(examples(
+        crate::http::examples::codesign,
+        crate::http::examples::codesign_almost_sure
+    ))]
     pub struct CodesignRequest {
         /// `joint` (default) or `paper`.
         #[serde(default)]

@@ -20,21 +20,27 @@ use crate::model::{Names, Rate, SizeLimits, ValidationError, positive};
 /// `L` and `zeta`, plus exactly one question: `lambda_bar`, `interval_s`, or `rates` with `pbar`.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(examples(crate::http::examples::mati, crate::http::examples::mati_certificates))]
 pub struct MatiRequest {
     /// Assumption 1 constant `L > 0`.
     #[serde(rename = "L")]
+    #[schema(exclusive_minimum = 0)]
     pub l: f64,
     /// Assumption 1 constant `zeta > 0`.
+    #[schema(exclusive_minimum = 0)]
     pub zeta: f64,
     /// The MATI at this contraction level, `0 < lambda_bar < 1`.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0, exclusive_maximum = 1)]
     pub lambda_bar: Option<f64>,
     /// The largest `lambda_bar` whose MATI is at least this interval, in seconds.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0)]
     pub interval_s: Option<f64>,
     /// Rates with their `lambda` (and `bits`, for the certificates of a `plant`); needs `pbar` or
     /// `rate_law`.
     #[serde(default)]
+    #[schema(min_items = 1)]
     pub rates: Option<Vec<RateDto>>,
     /// `pbar[from][to]` = `P(R_{k+1} = to | R_k = from)`; every row sums to 1.
     #[serde(default)]

@@ -42,12 +42,16 @@ pub struct WattsPowerDto {
 /// state, transmit powers in watts, noise, bandwidth, Doppler spread and packet time.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(examples(crate::http::examples::rayleigh))]
 pub struct RayleighRequest {
     /// Rates with their SNR thresholds.
+    #[schema(min_items = 1)]
     pub rates: Vec<SnrRateDto>,
     /// Environment states with their shadowing.
+    #[schema(min_items = 1)]
     pub states: Vec<ShadowedStateDto>,
     /// Power levels.
+    #[schema(min_items = 1)]
     pub powers: Vec<WattsPowerDto>,
     /// Noise power spectral density `N0` in W/Hz.
     pub noise_psd_w_per_hz: f64,

@@ -30,9 +30,9 @@ macro_rules! simulation_request {
             $($(#[$fmeta:meta])* pub $field:ident : $ty:ty,)*
         }
     ) => {
-        $(#[$meta])*
         #[derive(Debug, Clone, Deserialize, ToSchema)]
         #[serde(deny_unknown_fields)]
+        $(#[$meta])*
         pub struct $name {
             /// The plant.
             pub plant: PlantDto,
@@ -44,19 +44,24 @@ macro_rules! simulation_request {
             pub xhat0: Option<Vec<f64>>,
             /// Initial quantizer half-size; must contain `x0` (default `||x0 - xhat0||_inf`).
             #[serde(default)]
+            #[schema(exclusive_minimum = 0)]
             pub xi0: Option<f64>,
             /// Simulated time per run in seconds.
+            #[schema(exclusive_minimum = 0)]
             pub horizon_s: f64,
             /// Number of runs (default 1000).
             #[serde(default)]
+            #[schema(minimum = 1, maximum = 1000000)]
             pub runs: Option<usize>,
             /// Seed of the random streams (default 0); the same seed gives the same output.
             #[serde(default)]
             pub seed: Option<u64>,
             /// Envelope points, evenly spread over the horizon (default 101, at most 10000).
             #[serde(default)]
+            #[schema(minimum = 2, maximum = 10000)]
             pub samples: Option<usize>,
             /// Rates with their `bits` (and `lambda`, `cost`).
+            #[schema(min_items = 1)]
             pub rates: Vec<RateDto>,
             /// Powers (with `policy`).
             #[serde(default)]
@@ -84,12 +89,15 @@ macro_rules! simulation_request {
             pub initial_state: Option<String>,
             /// A run diverges when `||x||_inf` exceeds this times `||x0||_inf` (default 1e6).
             #[serde(default)]
+            #[schema(exclusive_minimum = 0)]
             pub divergence_factor: Option<f64>,
             /// Assumption 1 constant `zeta`, for Theorem 1's sufficient MATI (with `lambda_bar`).
             #[serde(default)]
+            #[schema(exclusive_minimum = 0)]
             pub zeta: Option<f64>,
             /// Contraction level, for Theorem 1's sufficient MATI (with `zeta`).
             #[serde(default)]
+            #[schema(exclusive_minimum = 0, exclusive_maximum = 1)]
             pub lambda_bar: Option<f64>,
             /// How the quantizer's box grows between transmissions (default `norm`, at
             /// `||A||_inf`); `log_norm` grows it at `mu_inf(A)`, as the certificates with the same
@@ -142,8 +150,10 @@ macro_rules! simulation_request {
 simulation_request! {
     /// A simulation of the loop at one transmission interval. Give `policy` (with `powers`,
     /// `environment` and `channel`) or `rate_law`.
+    #[schema(examples(crate::http::examples::simulate))]
     pub struct SimulateRequest {
         /// Transmission interval `T` in seconds.
+        #[schema(exclusive_minimum = 0)]
         pub interval_s: f64,
     }
 }
@@ -151,16 +161,21 @@ simulation_request! {
 simulation_request! {
     /// A search for the empirical (necessary) MATI: simulations at intervals bisected within
     /// `[lo_s, hi_s]`. Give `policy` (with `powers`, `environment` and `channel`) or `rate_law`.
+    #[schema(examples(crate::http::examples::simulate_mati))]
     pub struct SimulateMatiRequest {
         /// Smallest interval to probe, seconds.
+        #[schema(exclusive_minimum = 0)]
         pub lo_s: f64,
         /// Largest interval to probe, seconds.
+        #[schema(exclusive_minimum = 0)]
         pub hi_s: f64,
         /// Largest share of diverged runs still counted as stable, in `[0, 1)` (default 0).
         #[serde(default)]
+        #[schema(minimum = 0, exclusive_maximum = 1)]
         pub tolerance: Option<f64>,
         /// Bisection probes, in `[2, 40]` (default 12).
         #[serde(default)]
+        #[schema(minimum = 2, maximum = 40)]
         pub probes: Option<usize>,
     }
 }

@@ -17,9 +17,11 @@ pub struct RateDto {
     /// Unique name, used as a key in the tables.
     pub name: String,
     /// Error-growth factor `lambda_i > 0` at a transmission with this rate.
+    #[schema(exclusive_minimum = 0)]
     pub lambda: f64,
     /// Bits per state dimension a packet carries (default 0).
     #[serde(default)]
+    #[schema(maximum = 30)]
     pub bits: u32,
     /// Cost of a transmission at this rate, in `[0, 1e300]` (default 0).
     #[serde(default)]
@@ -44,8 +46,10 @@ pub struct PowerDto {
 #[serde(deny_unknown_fields)]
 pub struct EnvironmentDto {
     /// State names.
+    #[schema(min_items = 1)]
     pub states: Vec<String>,
     /// Action names.
+    #[schema(min_items = 1)]
     pub actions: Vec<String>,
     /// `transitions[s][a][s']` = `q(s' | s, a)`; every `(s, a)` row sums to 1, absent entries are 0.
     pub transitions: IndexMap<String, IndexMap<String, IndexMap<String, f64>>>,
@@ -158,15 +162,19 @@ impl From<Certificate> for CertificateDto {
 pub struct StabilityDto {
     /// Contraction level of Theorem 1, `0 < lambda_bar < 1`.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0, exclusive_maximum = 1)]
     pub lambda_bar: Option<f64>,
     /// A required transmission interval in seconds (instead of `lambda_bar`; needs `L`, `zeta`).
     #[serde(default)]
+    #[schema(exclusive_minimum = 0)]
     pub interval_s: Option<f64>,
     /// Assumption 1 constant `L > 0` (for the batch reactor, the infinity norm of `A`).
     #[serde(default, rename = "L")]
+    #[schema(exclusive_minimum = 0)]
     pub l: Option<f64>,
     /// Assumption 1 constant `zeta > 0`.
     #[serde(default)]
+    #[schema(exclusive_minimum = 0)]
     pub zeta: Option<f64>,
     /// The certificate (default `theorem1`); all but `theorem1` need `plant`.
     #[serde(default)]
@@ -192,12 +200,14 @@ macro_rules! spec_request {
             $($(#[$fmeta:meta])* pub $field:ident : $ty:ty,)*
         }
     ) => {
-        $(#[$meta])*
         #[derive(Debug, Clone, serde::Deserialize, utoipa::ToSchema)]
+        $(#[$meta])*
         pub struct $name {
             /// Channel data rates, ascending.
+            #[schema(min_items = 1)]
             pub rates: Vec<$crate::http::dto::spec::RateDto>,
             /// Transmission power levels.
+            #[schema(min_items = 1)]
             pub powers: Vec<$crate::http::dto::spec::PowerDto>,
             /// The environment MDP.
             pub environment: $crate::http::dto::spec::EnvironmentDto,

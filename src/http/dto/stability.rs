@@ -14,6 +14,7 @@ use crate::model::Spec;
 spec_request! {
     /// A co-design instance and the policy to evaluate. Other fields (such as `model` and
     /// `method` of a `/v1/codesign` request) are ignored.
+    #[schema(examples(crate::http::examples::stability))]
     pub struct StabilityRequest {
         /// The policy to evaluate.
         pub policy: PolicyDto,

@@ -1,0 +1,58 @@
+//! The README's request examples, embedded so that the OpenAPI document shows one valid body per
+//! endpoint (for people, generated clients and fuzzers alike).
+
+use serde_json::Value;
+
+fn parse(text: &str) -> Value {
+    serde_json::from_str(text).expect("the embedded examples are JSON")
+}
+
+/// `/v1/mati`: the batch reactor's MATI at `lambda_bar` 0.64.
+pub fn mati() -> Value {
+    serde_json::json!({"L": 17.887, "zeta": 26.5415, "lambda_bar": 0.64})
+}
+
+/// `/v1/mati` with a plant: every certificate for the i.i.d. law of the paper's Fig. 3.
+pub fn mati_certificates() -> Value {
+    parse(include_str!(
+        "../../examples/requests/mati-certificates-iid.json"
+    ))
+}
+
+/// `/v1/stability`: the worked instance with a decentralised policy.
+pub fn stability() -> Value {
+    parse(include_str!(
+        "../../examples/requests/stability-worked.json"
+    ))
+}
+
+/// `/v1/codesign`: the worked instance, joint model, exact method.
+pub fn codesign() -> Value {
+    parse(include_str!("../../tests/fixtures/worked-instance.json"))
+}
+
+/// `/v1/codesign` under the almost-sure certificate of the batch reactor.
+pub fn codesign_almost_sure() -> Value {
+    parse(include_str!(
+        "../../examples/requests/codesign-almost-sure.json"
+    ))
+}
+
+/// `/v1/channels/rayleigh`: two rates, a shadowed and a clear state, two powers.
+pub fn rayleigh() -> Value {
+    parse(include_str!("../../examples/requests/rayleigh.json"))
+}
+
+/// `/v1/simulate`: the batch reactor with the i.i.d. law of the paper's Fig. 3.
+pub fn simulate() -> Value {
+    parse(include_str!(
+        "../../examples/requests/simulate-batch-reactor.json"
+    ))
+}
+
+/// `/v1/simulate/mati`: the empirical MATI of the same loop.
+pub fn simulate_mati() -> Value {
+    parse(include_str!(
+        "../../examples/requests/simulate-mati-batch-reactor.json"
+    ))
+}
