@@ -25,13 +25,14 @@ fn main() -> ExitCode {
         "prepare" => {
             std::fs::create_dir_all(dir).expect("create the replay folder");
             for (path, case) in &cases {
-                let name = dir.join(path.file_stem().unwrap());
+                let stem = path.file_stem().unwrap().to_string_lossy();
+                let file = |ext: &str| dir.join(format!("{stem}.{ext}"));
                 let req = &case.request;
-                std::fs::write(name.with_extension("method"), &req.method).unwrap();
-                std::fs::write(name.with_extension("path"), &req.path).unwrap();
+                std::fs::write(file("method"), &req.method).unwrap();
+                std::fs::write(file("path"), &req.path).unwrap();
                 if let Some(ct) = req.content_type() {
-                    std::fs::write(name.with_extension("ctype"), ct).unwrap();
-                    std::fs::write(name.with_extension("body"), req.body_bytes()).unwrap();
+                    std::fs::write(file("ctype"), ct).unwrap();
+                    std::fs::write(file("body"), req.body_bytes()).unwrap();
                 }
             }
             println!(
@@ -45,15 +46,17 @@ fn main() -> ExitCode {
             let mut failed = 0;
             for (path, case) in &cases {
                 let stem = path.file_stem().unwrap().to_string_lossy();
-                let name = dir.join(&*stem);
-                let res = std::fs::read_to_string(name.with_extension("res")).unwrap_or_default();
+                // Names are appended to, not replaced: a case's own name may hold dots
+                // (`codesign-almost-sure-0.01`).
+                let file = |ext: &str| dir.join(format!("{stem}.{ext}"));
+                let res = std::fs::read_to_string(file("res")).unwrap_or_default();
                 let mut lines = res.lines();
                 let status = lines
                     .next()
                     .and_then(|s| s.trim().parse().ok())
                     .unwrap_or(0);
                 let content_type = essence(lines.next().unwrap_or(""));
-                let body = std::fs::read(name.with_extension("out")).unwrap_or_default();
+                let body = std::fs::read(file("out")).unwrap_or_default();
                 let actual = GoldenResponse {
                     status,
                     content_type,
