@@ -280,3 +280,35 @@ async fn documented_examples_are_valid_requests() {
     }
     assert_eq!(checked, 8);
 }
+
+/// A number where a name is expected is valid JSON of the wrong shape: a 422 naming the field,
+/// not a 400 (serde_json classes it as a syntax error; found by tests/properties.rs).
+#[tokio::test]
+async fn a_number_for_a_name_is_a_422() {
+    let mut body = support::worked_instance();
+    body["model"] = json!(7);
+    let reply = post_json(default_app(), "/v1/codesign", &body).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    assert_eq!(reply.body["field"], "model");
+    assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:invalid-body");
+}
+
+/// A plant so fast that its transition matrix overflows is a 422 on the interval; before, the
+/// matrix exponential's scaling and squaring of an infinite norm never ended (found by
+/// tests/properties.rs).
+#[tokio::test]
+async fn an_overflowing_plant_is_a_422_not_a_hang() {
+    let text = include_str!("../examples/requests/simulate-mati-batch-reactor.json");
+    let mut body: serde_json::Value = serde_json::from_str(text).unwrap();
+    body["plant"]["A"][0][0] = json!(1e300);
+    let reply = post_json(default_app(), "/v1/simulate/mati", &body).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    assert_eq!(reply.body["field"], "lo_s");
+    let text = include_str!("../examples/requests/stability-certificates.json");
+    let mut body: serde_json::Value = serde_json::from_str(text).unwrap();
+    body["plant"]["K"][0][0] = json!(1e308);
+    body["plant"]["B"][1][0] = json!(1e308);
+    let reply = post_json(default_app(), "/v1/stability", &body).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    assert_eq!(reply.body["field"], "plant.K");
+}

@@ -51,7 +51,9 @@ impl LinearLoop {
     /// growing at `growth`; `field` names the growth in errors.
     pub fn new(plant: &Plant, growth: Growth, field: &str) -> Result<Self, ValidationError> {
         plant.check_stabilising()?;
-        let closed_loop_abscissa = plant.slowest_closed_loop_eigenvalue().0;
+        let closed_loop_abscissa = plant
+            .slowest_closed_loop_eigenvalue()
+            .map_or(f64::NAN, |(re, _)| re);
         let growth_rate = plant.growth_rate(growth);
         if growth_rate.is_nan() || growth_rate <= 0.0 {
             return Err(ValidationError::new(

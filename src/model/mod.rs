@@ -12,12 +12,14 @@ mod names;
 mod plant;
 mod policy;
 mod spec;
+mod spectrum;
 
 pub use distribution::{Distribution, SUM_TOLERANCE};
 pub use environment::Environment;
 pub use error::{MAX_COST, ValidationError, cost, non_negative, positive};
 pub use limits::SizeLimits;
 pub use names::Names;
-pub use plant::{Growth, MAX_STATE_DIM, Plant};
+pub use plant::{Growth, MAX_EXPONENT_NORM, MAX_STATE_DIM, Plant};
 pub use policy::{Policy, PowerRule};
 pub use spec::{Channel, Power, Rate, Spec};
+pub use spectrum::eigenvalues;

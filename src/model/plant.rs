@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 
-use super::ValidationError;
+use super::{ValidationError, eigenvalues};
 
 /// The growth rate `L_b` of the quantizer's box between transmissions: `xi` grows by
 /// `exp(L_b T)` over an interval `T`. Any `L_b >= mu_inf(A)` keeps the box around `x`.
@@ -16,6 +16,9 @@ pub enum Growth {
     /// the box around `x`.
     LogNorm,
 }
+
+/// Largest `||M T||_1` whose exponential is computed: `e^700` is near the largest `f64`.
+pub const MAX_EXPONENT_NORM: f64 = 700.0;
 
 /// Largest state dimension accepted.
 pub const MAX_STATE_DIM: usize = 32;
@@ -134,22 +137,24 @@ impl Plant {
         }
     }
 
-    /// The eigenvalue of `A + BK` with the largest real part, as `(re, im)`.
-    pub fn slowest_closed_loop_eigenvalue(&self) -> (f64, f64) {
+    /// The eigenvalue of `A + BK` with the largest real part, as `(re, im)`; `None` when it
+    /// cannot be computed (entries so large that `A + BK` overflows).
+    pub fn slowest_closed_loop_eigenvalue(&self) -> Option<(f64, f64)> {
         let closed = &self.a + &self.b * &self.k;
-        closed
-            .complex_eigenvalues()
-            .iter()
-            .map(|z| (z.re, z.im))
-            .fold((f64::NEG_INFINITY, 0.0), |best, z| {
-                if z.0 > best.0 { z } else { best }
-            })
+        eigenvalues(&closed)?
+            .into_iter()
+            .reduce(|best, z| if z.0 > best.0 { z } else { best })
     }
 
     /// Checks that `A + BK` is Hurwitz (every eigenvalue in the open left half-plane), as the
     /// certificates for linear plants need: with it, a vanishing estimation error brings `x` to 0.
     pub fn check_stabilising(&self) -> Result<(), ValidationError> {
-        let (re, im) = self.slowest_closed_loop_eigenvalue();
+        let Some((re, im)) = self.slowest_closed_loop_eigenvalue() else {
+            return Err(ValidationError::new(
+                "plant.K",
+                "the eigenvalues of A + BK cannot be computed: its entries overflow",
+            ));
+        };
         if re.is_finite() && re < 0.0 {
             return Ok(());
         }
@@ -164,19 +169,31 @@ impl Plant {
     }
 
     /// `expm([[A, BK], [0, A + BK]] T)`, which advances `(x, xhat)` exactly over an interval `T`
-    /// between transmissions. Row-major, `2n x 2n`.
-    pub fn transition(&self, interval_s: f64) -> Vec<f64> {
+    /// between transmissions. Row-major, `2n x 2n`. `None` when `||M T||_1` of that block matrix
+    /// exceeds [`MAX_EXPONENT_NORM`] (or overflows): its exponential would overflow, and the
+    /// scaling-and-squaring of an infinite norm would not end.
+    pub fn transition(&self, interval_s: f64) -> Option<Vec<f64>> {
         let n = self.dim();
         let bk = &self.b * &self.k;
         let mut block = DMatrix::zeros(2 * n, 2 * n);
         block.view_mut((0, 0), (n, n)).copy_from(&self.a);
         block.view_mut((0, n), (n, n)).copy_from(&bk);
         block.view_mut((n, n), (n, n)).copy_from(&(&self.a + &bk));
-        let phi = (block * interval_s).exp();
-        (0..2 * n)
-            .flat_map(|i| (0..2 * n).map(move |j| (i, j)))
-            .map(|(i, j)| phi[(i, j)])
-            .collect()
+        let scaled = block * interval_s;
+        let norm = scaled
+            .column_iter()
+            .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        if !(norm.is_finite() && norm <= MAX_EXPONENT_NORM) {
+            return None;
+        }
+        let phi = scaled.exp();
+        Some(
+            (0..2 * n)
+                .flat_map(|i| (0..2 * n).map(move |j| (i, j)))
+                .map(|(i, j)| phi[(i, j)])
+                .collect(),
+        )
     }
 }
 
@@ -188,7 +205,7 @@ mod tests {
     fn discretisation_of_a_scalar_loop() {
         // x' = a x + b k xhat; xhat' = (a + b k) xhat.
         let plant = Plant::parse(&[vec![0.5]], &[vec![1.0]], &[vec![-2.0]]).unwrap();
-        let phi = plant.transition(0.1);
+        let phi = plant.transition(0.1).unwrap();
         let (a, bk) = (0.5_f64, -2.0_f64);
         assert!((phi[0] - (a * 0.1).exp()).abs() < 1e-14);
         assert!(phi[2].abs() < 1e-15);
@@ -228,7 +245,7 @@ mod tests {
         // mathematics section 9: mu_inf(A) = 13.9787 (row 1: 1.38 + 0.2077 + 6.715 + 5.676).
         assert!((plant.growth_rate(Growth::LogNorm) - 13.9787).abs() < 1e-12);
         assert!(plant.check_stabilising().is_ok());
-        assert!(plant.slowest_closed_loop_eigenvalue().0 < 0.0);
+        assert!(plant.slowest_closed_loop_eigenvalue().unwrap().0 < 0.0);
     }
 
     #[test]
@@ -241,6 +258,15 @@ mod tests {
             "{}",
             err.message
         );
+    }
+
+    #[test]
+    fn a_transition_that_would_overflow_is_refused() {
+        let plant = Plant::parse(&[vec![1e300]], &[vec![1.0]], &[vec![-2.0]]).unwrap();
+        assert_eq!(plant.transition(0.01), None);
+        let fast = Plant::parse(&[vec![1e5]], &[vec![1.0]], &[vec![-2e5]]).unwrap();
+        assert_eq!(fast.transition(0.01), None);
+        assert!(fast.transition(1e-4).is_some());
     }
 
     #[test]

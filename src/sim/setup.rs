@@ -8,7 +8,9 @@ use crate::analysis::{
     EvaluationError, check_lambda_bar, evaluate, mati, rate_state_chain, stationary,
 };
 use crate::control::Control;
-use crate::model::{Growth, Names, Plant, Policy, Spec, ValidationError, positive};
+use crate::model::{
+    Growth, MAX_EXPONENT_NORM, Names, Plant, Policy, Spec, ValidationError, positive,
+};
 
 /// Runs when none are asked for.
 pub const DEFAULT_RUNS: usize = 1000;
@@ -300,7 +302,16 @@ impl Simulation {
         Ok(RunSetup {
             n: self.plant.dim(),
             interval_s,
-            phi: self.plant.transition(interval_s),
+            phi: self.plant.transition(interval_s).ok_or_else(|| {
+                ValidationError::new(
+                    field,
+                    format!(
+                        "the plant moves too fast for an interval of {interval_s} s: the norm of \
+                         [[A, BK], [0, A + BK]] T exceeds {MAX_EXPONENT_NORM}, and its \
+                         exponential overflows; shorten the interval"
+                    ),
+                )
+            })?,
             growth: (self.growth_rate() * interval_s).exp(),
             bits: self.bits.clone(),
             law: self.law.clone(),
