@@ -22,6 +22,8 @@ pub const MAX_SAMPLES: usize = 10_000;
 pub const DEFAULT_DIVERGENCE_FACTOR: f64 = 1e6;
 /// Most bisection probes of an empirical MATI search.
 pub const MAX_PROBES: usize = 40;
+/// Largest seed: the integers every JSON client represents exactly.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
 /// Bisection probes when none are asked for.
 pub const DEFAULT_PROBES: usize = 12;
 
@@ -222,6 +224,12 @@ impl Simulation {
             Some(xi) => xi,
         };
         positive("horizon_s", input.horizon_s)?;
+        if input.seed > MAX_SEED {
+            return Err(ValidationError::new(
+                "seed",
+                format!("must lie in [0, 2^53 - 1 = {MAX_SEED}], got {}", input.seed),
+            ));
+        }
         let runs = input.runs.unwrap_or(DEFAULT_RUNS);
         if runs == 0 {
             return Err(ValidationError::new("runs", "must be at least 1"));

@@ -2,6 +2,9 @@ use std::time::Duration;
 
 use crate::model::ValidationError;
 
+/// Most branch-and-bound nodes a solve may ask for: more than any time limit lets it process.
+pub const MAX_NODES: u64 = 1_000_000_000_000;
+
 /// Limits and tolerances of a solve, checked like Clarabel's settings builder.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveOptions {
@@ -42,10 +45,10 @@ impl SolveOptions {
                 ),
             ));
         }
-        if self.max_nodes == 0 {
+        if !(1..=MAX_NODES).contains(&self.max_nodes) {
             return Err(ValidationError::new(
                 "options.max_nodes",
-                "must be at least 1",
+                format!("must lie in [1, {MAX_NODES}], got {}", self.max_nodes),
             ));
         }
         Ok(())

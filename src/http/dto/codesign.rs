@@ -87,13 +87,14 @@ pub struct OptionsDto {
     #[serde(default)]
     #[schema(minimum = 1e-9, exclusive_maximum = 1)]
     pub gap: Option<f64>,
-    /// Time limit in milliseconds. Default 10000; at most the service's `SDMC_MAX_TIME_LIMIT_MS`.
+    /// Time limit in milliseconds. Default 10000; at most the service's `SDMC_MAX_TIME_LIMIT_MS`
+    /// (60000 unless configured otherwise).
     #[serde(default)]
-    #[schema(minimum = 1)]
+    #[schema(minimum = 1, maximum = 60000)]
     pub time_limit_ms: Option<u64>,
-    /// Most branch-and-bound nodes. Default 1000000.
+    /// Most branch-and-bound nodes, at most 10^12. Default 1000000.
     #[serde(default)]
-    #[schema(minimum = 1)]
+    #[schema(minimum = 1, maximum = 1_000_000_000_000u64)]
     pub max_nodes: Option<u64>,
 }
 

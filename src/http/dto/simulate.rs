@@ -53,8 +53,10 @@ macro_rules! simulation_request {
             #[serde(default)]
             #[schema(minimum = 1, maximum = 1000000)]
             pub runs: Option<usize>,
-            /// Seed of the random streams (default 0); the same seed gives the same output.
+            /// Seed of the random streams, in `[0, 2^53)` (default 0); the same seed gives the
+            /// same output.
             #[serde(default)]
+            #[schema(maximum = 9_007_199_254_740_991u64)]
             pub seed: Option<u64>,
             /// Envelope points, evenly spread over the horizon (default 101, at most 10000).
             #[serde(default)]
