@@ -192,7 +192,8 @@ async fn trailing_garbage_is_malformed() {
 
 #[tokio::test]
 async fn non_finite_numbers_cannot_be_sent() {
-    // JSON has no NaN or infinity; an overflowing literal is rejected by the parser.
+    // JSON has no NaN or infinity; a literal beyond f64's range is valid JSON of a value the
+    // field cannot hold: a 422 naming it.
     let body = br#"{"L": 1e999, "zeta": 2.0, "lambda_bar": 0.5}"#.to_vec();
     let reply = send(
         default_app(),
@@ -202,15 +203,13 @@ async fn non_finite_numbers_cannot_be_sent() {
         body,
     )
     .await;
-    assert_eq!(reply.status, 400, "{:?}", reply.body);
+    assert_eq!(reply.status, 422, "{:?}", reply.body);
     assert_eq!(reply.headers["content-type"], "application/problem+json");
-    assert_eq!(
-        reply.body["type"],
-        "urn:sdmc-codesign:problem:malformed-json"
-    );
+    assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:invalid-body");
+    assert_eq!(reply.body["field"], "L");
     assert_eq!(
         reply.body["detail"],
-        "invalid JSON: number out of range at line 1 column 11"
+        "L: number out of range (line 1 column 11)"
     );
 }
 

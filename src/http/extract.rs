@@ -54,20 +54,23 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     let value = serde_path_to_error::deserialize(Strict(&mut de)).map_err(|err| {
         let path = err.path().to_string();
         let inner = err.into_inner();
-        // serde_json reports a number or a list where a name (an enum) is expected as a syntax
-        // error; the body is valid JSON of the wrong shape, a 422 at that path.
+        // serde_json reports some values of valid JSON as syntax errors: a number or a list
+        // where a name (an enum) is expected, and a number beyond f64's range (1e999). The body
+        // is then valid JSON of the wrong shape: a 422 at that path.
         let valid_json = || serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
         if (inner.is_syntax() || inner.is_eof()) && !valid_json() {
             ApiError::MalformedJson(format!("invalid JSON: {inner}"))
         } else if inner.is_syntax() {
+            let what = inner.to_string();
+            let what = what.split(" at line ").next().unwrap_or_default();
+            let what = if what == "expected value" {
+                "invalid type: expected one of the documented names, as a string"
+            } else {
+                what
+            };
             ApiError::InvalidBody {
                 field: (path != ".").then_some(path),
-                message: format!(
-                    "invalid type: expected one of the documented names, as a string (line {} \
-                     column {})",
-                    inner.line(),
-                    inner.column()
-                ),
+                message: format!("{what} (line {} column {})", inner.line(), inner.column()),
             }
         } else {
             let message = inner.to_string();
