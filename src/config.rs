@@ -29,6 +29,17 @@ pub struct Settings {
     pub max_sim_steps: u64,
     /// Most runs of one simulation, whatever their length. Default 1,000,000; `SDMC_MAX_RUNS`.
     pub max_sim_runs: usize,
+    /// Most open connections; past it the service stops accepting until one closes. Default
+    /// 1024, below common descriptor limits; `SDMC_MAX_CONNECTIONS`.
+    pub max_connections: usize,
+    /// Time a client has to send a request's headers, which also closes a keep-alive connection
+    /// left idle that long. Default 10000 ms; `SDMC_HEADER_TIMEOUT_MS`.
+    pub header_timeout_ms: u64,
+    /// Time a client has to send a request's body. Default 30000 ms; `SDMC_BODY_TIMEOUT_MS`.
+    pub body_timeout_ms: u64,
+    /// After SIGTERM: the most time given to requests in flight before the process exits.
+    /// Default 10000 ms; `SDMC_SHUTDOWN_GRACE_MS`.
+    pub shutdown_grace_ms: u64,
     /// Log lines as JSON instead of text. Default false; `SDMC_LOG_JSON=1`. The level comes from
     /// `RUST_LOG` (default `info`).
     pub log_json: bool,
@@ -45,6 +56,10 @@ impl Default for Settings {
             max_time_limit_ms: 60_000,
             max_sim_steps: 50_000_000,
             max_sim_runs: 1_000_000,
+            max_connections: 1024,
+            header_timeout_ms: 10_000,
+            body_timeout_ms: 30_000,
+            shutdown_grace_ms: 10_000,
             log_json: false,
         }
     }
@@ -79,6 +94,12 @@ impl Settings {
             number("SDMC_MAX_TIME_LIMIT_MS", s.max_time_limit_ms as usize)? as u64;
         s.max_sim_steps = number("SDMC_MAX_SIM_STEPS", s.max_sim_steps as usize)? as u64;
         s.max_sim_runs = number("SDMC_MAX_RUNS", s.max_sim_runs)?;
+        s.max_connections = number("SDMC_MAX_CONNECTIONS", s.max_connections)?;
+        s.header_timeout_ms =
+            number("SDMC_HEADER_TIMEOUT_MS", s.header_timeout_ms as usize)? as u64;
+        s.body_timeout_ms = number("SDMC_BODY_TIMEOUT_MS", s.body_timeout_ms as usize)? as u64;
+        s.shutdown_grace_ms =
+            number("SDMC_SHUTDOWN_GRACE_MS", s.shutdown_grace_ms as usize)? as u64;
         if let Some(origins) = var("SDMC_CORS_ORIGINS") {
             s.cors_origins = origins
                 .split(',')
@@ -115,6 +136,15 @@ impl Settings {
         }
         if self.max_sim_runs == 0 {
             return Err("SDMC_MAX_RUNS must be at least 1".into());
+        }
+        for (value, name) in [
+            (self.max_connections as u64, "SDMC_MAX_CONNECTIONS"),
+            (self.header_timeout_ms, "SDMC_HEADER_TIMEOUT_MS"),
+            (self.body_timeout_ms, "SDMC_BODY_TIMEOUT_MS"),
+        ] {
+            if value == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
         }
         if self.max_time_limit_ms == 0 {
             return Err("SDMC_MAX_TIME_LIMIT_MS must be at least 1".into());

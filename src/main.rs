@@ -2,7 +2,7 @@
 
 use anyhow::{Context, bail};
 use sdmc_codesign::config::{Settings, parse_addr};
-use sdmc_codesign::http::{AppState, app, openapi};
+use sdmc_codesign::http::{self, AppState, openapi};
 use tracing_subscriber::EnvFilter;
 
 const USAGE: &str = "\
@@ -48,13 +48,13 @@ fn main() -> anyhow::Result<()> {
             if let Some(addr) = addr {
                 settings.addr = parse_addr(&addr).map_err(anyhow::Error::msg)?;
             }
-            serve(settings)?;
+            run_service(settings)?;
         }
     }
     Ok(())
 }
 
-fn serve(settings: Settings) -> anyhow::Result<()> {
+fn run_service(settings: Settings) -> anyhow::Result<()> {
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
     if settings.log_json {
         tracing_subscriber::fmt()
@@ -65,22 +65,19 @@ fn serve(settings: Settings) -> anyhow::Result<()> {
         tracing_subscriber::fmt().with_env_filter(filter).init();
     }
     let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
-    runtime.block_on(async move {
+    let served = runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(settings.addr)
             .await
             .with_context(|| format!("binding {}", settings.addr))?;
         tracing::info!(addr = %listener.local_addr()?, "listening");
-        let state = AppState::new(settings);
-        let draining = state.clone();
-        axum::serve(listener, app(state))
-            .with_graceful_shutdown(async move {
-                shutdown_signal().await;
-                draining.set_draining();
-                tracing::info!("shutting down: finishing requests in flight");
-            })
+        http::serve(listener, AppState::new(settings), shutdown_signal())
             .await
             .context("serving")
-    })
+    });
+    // Solves still running in the blocking pool have been cancelled with their requests; do not
+    // wait for them to notice.
+    runtime.shutdown_timeout(std::time::Duration::from_millis(100));
+    served
 }
 
 /// Resolves on Ctrl-C or SIGTERM.

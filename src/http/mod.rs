@@ -9,17 +9,22 @@ mod extract;
 mod openapi;
 mod problem;
 pub mod routes;
+mod server;
 mod state;
 mod strict;
 
+use std::time::Duration;
+
 use axum::Router;
-use axum::extract::DefaultBodyLimit;
+use axum::extract::{DefaultBodyLimit, State};
 use axum::http::{HeaderName, HeaderValue, Method, Request, Uri};
+use axum::middleware::{self, Next};
 use axum::response::IntoResponse;
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::timeout::RequestBodyTimeoutLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use tracing::Level;
 use utoipa_axum::router::OpenApiRouter;
@@ -30,6 +35,7 @@ pub use blocking::{run_blocking, run_cancellable};
 pub use error::ApiError;
 pub use extract::{ApiJson, parse};
 pub use problem::{PROBLEM_JSON, Problem, ProblemType};
+pub use server::serve;
 pub use state::AppState;
 
 /// Header carrying the request id, set when the client sends none and echoed on the response.
@@ -75,6 +81,13 @@ pub fn app(state: AppState) -> Router {
         .fallback(|uri: Uri| async move { ApiError::NotFound(uri.path().to_string()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(DefaultBodyLimit::max(settings.body_limit_bytes))
+        .layer(RequestBodyTimeoutLayer::new(Duration::from_millis(
+            settings.body_timeout_ms,
+        )))
+        .layer(middleware::from_fn_with_state(
+            settings.body_limit_bytes,
+            refuse_declared_oversize,
+        ))
         .with_state(state);
     let router = match cors(&settings.cors_origins) {
         Some(cors) => router.layer(cors),
@@ -91,6 +104,23 @@ pub fn app(state: AppState) -> Router {
                 },
             )),
     )
+}
+
+/// A 413 before reading a byte of a body whose declared `Content-Length` is over the limit.
+async fn refuse_declared_oversize(
+    State(limit): State<usize>,
+    req: Request<axum::body::Body>,
+    next: Next,
+) -> axum::response::Response {
+    let declared = req
+        .headers()
+        .get(axum::http::header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return ApiError::PayloadTooLarge(limit).into_response();
+    }
+    next.run(req).await
 }
 
 /// CORS for the configured origins, or none when the list is empty.
