@@ -2,6 +2,7 @@
 
 use std::net::SocketAddr;
 
+use crate::http::access::Tokens;
 use crate::model::SizeLimits;
 
 /// Everything the service can be configured with. Each field documents its default and the
@@ -40,6 +41,15 @@ pub struct Settings {
     /// After SIGTERM: the most time given to requests in flight before the process exits.
     /// Default 10000 ms; `SDMC_SHUTDOWN_GRACE_MS`.
     pub shutdown_grace_ms: u64,
+    /// Bearer tokens: when any is configured, every route but health, readiness and the docs
+    /// needs one. `SDMC_API_TOKENS_FILE` (`name:token` lines, kept as hashes) or
+    /// `SDMC_API_TOKENS` (`name:token[,name:token...]`). Default none.
+    pub api_tokens: Tokens,
+    /// Requests per second allowed to each token (0: unlimited). Default 0;
+    /// `SDMC_RATE_LIMIT_PER_S`.
+    pub rate_limit_per_s: u32,
+    /// Burst allowed above the rate. Default the rate; `SDMC_RATE_BURST`.
+    pub rate_burst: u32,
     /// Log lines as JSON instead of text. Default false; `SDMC_LOG_JSON=1`. The level comes from
     /// `RUST_LOG` (default `info`).
     pub log_json: bool,
@@ -60,6 +70,9 @@ impl Default for Settings {
             header_timeout_ms: 10_000,
             body_timeout_ms: 30_000,
             shutdown_grace_ms: 10_000,
+            api_tokens: Tokens::default(),
+            rate_limit_per_s: 0,
+            rate_burst: 0,
             log_json: false,
         }
     }
@@ -100,6 +113,22 @@ impl Settings {
         s.body_timeout_ms = number("SDMC_BODY_TIMEOUT_MS", s.body_timeout_ms as usize)? as u64;
         s.shutdown_grace_ms =
             number("SDMC_SHUTDOWN_GRACE_MS", s.shutdown_grace_ms as usize)? as u64;
+        s.api_tokens = match (var("SDMC_API_TOKENS_FILE"), var("SDMC_API_TOKENS")) {
+            (Some(_), Some(_)) => {
+                return Err("give SDMC_API_TOKENS_FILE or SDMC_API_TOKENS, not both".into());
+            }
+            (Some(path), None) => {
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| format!("SDMC_API_TOKENS_FILE {path}: {e}"))?;
+                Tokens::parse(&text, "SDMC_API_TOKENS_FILE")?
+            }
+            (None, Some(value)) => Tokens::parse(&value, "SDMC_API_TOKENS")?,
+            (None, None) => Tokens::default(),
+        };
+        s.rate_limit_per_s = u32::try_from(number("SDMC_RATE_LIMIT_PER_S", 0)?)
+            .map_err(|_| "SDMC_RATE_LIMIT_PER_S is too large".to_string())?;
+        s.rate_burst = u32::try_from(number("SDMC_RATE_BURST", s.rate_limit_per_s as usize)?)
+            .map_err(|_| "SDMC_RATE_BURST is too large".to_string())?;
         if let Some(origins) = var("SDMC_CORS_ORIGINS") {
             s.cors_origins = origins
                 .split(',')

@@ -311,3 +311,72 @@ async fn an_overflowing_plant_is_a_422_not_a_hang() {
     assert_eq!(reply.status, 422, "{}", reply.body);
     assert_eq!(reply.body["field"], "plant.K");
 }
+
+fn with_tokens(rate_limit_per_s: u32) -> AppState {
+    AppState::new(Settings {
+        api_tokens: sdmc_codesign::http::access::Tokens::parse(
+            "planner:s3cret,dashboard:d4sh",
+            "test",
+        )
+        .unwrap(),
+        rate_limit_per_s,
+        rate_burst: rate_limit_per_s,
+        ..Settings::default()
+    })
+}
+
+async fn mati_with(state: AppState, authorization: Option<&str>) -> support::Reply {
+    let mut req = axum::http::Request::builder()
+        .method("POST")
+        .uri("/v1/mati")
+        .header("content-type", "application/json");
+    if let Some(value) = authorization {
+        req = req.header("authorization", value);
+    }
+    let body = br#"{"L": 17.887, "zeta": 26.5415, "lambda_bar": 0.64}"#.to_vec();
+    support::reply(
+        tower::ServiceExt::oneshot(app(state), req.body(axum::body::Body::from(body)).unwrap())
+            .await
+            .unwrap(),
+    )
+    .await
+}
+
+#[tokio::test]
+async fn tokens_guard_the_api_but_not_the_probes() {
+    let state = with_tokens(0);
+    for authorization in [None, Some("Bearer wrong"), Some("s3cret")] {
+        let reply = mati_with(state.clone(), authorization).await;
+        assert_eq!(reply.status, 401, "{authorization:?}");
+        assert_eq!(
+            reply.headers["www-authenticate"],
+            "Bearer realm=\"sdmc-codesign\""
+        );
+        assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:unauthorized");
+    }
+    for token in ["s3cret", "d4sh"] {
+        let reply = mati_with(state.clone(), Some(&format!("Bearer {token}"))).await;
+        assert_eq!(reply.status, 200);
+    }
+    for path in ["/healthz", "/readyz", "/openapi.json", "/docs/"] {
+        let reply = send(app(state.clone()), "GET", path, None, Vec::new()).await;
+        assert_eq!(reply.status, 200, "{path}");
+    }
+}
+
+#[tokio::test]
+async fn each_token_has_its_own_rate_limit() {
+    let state = with_tokens(1);
+    let first = mati_with(state.clone(), Some("Bearer s3cret")).await;
+    assert_eq!(first.status, 200);
+    let second = mati_with(state.clone(), Some("Bearer s3cret")).await;
+    assert_eq!(second.status, 429);
+    assert_eq!(second.headers["retry-after"], "1");
+    assert_eq!(
+        second.body["type"],
+        "urn:sdmc-codesign:problem:rate-limited"
+    );
+    // Another token is not held back by the first one's use.
+    let other = mati_with(state, Some("Bearer d4sh")).await;
+    assert_eq!(other.status, 200);
+}

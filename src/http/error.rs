@@ -37,6 +37,10 @@ pub enum ApiError {
     PayloadTooLarge(usize),
     /// Every computation slot is taken (503, with `Retry-After`).
     Busy,
+    /// No valid bearer token (401, with `WWW-Authenticate`).
+    Unauthorized,
+    /// The token's rate limit is reached (429, with `Retry-After` seconds).
+    RateLimited(u64),
     /// No such route (404).
     NotFound(String),
     /// The route exists but not with this method (405).
@@ -145,6 +149,32 @@ impl IntoResponse for ApiError {
                     .into(),
                 None,
                 Some(1),
+            ),
+            ApiError::Unauthorized => {
+                let mut response = problem_response(
+                    S::UNAUTHORIZED,
+                    ProblemType::Unauthorized,
+                    "Unauthorized",
+                    "send a valid token as Authorization: Bearer <token>".into(),
+                    None,
+                    None,
+                );
+                response.headers_mut().insert(
+                    axum::http::header::WWW_AUTHENTICATE,
+                    axum::http::HeaderValue::from_static("Bearer realm=\"sdmc-codesign\""),
+                );
+                response
+            }
+            ApiError::RateLimited(seconds) => problem_response(
+                S::TOO_MANY_REQUESTS,
+                ProblemType::RateLimited,
+                "Too many requests",
+                format!(
+                    "this token's request rate is over the service's limit; retry after {seconds} \
+                     s"
+                ),
+                None,
+                Some(u32::try_from(seconds).unwrap_or(u32::MAX)),
             ),
             ApiError::NotFound(path) => problem_response(
                 S::NOT_FOUND,

@@ -1,6 +1,7 @@
 //! The HTTP layer: routes, request and response bodies, errors and the OpenAPI document. It
 //! depends on the core; the core never depends on it.
 
+pub mod access;
 mod blocking;
 pub mod dto;
 mod error;
@@ -73,7 +74,13 @@ pub fn app(state: AppState) -> Router {
                 .get(REQUEST_ID)
                 .and_then(|v| v.to_str().ok())
                 .unwrap_or("-");
-            tracing::info_span!("request", method = %req.method(), path = %req.uri().path(), request_id = %id)
+            tracing::info_span!(
+                "request",
+                method = %req.method(),
+                path = %req.uri().path(),
+                request_id = %id,
+                token = tracing::field::Empty
+            )
         })
         .on_response(DefaultOnResponse::new().level(Level::INFO));
     let router = router
@@ -87,6 +94,10 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::from_fn_with_state(
             settings.body_limit_bytes,
             refuse_declared_oversize,
+        ))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            access::authorize,
         ))
         .with_state(state);
     let router = match cors(&settings.cors_origins) {
@@ -138,6 +149,7 @@ fn cors(origins: &[String]) -> Option<CorsLayer> {
             .allow_methods([Method::GET, Method::POST])
             .allow_headers([
                 axum::http::header::CONTENT_TYPE,
+                axum::http::header::AUTHORIZATION,
                 HeaderName::from_static(REQUEST_ID),
             ])
             .expose_headers([HeaderName::from_static(REQUEST_ID)]),

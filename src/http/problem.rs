@@ -41,6 +41,12 @@ pub enum ProblemType {
     /// 415: the content type is not JSON.
     #[serde(rename = "urn:sdmc-codesign:problem:unsupported-media-type")]
     UnsupportedMediaType,
+    /// 401: a bearer token is required and was missing or unknown (see `WWW-Authenticate`).
+    #[serde(rename = "urn:sdmc-codesign:problem:unauthorized")]
+    Unauthorized,
+    /// 429: the token's request rate is over its limit; retry after `Retry-After` seconds.
+    #[serde(rename = "urn:sdmc-codesign:problem:rate-limited")]
+    RateLimited,
     /// 503: every computation slot is in use; retry after `Retry-After` seconds.
     #[serde(rename = "urn:sdmc-codesign:problem:busy")]
     Busy,

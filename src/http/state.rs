@@ -3,16 +3,28 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use tokio::sync::Semaphore;
 
+use super::access::{Limiter, limiter};
 use crate::config::Settings;
 
 /// Shared state of the service: its settings, the computation slots and the readiness flag.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct AppState {
     /// The settings the service was started with.
     pub settings: Arc<Settings>,
     /// One permit per computation that may run at once in the blocking pool.
     pub slots: Arc<Semaphore>,
+    /// Each token's request rate, when limited.
+    pub limiter: Option<Arc<Limiter>>,
     ready: Arc<AtomicBool>,
+}
+
+impl std::fmt::Debug for AppState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AppState")
+            .field("settings", &self.settings)
+            .field("ready", &self.is_ready())
+            .finish()
+    }
 }
 
 impl AppState {
@@ -20,6 +32,7 @@ impl AppState {
     pub fn new(settings: Settings) -> Self {
         Self {
             slots: Arc::new(Semaphore::new(settings.max_concurrent)),
+            limiter: limiter(settings.rate_limit_per_s, settings.rate_burst),
             settings: Arc::new(settings),
             ready: Arc::new(AtomicBool::new(true)),
         }

@@ -44,6 +44,11 @@ pub async fn send(
         .oneshot(req.body(Body::from(body)).unwrap())
         .await
         .unwrap();
+    reply(response).await
+}
+
+/// A response read whole.
+pub async fn reply(response: axum::response::Response) -> Reply {
     let status = response.status();
     let headers = response.headers().clone();
     let bytes = response.into_body().collect().await.unwrap().to_bytes();

@@ -1,0 +1,153 @@
+//! Optional bearer tokens and per-token rate limits. Tokens are kept only as SHA-256 hashes and
+//! compared in constant time; health, readiness and the docs stay open.
+
+use std::num::NonZeroU32;
+use std::sync::Arc;
+
+use axum::extract::{Request, State};
+use axum::http::header::AUTHORIZATION;
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use governor::clock::{Clock, DefaultClock};
+use governor::state::keyed::DefaultKeyedStateStore;
+use governor::{Quota, RateLimiter};
+use sha2::{Digest, Sha256};
+use subtle::ConstantTimeEq;
+
+use super::{ApiError, AppState};
+
+/// The named tokens a client may present, as hashes.
+#[derive(Clone, Default, PartialEq, Eq)]
+pub struct Tokens {
+    entries: Vec<(String, [u8; 32])>,
+}
+
+impl std::fmt::Debug for Tokens {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<&str> = self.entries.iter().map(|(n, _)| n.as_str()).collect();
+        f.debug_struct("Tokens").field("names", &names).finish()
+    }
+}
+
+fn hash(token: &str) -> [u8; 32] {
+    Sha256::digest(token.as_bytes()).into()
+}
+
+impl Tokens {
+    /// Parses `name:token` entries, one a line or separated by commas; blank lines and lines
+    /// starting with `#` are skipped. `source` names where they came from in errors.
+    pub fn parse(text: &str, source: &str) -> Result<Self, String> {
+        let mut entries = Vec::new();
+        for (i, entry) in text
+            .split(['\n', ','])
+            .map(str::trim)
+            .enumerate()
+            .filter(|(_, e)| !e.is_empty() && !e.starts_with('#'))
+        {
+            let (name, token) = entry
+                .split_once(':')
+                .filter(|(n, t)| !n.trim().is_empty() && !t.trim().is_empty())
+                .ok_or_else(|| format!("{source}: entry {} is not name:token", i + 1))?;
+            let (name, token) = (name.trim(), token.trim());
+            if entries.iter().any(|(n, _): &(String, _)| n == name) {
+                return Err(format!("{source}: the name {name:?} is given twice"));
+            }
+            entries.push((name.to_string(), hash(token)));
+        }
+        if entries.is_empty() {
+            return Err(format!("{source}: no name:token entry"));
+        }
+        Ok(Self { entries })
+    }
+
+    /// Whether any token is configured (access is then restricted).
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The name of the token `presented`, comparing its hash with every entry in constant time.
+    pub fn identify(&self, presented: &str) -> Option<&str> {
+        let digest = hash(presented);
+        let mut found = None;
+        for (name, stored) in &self.entries {
+            if bool::from(stored.ct_eq(&digest)) {
+                found = Some(name.as_str());
+            }
+        }
+        found
+    }
+}
+
+/// Requests per second (and burst) allowed to each token.
+pub type Limiter = RateLimiter<String, DefaultKeyedStateStore<String>, DefaultClock>;
+
+/// A keyed limiter of `per_second` requests with bursts of `burst`, or none when
+/// `per_second` is 0.
+pub fn limiter(per_second: u32, burst: u32) -> Option<Arc<Limiter>> {
+    let rate = NonZeroU32::new(per_second)?;
+    let burst = NonZeroU32::new(burst).unwrap_or(rate);
+    Some(Arc::new(RateLimiter::keyed(
+        Quota::per_second(rate).allow_burst(burst),
+    )))
+}
+
+/// Paths that stay open without a token: probes and the API's own description.
+fn is_open(path: &str) -> bool {
+    matches!(path, "/healthz" | "/readyz" | "/openapi.json") || path.starts_with("/docs")
+}
+
+/// Checks the bearer token (when tokens are configured) and the token's rate, and records the
+/// token's name in the request's span.
+pub async fn authorize(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let tokens = &state.settings.api_tokens;
+    if tokens.is_empty() || is_open(req.uri().path()) {
+        return next.run(req).await;
+    }
+    let presented = req
+        .headers()
+        .get(AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .map(str::trim);
+    let Some(name) = presented.and_then(|t| tokens.identify(t)) else {
+        return ApiError::Unauthorized.into_response();
+    };
+    tracing::Span::current().record("token", name);
+    if let Some(limiter) = &state.limiter
+        && let Err(not_until) = limiter.check_key(&name.to_string())
+    {
+        let wait = not_until.wait_time_from(DefaultClock::default().now());
+        let seconds = wait.as_secs() + u64::from(wait.subsec_nanos() > 0);
+        return ApiError::RateLimited(seconds.max(1)).into_response();
+    }
+    next.run(req).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tokens_are_named_and_compared_by_hash() {
+        let tokens = Tokens::parse("# fleet\nplanner: s3cret\ndashboard:d4sh\n", "file").unwrap();
+        assert_eq!(tokens.identify("s3cret"), Some("planner"));
+        assert_eq!(tokens.identify("d4sh"), Some("dashboard"));
+        assert_eq!(tokens.identify("s3cre"), None);
+        assert!(!format!("{tokens:?}").contains("s3cret"));
+        let one = Tokens::parse("ci:abc", "SDMC_API_TOKENS").unwrap();
+        assert_eq!(one.identify("abc"), Some("ci"));
+    }
+
+    #[test]
+    fn bad_token_lists_are_refused() {
+        assert_eq!(
+            Tokens::parse("justatoken", "file").unwrap_err(),
+            "file: entry 1 is not name:token"
+        );
+        assert_eq!(
+            Tokens::parse("a:1\na:2", "file").unwrap_err(),
+            "file: the name \"a\" is given twice"
+        );
+        assert!(Tokens::parse("\n# none\n", "file").is_err());
+    }
+}
