@@ -30,6 +30,9 @@ pub struct Settings {
     pub max_sim_steps: u64,
     /// Most runs of one simulation, whatever their length. Default 1,000,000; `SDMC_MAX_RUNS`.
     pub max_sim_runs: usize,
+    /// How long a request waits for a computation slot before its 503. Default 2000 ms;
+    /// `SDMC_QUEUE_WAIT_MS` (0: answer 503 at once).
+    pub queue_wait_ms: u64,
     /// Most open connections; past it the service stops accepting until one closes. Default
     /// 1024, below common descriptor limits; `SDMC_MAX_CONNECTIONS`.
     pub max_connections: usize,
@@ -66,6 +69,7 @@ impl Default for Settings {
             max_time_limit_ms: 60_000,
             max_sim_steps: 50_000_000,
             max_sim_runs: 1_000_000,
+            queue_wait_ms: 2_000,
             max_connections: 1024,
             header_timeout_ms: 10_000,
             body_timeout_ms: 30_000,
@@ -108,6 +112,7 @@ impl Settings {
         s.max_sim_steps = number("SDMC_MAX_SIM_STEPS", s.max_sim_steps as usize)? as u64;
         s.max_sim_runs = number("SDMC_MAX_RUNS", s.max_sim_runs)?;
         s.max_connections = number("SDMC_MAX_CONNECTIONS", s.max_connections)?;
+        s.queue_wait_ms = number("SDMC_QUEUE_WAIT_MS", s.queue_wait_ms as usize)? as u64;
         s.header_timeout_ms =
             number("SDMC_HEADER_TIMEOUT_MS", s.header_timeout_ms as usize)? as u64;
         s.body_timeout_ms = number("SDMC_BODY_TIMEOUT_MS", s.body_timeout_ms as usize)? as u64;

@@ -42,6 +42,7 @@ async fn default_limit_is_one_mebibyte() {
 async fn full_pool_answers_503_with_retry_after() {
     let state = AppState::new(Settings {
         max_concurrent: 1,
+        queue_wait_ms: 50,
         ..Settings::default()
     });
     let _held = state.slots.clone().try_acquire_owned().unwrap();
@@ -60,6 +61,26 @@ async fn full_pool_answers_503_with_retry_after() {
     assert_eq!(reply.status, 200);
     drop(_held);
     let reply = post_json(app(state), "/v1/codesign", &worked).await;
+    assert_eq!(reply.status, 200);
+}
+
+/// A request that finds every slot taken waits for one, up to the queue wait, instead of being
+/// shed at once.
+#[tokio::test]
+async fn a_full_pool_queues_briefly_before_the_503() {
+    let state = AppState::new(Settings {
+        max_concurrent: 1,
+        queue_wait_ms: 10_000,
+        ..Settings::default()
+    });
+    let held = state.slots.clone().try_acquire_owned().unwrap();
+    // The slot frees 100 ms after the request arrives: shed at once it would be a 503; queued,
+    // it is served.
+    tokio::spawn(async move {
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        drop(held);
+    });
+    let reply = post_json(app(state), "/v1/codesign", &support::worked_instance()).await;
     assert_eq!(reply.status, 200);
 }
 
