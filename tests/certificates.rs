@@ -7,13 +7,11 @@ use std::time::Duration;
 
 use sdmc_codesign::analysis::{evaluate, mati, policy_certificates, theorem1_linear_mati};
 use sdmc_codesign::control::Control;
-use sdmc_codesign::http::dto::codesign::{CodesignInput, CodesignResponse};
 use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::solve::{
-    Codesign, DefaultEngine, IntervalTarget, Method, Model, Requirement, SolveOptions, Status,
-    codesign_almost_sure,
+    Codesign, DefaultEngine, IntervalTarget, Model, Status, codesign_almost_sure,
 };
 use serde_json::json;
 use support::SplitMix;
@@ -131,30 +129,7 @@ fn simulate(body: &serde_json::Value) -> SimulateResponse {
 /// the worked instance's optimal joint policy.
 #[test]
 fn monte_carlo_exponent_matches_the_prediction() {
-    let worked = support::worked_instance();
-    let control = Control::with_time_limit(Duration::from_secs(10));
-    let solved = support::exact_joint(&parse(&worked), &control, &DefaultEngine::default());
-    let response = CodesignResponse::new(
-        &CodesignInput {
-            spec: parse(&worked),
-            params: Default::default(),
-            requirement: Requirement::Level(0.9),
-            model: Model::Joint,
-            method: Method::Exact,
-            options: SolveOptions::default(),
-        },
-        &solved,
-    );
-    let mut joint = iid_simulation();
-    let obj = joint.as_object_mut().unwrap();
-    obj.remove("rate_law");
-    for key in ["rates", "powers", "environment", "channel"] {
-        obj.insert(key.into(), worked[key].clone());
-    }
-    obj.insert(
-        "policy".into(),
-        serde_json::to_value(response.policy.unwrap()).unwrap(),
-    );
+    let joint = support::under_worked_optimal_policy(iid_simulation());
     for (name, mut body) in [("iid", iid_simulation()), ("joint policy", joint)] {
         for t in [0.02, 0.05, 0.07] {
             body["interval_s"] = json!(t);

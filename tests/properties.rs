@@ -189,6 +189,19 @@ fn check_answer(path: &str, body: &Value, status: u16, reply: &Value, allowed: &
     }
 }
 
+/// POSTs `body` to `path` of a [`small_app`] and checks the answer against `allowed`.
+fn post_and_check(rt: &tokio::runtime::Runtime, path: &str, body: &Value, allowed: &[u16]) {
+    let bytes = serde_json::to_vec(body).unwrap();
+    let reply = rt.block_on(send(
+        small_app(),
+        "POST",
+        path,
+        Some("application/json"),
+        bytes,
+    ));
+    check_answer(path, body, reply.status.as_u16(), &reply.body, allowed);
+}
+
 fn run_property<S: Strategy>(cases: u32, strategy: S, test: impl Fn(S::Value)) {
     let mut runner = TestRunner::new(Config {
         cases,
@@ -208,21 +221,7 @@ fn arbitrary_json_gets_a_documented_answer() {
     let rt = tokio::runtime::Runtime::new().unwrap();
     for (path, _) in endpoints() {
         run_property(96, json_value(), |body| {
-            let bytes = serde_json::to_vec(&body).unwrap();
-            let reply = rt.block_on(send(
-                small_app(),
-                "POST",
-                &path,
-                Some("application/json"),
-                bytes,
-            ));
-            check_answer(
-                &path,
-                &body,
-                reply.status.as_u16(),
-                &reply.body,
-                &[200, 400, 422],
-            );
+            post_and_check(&rt, &path, &body, &[200, 400, 422]);
         });
     }
 }
@@ -239,21 +238,7 @@ fn mutated_valid_requests_get_a_documented_answer() {
         let strategy = (0..examples.len(), any::<usize>(), mutation.clone());
         run_property(64, strategy, |(which, pick, change)| {
             let body = mutated(&examples[which], pick, &change);
-            let bytes = serde_json::to_vec(&body).unwrap();
-            let reply = rt.block_on(send(
-                small_app(),
-                "POST",
-                &path,
-                Some("application/json"),
-                bytes,
-            ));
-            check_answer(
-                &path,
-                &body,
-                reply.status.as_u16(),
-                &reply.body,
-                &[200, 422],
-            );
+            post_and_check(&rt, &path, &body, &[200, 422]);
         });
     }
 }

@@ -10,7 +10,6 @@ use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, S
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::sim::{SearchStatus, SimReport};
-use sdmc_codesign::solve::{DefaultEngine, Method, Model, Requirement, SolveOptions, Status};
 use serde_json::{Value, json};
 
 fn batch_reactor(interval_s: f64, horizon_s: f64, runs: usize, bits: [u32; 2]) -> Value {
@@ -134,33 +133,9 @@ fn empirical_mati_is_4_to_8_times_the_sufficient_bound() {
 
 #[test]
 fn the_optimal_policy_behaves_as_predicted() {
-    let spec_json = support::worked_instance();
-    let spec = support::instances::parse(&spec_json);
+    let mut body = support::under_worked_optimal_policy(batch_reactor(0.01, 50.0, 200, [0, 2]));
+    body["seed"] = json!(3);
     let control = Control::with_time_limit(Duration::from_secs(10));
-    let solved = support::exact_joint(&spec, &control, &DefaultEngine::default());
-    assert_eq!(solved.status, Status::Optimal);
-    let response = sdmc_codesign::http::dto::codesign::CodesignResponse::new(
-        &sdmc_codesign::http::dto::codesign::CodesignInput {
-            spec: spec.clone(),
-            params: Default::default(),
-            requirement: Requirement::Level(0.9),
-            model: Model::Joint,
-            method: Method::Exact,
-            options: SolveOptions::default(),
-        },
-        &solved,
-    );
-    let mut body = batch_reactor(0.01, 50.0, 200, [0, 2]);
-    let obj = body.as_object_mut().unwrap();
-    obj.remove("rate_law");
-    obj.insert("seed".into(), json!(3));
-    for key in ["rates", "powers", "environment", "channel"] {
-        obj.insert(key.into(), spec_json[key].clone());
-    }
-    obj.insert(
-        "policy".into(),
-        serde_json::to_value(response.policy.unwrap()).unwrap(),
-    );
     let req: SimulateRequest = serde_json::from_value(body).unwrap();
     let sim = req
         .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)

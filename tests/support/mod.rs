@@ -123,3 +123,33 @@ pub fn exact_joint(
     )
     .expect("exact supports every instance")
 }
+
+/// `simulation` (a `/v1/simulate` body with a `rate_law`) turned into a simulation of the worked
+/// instance under its optimal joint policy (exact method, `lambda_bar` 0.9), as a client would
+/// paste it from a `/v1/codesign` answer.
+pub fn under_worked_optimal_policy(mut simulation: Value) -> Value {
+    use sdmc_codesign::http::dto::codesign::{CodesignInput, CodesignResponse};
+    use sdmc_codesign::solve::{DefaultEngine, Method, Model, Requirement, SolveOptions, Status};
+    let worked = worked_instance();
+    let spec = instances::parse(&worked);
+    let control =
+        sdmc_codesign::control::Control::with_time_limit(std::time::Duration::from_secs(10));
+    let solved = exact_joint(&spec, &control, &DefaultEngine::default());
+    assert_eq!(solved.status, Status::Optimal);
+    let input = CodesignInput {
+        spec,
+        params: Default::default(),
+        requirement: Requirement::Level(0.9),
+        model: Model::Joint,
+        method: Method::Exact,
+        options: SolveOptions::default(),
+    };
+    let policy = CodesignResponse::new(&input, &solved).policy.unwrap();
+    let obj = simulation.as_object_mut().unwrap();
+    obj.remove("rate_law");
+    for key in ["rates", "powers", "environment", "channel"] {
+        obj.insert(key.into(), worked[key].clone());
+    }
+    obj.insert("policy".into(), serde_json::to_value(policy).unwrap());
+    simulation
+}
