@@ -213,3 +213,44 @@ fn runs_are_capped() {
         "50000000 exceeds this service's limit of 1000000 runs (SDMC_MAX_RUNS)"
     );
 }
+
+/// The step cap bounds a request's whole work: a MATI search counts every probe, and a larger
+/// plant's transmissions count by their cost (`(n/4)^2`).
+#[test]
+fn the_step_cap_counts_probes_and_plant_size() {
+    let limits = SimLimits {
+        max_steps: 1_000_000,
+        max_runs: usize::MAX,
+    };
+    // 100 runs x 500 steps = 50,000 a probe; 12 probes fit, 40 do not.
+    let mut body = batch_reactor(0.01, 5.0, 100, [0, 2]);
+    body.as_object_mut().unwrap().remove("interval_s");
+    body["lo_s"] = json!(0.01);
+    body["hi_s"] = json!(0.2);
+    let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), limits).unwrap();
+    let control = Control::with_time_limit(Duration::from_secs(600));
+    let err = sim
+        .empirical_mati((0.01, 0.2), None, Some(40), &control)
+        .unwrap_err();
+    assert_eq!(err.field, "lo_s");
+    assert_eq!(
+        err.message,
+        "probes x runs x steps = 40 x 100 x 500 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
+    );
+    // A 16-dimensional plant: each transmission costs 16 of a 4-dimensional one.
+    let eye = |n: usize, v: f64| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| (0..n).map(|j| if i == j { v } else { 0.0 }).collect())
+            .collect()
+    };
+    let mut big = batch_reactor(0.01, 5.0, 200, [0, 2]);
+    big["plant"] = json!({"A": eye(16, 0.5), "B": eye(16, 1.0), "K": eye(16, -2.0)});
+    let req: SimulateRequest = serde_json::from_value(big).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), limits).unwrap();
+    let err = sim.run(0.01, &control).unwrap_err();
+    assert_eq!(
+        err.message,
+        "runs x steps = 200 x 500, times 16 for a state of dimension 16 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
+    );
+}

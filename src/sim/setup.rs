@@ -290,18 +290,8 @@ impl Simulation {
     /// The setup of runs at transmission interval `interval_s`, checked against the step cap;
     /// `field` names the interval in errors.
     pub fn at(&self, field: &str, interval_s: f64) -> Result<RunSetup, ValidationError> {
-        positive(field, interval_s)?;
+        self.check_work(field, interval_s, 1)?;
         let steps = (self.horizon_s / interval_s).round().max(1.0);
-        let total = steps * self.config.runs as f64;
-        if total > self.max_steps as f64 {
-            return Err(ValidationError::new(
-                field,
-                format!(
-                    "runs x steps = {} x {steps} exceeds this service's limit of {} simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs",
-                    self.config.runs, self.max_steps
-                ),
-            ));
-        }
         let steps = steps as usize;
         let mut sample_steps: Vec<usize> = (0..self.samples)
             .map(|i| ((i as f64) * steps as f64 / (self.samples - 1) as f64).round() as usize)
@@ -345,6 +335,48 @@ impl Simulation {
         Ok((setup, report))
     }
 
+    /// How much a transmission of this plant costs, in transmissions of a 4-state plant: a step
+    /// advances `(x, xhat)` by a `2n x 2n` matrix, so the cost grows with `n^2`.
+    fn step_weight(&self) -> f64 {
+        (self.plant.dim() as f64 / 4.0).powi(2).max(1.0)
+    }
+
+    /// Checks that `repeats` simulations at `interval_s` stay within `SDMC_MAX_SIM_STEPS`
+    /// transmissions (weighted by the plant's size); `field` names the interval in errors.
+    fn check_work(
+        &self,
+        field: &str,
+        interval_s: f64,
+        repeats: usize,
+    ) -> Result<(), ValidationError> {
+        positive(field, interval_s)?;
+        let steps = (self.horizon_s / interval_s).round().max(1.0);
+        let weight = self.step_weight();
+        let total = steps * self.config.runs as f64 * weight * repeats as f64;
+        if total <= self.max_steps as f64 {
+            return Ok(());
+        }
+        let runs = self.config.runs;
+        let mut product = if repeats > 1 {
+            format!("probes x runs x steps = {repeats} x {runs} x {steps}")
+        } else {
+            format!("runs x steps = {runs} x {steps}")
+        };
+        if weight > 1.0 {
+            product = format!(
+                "{product}, times {weight} for a state of dimension {}",
+                self.plant.dim()
+            );
+        }
+        Err(ValidationError::new(
+            field,
+            format!(
+                "{product} exceeds this service's limit of {} simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs",
+                self.max_steps
+            ),
+        ))
+    }
+
     /// The empirical MATI: bisection over `[lo_s, hi_s]` with `probes` simulations (default
     /// [`DEFAULT_PROBES`]) for the largest interval at which at most `tolerance` of the runs
     /// diverge (default 0: none).
@@ -375,8 +407,8 @@ impl Simulation {
                 format!("must lie in [2, {MAX_PROBES}], got {probes}"),
             ));
         }
-        // The cap applies to the shortest interval probed.
-        self.at("lo_s", lo_s)?;
+        // The cap applies to the whole search, every probe counted at the shortest interval.
+        self.check_work("lo_s", lo_s, probes)?;
         empirical_mati(
             |t| self.at("lo_s", t),
             (lo_s, hi_s),
