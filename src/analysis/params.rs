@@ -163,20 +163,10 @@ impl StabilityParams {
             }
             Certificate::Theorem1Linear => {
                 let linear = linear.ok_or_else(needs_plant)?;
-                let lambda_bar = match (given.lambda_bar, given.interval_s) {
-                    (Some(_), Some(_)) => {
-                        return Err(ValidationError::new(
-                            format!("{field}.interval_s"),
-                            "give lambda_bar or interval_s, not both",
-                        ));
-                    }
-                    (Some(lb), None) => Some(check_lambda_bar(&format!("{field}.lambda_bar"), lb)?),
-                    (None, Some(t)) => {
-                        positive(&format!("{field}.interval_s"), t)?;
-                        Some(theorem1_linear_level(t, linear.growth_rate))
-                    }
-                    (None, None) => None,
-                };
+                let lambda_bar =
+                    level_or_interval(field, given.lambda_bar, given.interval_s, |_, t| {
+                        Ok(theorem1_linear_level(t, linear.growth_rate))
+                    })?;
                 Ok(Self {
                     lambda_bar,
                     interval_s: given.interval_s,
@@ -253,24 +243,12 @@ impl StabilityParams {
             (Some(_), None) => return Err(missing(field, "zeta", "L")),
             (None, Some(_)) => return Err(missing(field, "L", "zeta")),
         };
-        let lambda_bar = match (lambda_bar, interval_s) {
-            (Some(_), Some(_)) => {
-                return Err(ValidationError::new(
-                    format!("{field}.interval_s"),
-                    "give lambda_bar or interval_s, not both",
-                ));
-            }
-            (Some(lb), None) => Some(check_lambda_bar(&format!("{field}.lambda_bar"), lb)?),
-            (None, Some(t)) => {
-                let at = format!("{field}.interval_s");
-                positive(&at, t)?;
-                let (l, zeta) = growth.ok_or_else(|| {
-                    ValidationError::new(&at, "needs L and zeta to turn an interval into a level")
-                })?;
-                Some(lambda_bar_for_interval(&at, t, l, zeta)?)
-            }
-            (None, None) => None,
-        };
+        let lambda_bar = level_or_interval(field, lambda_bar, interval_s, |at, t| {
+            let (l, zeta) = growth.ok_or_else(|| {
+                ValidationError::new(at, "needs L and zeta to turn an interval into a level")
+            })?;
+            lambda_bar_for_interval(at, t, l, zeta)
+        })?;
         Ok(Self {
             lambda_bar,
             interval_s,
@@ -317,6 +295,29 @@ pub fn check_lambda_bar(field: &str, lambda_bar: f64) -> Result<f64, ValidationE
         ));
     }
     Ok(lambda_bar)
+}
+
+/// The level given under `field` as `lambda_bar`, or derived from `interval_s` by `to_level`
+/// (called with the interval's field path); at most one of the two.
+fn level_or_interval(
+    field: &str,
+    lambda_bar: Option<f64>,
+    interval_s: Option<f64>,
+    to_level: impl FnOnce(&str, f64) -> Result<f64, ValidationError>,
+) -> Result<Option<f64>, ValidationError> {
+    match (lambda_bar, interval_s) {
+        (Some(_), Some(_)) => Err(ValidationError::new(
+            format!("{field}.interval_s"),
+            "give lambda_bar or interval_s, not both",
+        )),
+        (Some(lb), None) => Ok(Some(check_lambda_bar(&format!("{field}.lambda_bar"), lb)?)),
+        (None, Some(t)) => {
+            let at = format!("{field}.interval_s");
+            positive(&at, t)?;
+            Ok(Some(to_level(&at, t)?))
+        }
+        (None, None) => Ok(None),
+    }
 }
 
 fn missing(field: &str, name: &str, given: &str) -> ValidationError {
