@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use sdmc_codesign::analysis::{evaluate, mati, policy_certificates, theorem1_linear_mati};
 use sdmc_codesign::control::Control;
-use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
+use sdmc_codesign::http::dto::simulate::{SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::solve::{
@@ -152,20 +152,9 @@ fn monte_carlo_exponent_matches_the_prediction() {
 #[test]
 fn empirical_mati_meets_the_almost_sure_mati() {
     let mut body = iid_simulation();
-    let obj = body.as_object_mut().unwrap();
-    obj.remove("interval_s");
-    obj.insert("horizon_s".into(), json!(30.0));
-    obj.insert("runs".into(), json!(400));
-    obj.insert("lo_s".into(), json!(0.03));
-    obj.insert("hi_s".into(), json!(0.1));
-    let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
-    let sim = req
-        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
-        .unwrap();
-    let control = Control::with_time_limit(Duration::from_secs(600));
-    let search = sim
-        .empirical_mati((0.03, 0.1), Some(0.5), Some(16), &control)
-        .unwrap();
+    body["horizon_s"] = json!(30.0);
+    body["runs"] = json!(400);
+    let search = support::empirical_mati(body, (0.03, 0.1), 0.5, 16);
     let empirical = search.stable.unwrap();
     let ratio = empirical / 0.0620023;
     assert!(

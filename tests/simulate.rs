@@ -106,18 +106,8 @@ fn batch_reactor_converges_at_10_ms() {
 
 #[test]
 fn empirical_mati_is_4_to_8_times_the_sufficient_bound() {
-    let mut body = batch_reactor(0.01, 5.0, 100, [0, 2]);
-    body.as_object_mut().unwrap().remove("interval_s");
-    body["lo_s"] = json!(0.01);
-    body["hi_s"] = json!(0.2);
-    let req: SimulateMatiRequest = serde_json::from_value(body).unwrap();
-    let sim = req
-        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
-        .unwrap();
-    let control = Control::with_time_limit(Duration::from_secs(600));
-    let search = sim
-        .empirical_mati((0.01, 0.2), Some(0.0), Some(10), &control)
-        .unwrap();
+    let body = batch_reactor(0.01, 5.0, 100, [0, 2]);
+    let search = support::empirical_mati(body, (0.01, 0.2), 0.0, 10);
     assert_eq!(search.status, SearchStatus::Bracketed);
     let empirical = search.stable.unwrap();
     let ratio = empirical / 0.00985085;

@@ -153,3 +153,29 @@ pub fn under_worked_optimal_policy(mut simulation: Value) -> Value {
     obj.insert("policy".into(), serde_json::to_value(policy).unwrap());
     simulation
 }
+
+/// The empirical MATI search of `simulation` (a `/v1/simulate` body, whose `interval_s` is
+/// dropped) over `[lo_s, hi_s]`, run through the `/v1/simulate/mati` request type.
+pub fn empirical_mati(
+    mut simulation: Value,
+    (lo_s, hi_s): (f64, f64),
+    tolerance: f64,
+    probes: usize,
+) -> sdmc_codesign::sim::MatiSearch {
+    use sdmc_codesign::http::dto::simulate::SimulateMatiRequest;
+    let obj = simulation.as_object_mut().unwrap();
+    obj.remove("interval_s");
+    obj.insert("lo_s".into(), serde_json::json!(lo_s));
+    obj.insert("hi_s".into(), serde_json::json!(hi_s));
+    let req: SimulateMatiRequest = serde_json::from_value(simulation).unwrap();
+    let sim = req
+        .to_simulation(
+            &sdmc_codesign::model::SizeLimits::default(),
+            sdmc_codesign::sim::SimLimits::UNLIMITED,
+        )
+        .unwrap();
+    let control =
+        sdmc_codesign::control::Control::with_time_limit(std::time::Duration::from_secs(600));
+    sim.empirical_mati((lo_s, hi_s), Some(tolerance), Some(probes), &control)
+        .unwrap()
+}
