@@ -12,5 +12,7 @@ pub mod config;
 pub mod control;
 pub mod http;
 pub mod model;
+pub mod render;
 pub mod sim;
 pub mod solve;
+pub mod study;
