@@ -11,7 +11,8 @@ use sdmc_codesign::http::dto::simulate::{SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::solve::{
-    Codesign, DefaultEngine, IntervalTarget, Model, Status, codesign_almost_sure,
+    Codesign, Curve, DefaultEngine, IntervalTarget, Model, Status, almost_sure_tradeoff,
+    codesign_almost_sure,
 };
 use serde_json::json;
 use support::SplitMix;
@@ -67,6 +68,84 @@ fn worked_instance_reference_costs() {
     for (t, expected) in [(0.01, 1.3873913), (0.02, 1.4048101), (0.03, 1.4319256)] {
         let out = design(&exact_box, Model::Joint, IntervalTarget::Interval(t));
         assert_close(total(&out), expected, &format!("T = {t}, lambda 0.25"));
+    }
+}
+
+fn curve(spec: &serde_json::Value, model: Model) -> Curve {
+    let control = Control::with_time_limit(Duration::from_secs(10));
+    almost_sure_tradeoff(
+        &parse(spec),
+        model,
+        L_INF,
+        &control,
+        &DefaultEngine::default(),
+    )
+}
+
+/// The cost the curve's vertices give at `t`, by linear interpolation.
+fn on_curve(c: &Curve, t: f64) -> f64 {
+    let total = |k: usize| c.vertices[k].cost.0 + c.vertices[k].cost.1;
+    let k = c
+        .vertices
+        .windows(2)
+        .position(|w| t <= w[1].interval_s)
+        .expect("t within the curve");
+    let (a, b) = (&c.vertices[k], &c.vertices[k + 1]);
+    let f = (t - a.interval_s) / (b.interval_s - a.interval_s);
+    total(k) + f * (total(k + 1) - total(k))
+}
+
+/// The curve's breakpoints are exact: between and at them, the LP at that interval costs what
+/// the interpolation of the vertices says, the curve is convex, and it ends at the largest
+/// certified interval.
+#[test]
+fn the_trade_off_curve_interpolates_the_lp_exactly() {
+    let worked = support::worked_instance();
+    let c = curve(&worked, Model::Joint);
+    assert_eq!(c.status, Status::Optimal);
+    assert_eq!(c.vertices[0].interval_s, 0.0);
+    assert_close(c.vertices.last().unwrap().interval_s, 0.0329387, "end");
+    for (t, expected) in [(0.01, 1.4048101), (0.02, 1.4719206), (0.03, 1.5694490)] {
+        assert_close(on_curve(&c, t), expected, &format!("T = {t}"));
+    }
+    let mut rng = SplitMix(11);
+    for case in 0..20 {
+        let (m, ns, na, np) = (2 + case % 3, 1 + case % 3, 1 + case % 2, 1 + case % 3);
+        let (spec, _) = random_instance(&mut rng, m, ns, na, np);
+        for model in [Model::Joint, Model::Paper] {
+            let c = curve(&spec, model);
+            if c.status == Status::Infeasible {
+                let largest = design(&spec, model, IntervalTarget::Largest);
+                assert!(largest.interval_s.is_none_or(|t| t <= 0.0), "case {case}");
+                continue;
+            }
+            assert_eq!(c.status, Status::Optimal, "case {case}");
+            let slopes: Vec<f64> = c
+                .vertices
+                .windows(2)
+                .map(|w| {
+                    let d = |v: &sdmc_codesign::solve::Vertex| v.cost.0 + v.cost.1;
+                    (d(&w[1]) - d(&w[0])) / (w[1].interval_s - w[0].interval_s)
+                })
+                .collect();
+            assert!(
+                slopes
+                    .windows(2)
+                    .all(|s| s[1] >= s[0] - 1e-6 * s[0].abs().max(1.0)),
+                "case {case}: not convex: {slopes:?}"
+            );
+            let t_max = c.vertices.last().unwrap().interval_s;
+            for k in 0..=6 {
+                let t = t_max * k as f64 / 6.0 * (1.0 - 1e-6);
+                let lp = design(&spec, model, IntervalTarget::Interval(t));
+                let expected = total(&lp);
+                assert!(
+                    (on_curve(&c, t) - expected).abs() <= 1e-7 * expected.abs().max(1.0),
+                    "case {case} {model:?}, T = {t}: {} vs {expected}",
+                    on_curve(&c, t)
+                );
+            }
+        }
     }
 }
 

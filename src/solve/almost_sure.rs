@@ -24,7 +24,7 @@ pub enum IntervalTarget {
 }
 
 /// `sum_r ln(1/lambda_r) m_r(x)` as a linear form.
-fn contraction_form(program: &OccupationProgram) -> Vec<(usize, f64)> {
+pub(super) fn contraction_form(program: &OccupationProgram) -> Vec<(usize, f64)> {
     program
         .marginal
         .iter()

@@ -7,6 +7,7 @@ use thiserror::Error;
 
 use super::almost_sure::{IntervalTarget, almost_sure, steer_unvisited};
 use super::branch::{branch_and_bound, relative_gap};
+use super::curve::{Curve, almost_sure_curve};
 use super::lp::LpEngine;
 use super::one_norm::solve_one_norm;
 use super::options::SolveOptions;
@@ -196,6 +197,20 @@ pub fn codesign_almost_sure(
         *satisfied = check.all_classes_certified;
     }
     out
+}
+
+/// The almost-sure design's cost at every interval from 0 to the largest certified one, by its
+/// exact breakpoints ([`super::curve`]), on `model` for a box growing at `growth_rate`.
+pub fn almost_sure_tradeoff(
+    spec: &Spec,
+    model: Model,
+    growth_rate: f64,
+    control: &Control,
+    engine: &dyn LpEngine,
+) -> Curve {
+    let program = OccupationProgram::new(spec, model);
+    let mut solver = Solver::new(engine, control);
+    almost_sure_curve(&program, growth_rate, &mut solver)
 }
 
 /// Relative slack on `T <= T_as` when a returned policy's classes are checked: the LP meets its

@@ -10,6 +10,7 @@ mod boxed_simplex;
 mod branch;
 mod codesign;
 mod conic;
+mod curve;
 mod fixed;
 mod interior;
 mod lp;
@@ -29,9 +30,10 @@ mod verification;
 pub use almost_sure::{IntervalTarget, almost_sure_lp};
 pub use boxed_simplex::BoxedSimplex;
 pub use codesign::{
-    AlmostSureVerification, Codesign, INTERVAL_TOLERANCE, Method, SolveError, codesign,
-    codesign_almost_sure, design,
+    AlmostSureVerification, Codesign, INTERVAL_TOLERANCE, Method, SolveError, almost_sure_tradeoff,
+    codesign, codesign_almost_sure, design,
 };
+pub use curve::{Curve, MAX_VERTICES, Vertex};
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};
 pub use requirement::Requirement;
