@@ -33,6 +33,9 @@ pub enum ApiError {
     MalformedJson(String),
     /// The body is not JSON at all (415).
     UnsupportedMediaType(String),
+    /// No media type in `Accept` is one the route answers in (406); the text lists those it
+    /// does.
+    NotAcceptable(String),
     /// The body is larger than the configured limit (413).
     PayloadTooLarge(usize),
     /// Every computation slot is taken (503, with `Retry-After`).
@@ -129,6 +132,14 @@ impl IntoResponse for ApiError {
                 ProblemType::UnsupportedMediaType,
                 "Unsupported media type",
                 format!("send the body as application/json, got content-type {found}"),
+                None,
+                None,
+            ),
+            ApiError::NotAcceptable(offered) => problem_response(
+                S::NOT_ACCEPTABLE,
+                ProblemType::NotAcceptable,
+                "Not acceptable",
+                format!("this route answers in {offered}; ask for one of them in Accept"),
                 None,
                 None,
             ),

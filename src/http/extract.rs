@@ -19,24 +19,46 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
-        let content_type = req
-            .headers()
-            .get(CONTENT_TYPE)
-            .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned());
-        if !content_type.as_deref().is_some_and(is_json) {
-            return Err(ApiError::UnsupportedMediaType(
-                content_type.unwrap_or_else(|| "(none)".into()),
-            ));
-        }
-        let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
-            if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::PayloadTooLarge(state.settings.body_limit_bytes)
-            } else {
-                ApiError::MalformedJson(format!("the body could not be read: {rejection}"))
-            }
-        })?;
+        let bytes = json_body(req, state).await?;
         parse(&bytes).map(ApiJson)
     }
+}
+
+/// A JSON request body as `T` and as the document it was read from, for routes that make
+/// requests of their own from it (the planning studies).
+#[derive(Debug)]
+pub struct ApiJsonDocument<T>(pub T, pub serde_json::Value);
+
+impl<T: DeserializeOwned> FromRequest<AppState> for ApiJsonDocument<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
+        let bytes = json_body(req, state).await?;
+        let typed = parse(&bytes)?;
+        let doc = serde_json::from_slice(&bytes)
+            .map_err(|e| ApiError::MalformedJson(format!("invalid JSON: {e}")))?;
+        Ok(ApiJsonDocument(typed, doc))
+    }
+}
+
+/// The bytes of a body sent as JSON, within the body limit.
+async fn json_body(req: Request, state: &AppState) -> Result<Bytes, ApiError> {
+    let content_type = req
+        .headers()
+        .get(CONTENT_TYPE)
+        .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned());
+    if !content_type.as_deref().is_some_and(is_json) {
+        return Err(ApiError::UnsupportedMediaType(
+            content_type.unwrap_or_else(|| "(none)".into()),
+        ));
+    }
+    Bytes::from_request(req, state).await.map_err(|rejection| {
+        if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::PayloadTooLarge(state.settings.body_limit_bytes)
+        } else {
+            ApiError::MalformedJson(format!("the body could not be read: {rejection}"))
+        }
+    })
 }
 
 /// `application/json` or any `application/*+json`, parameters ignored.

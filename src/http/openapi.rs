@@ -15,6 +15,7 @@ use super::Problem;
     tags(
         (name = "codesign", description = "Optimal control and power policies with stability certificates"),
         (name = "analysis", description = "MATI bounds and stability of given policies"),
+        (name = "studies", description = "Sweeps and trade-off curves for planning, as JSON, CSV or SVG"),
         (name = "simulation", description = "Monte Carlo validation of policies and MATI bounds"),
         (name = "channels", description = "Channels derived from radio physics"),
         (name = "service", description = "Liveness and readiness"),

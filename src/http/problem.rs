@@ -38,6 +38,9 @@ pub enum ProblemType {
     /// 413: the body is larger than `SDMC_BODY_LIMIT_BYTES`.
     #[serde(rename = "urn:sdmc-codesign:problem:payload-too-large")]
     PayloadTooLarge,
+    /// 406: none of the media types in `Accept` is one the route answers in.
+    #[serde(rename = "urn:sdmc-codesign:problem:not-acceptable")]
+    NotAcceptable,
     /// 415: the content type is not JSON.
     #[serde(rename = "urn:sdmc-codesign:problem:unsupported-media-type")]
     UnsupportedMediaType,

@@ -36,9 +36,24 @@ pub async fn send(
     content_type: Option<&str>,
     body: Vec<u8>,
 ) -> Reply {
+    let headers: Vec<(&str, &str)> = content_type
+        .map(|ct| ("content-type", ct))
+        .into_iter()
+        .collect();
+    send_with(app, method, path, &headers, body).await
+}
+
+/// Sends one request in-process with these headers.
+pub async fn send_with(
+    app: Router,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: Vec<u8>,
+) -> Reply {
     let mut req = Request::builder().method(method).uri(path);
-    if let Some(ct) = content_type {
-        req = req.header("content-type", ct);
+    for (name, value) in headers {
+        req = req.header(*name, *value);
     }
     let response = app
         .oneshot(req.body(Body::from(body)).unwrap())
@@ -72,6 +87,24 @@ pub async fn post_json(app: Router, path: &str, body: &Value) -> Reply {
         serde_json::to_vec(body).unwrap(),
     )
     .await
+}
+
+/// POSTs a JSON body in-process, asking for `accept`.
+pub async fn post_accept(app: Router, path: &str, body: &Value, accept: &str) -> Reply {
+    send_with(
+        app,
+        "POST",
+        path,
+        &[("content-type", "application/json"), ("accept", accept)],
+        serde_json::to_vec(body).unwrap(),
+    )
+    .await
+}
+
+/// A request body from `examples/requests`.
+pub fn example(name: &str) -> Value {
+    let path = format!("{}/examples/requests/{name}", env!("CARGO_MANIFEST_DIR"));
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
 }
 
 /// The paper's worked instance (mathematics section 8) as a request body.
@@ -140,6 +173,7 @@ pub fn under_worked_optimal_policy(mut simulation: Value) -> Value {
         spec,
         params: Default::default(),
         requirement: Requirement::Level(0.9),
+        initial: (0, 0),
         model: Model::Joint,
         method: Method::Exact,
         options: SolveOptions::default(),

@@ -127,6 +127,8 @@ pub struct CodesignInput {
     pub params: StabilityParams,
     /// What the policy must certify.
     pub requirement: Requirement,
+    /// The `(rate, state)` the loop starts in.
+    pub initial: (usize, usize),
     /// The model.
     pub model: Model,
     /// The method (`lp` for an almost-sure design).
@@ -147,7 +149,8 @@ impl CodesignRequest {
         if params.linear.is_some() && params.certificate != Certificate::Theorem1 {
             check_box_rates(spec.rates())?;
         }
-        let requirement = Requirement::from_params(&params, self.initial(&spec)?)?;
+        let initial = self.initial(&spec)?;
+        let requirement = Requirement::from_params(&params, initial)?;
         let method = match (requirement, self.method) {
             (Requirement::AlmostSure { .. }, None | Some(MethodDto::Lp)) => MethodDto::Lp,
             (Requirement::AlmostSure { .. }, Some(other)) => {
@@ -177,6 +180,7 @@ impl CodesignRequest {
             spec,
             params,
             requirement,
+            initial,
             model: match self.model {
                 ModelDto::Joint => Model::Joint,
                 ModelDto::Paper => Model::Paper,

@@ -1,0 +1,430 @@
+//! `POST /v1/tradeoff`: what each extra millisecond of transmission interval costs. The cost
+//! against the interval (or the level) per method and certificate; the almost-sure LP's whole
+//! piecewise-linear curve by its exact breakpoints when a plant is given; the Pareto front of
+//! communication against control cost by weighting.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::codesign::{CodesignRequest, MethodDto, ModelDto, OptionsDto, StatusDto};
+use super::spec::{CertificateDto, spec_request};
+use super::sweep::{
+    SeriesDto, StudyResultDto, SweepPointDto, axis_label, pick_series, result_columns,
+};
+use crate::http::study::{StudySeries, wire};
+use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
+use crate::render::{Chart, Marker, Series, Table, number};
+use crate::solve::{Codesign, Curve};
+
+/// What the cost is plotted against.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AgainstDto {
+    /// The transmission interval `stability.interval_s`, seconds.
+    #[default]
+    IntervalS,
+    /// The contraction level `stability.lambda_bar`.
+    LambdaBar,
+}
+
+/// The Pareto front by weighting.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ParetoRequestDto {
+    /// Number of weights `w = k / (steps + 1)`, `k = 1..steps`: each point minimises
+    /// `w * communication + (1 - w) * control` at the request's own stability parameters.
+    #[schema(minimum = 1, maximum = 1000)]
+    pub steps: usize,
+}
+
+/// The trade-off to compute.
+#[derive(Debug, Clone, Default, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TradeoffDto {
+    /// `interval_s` (default) or `lambda_bar`.
+    #[serde(default)]
+    pub against: AgainstDto,
+    /// Its values (or give `from`, `to`, `steps`).
+    #[serde(default)]
+    #[schema(min_items = 1, max_items = 10000)]
+    pub values: Option<Vec<f64>>,
+    /// First value of an evenly spaced range.
+    #[serde(default)]
+    pub from: Option<f64>,
+    /// Last value of the range.
+    #[serde(default)]
+    pub to: Option<f64>,
+    /// Number of values in the range, both ends included.
+    #[serde(default)]
+    #[schema(minimum = 1, maximum = 10000)]
+    pub steps: Option<usize>,
+    /// The methods (default: the request's `method`).
+    #[serde(default)]
+    #[schema(min_items = 1)]
+    pub methods: Option<Vec<MethodDto>>,
+    /// The certificates (default: the request's `stability.certificate`).
+    #[serde(default)]
+    #[schema(min_items = 1)]
+    pub certificates: Option<Vec<CertificateDto>>,
+    /// The Pareto front of communication against control cost (none unless asked for).
+    #[serde(default)]
+    pub pareto: Option<ParetoRequestDto>,
+    /// Time for the whole study, milliseconds (default and most `SDMC_MAX_TIME_LIMIT_MS`).
+    #[serde(default)]
+    #[schema(minimum = 1, maximum = 60000)]
+    pub time_limit_ms: Option<u64>,
+}
+
+spec_request! {
+    /// A co-design request (as for `/v1/codesign`) and the `tradeoff` to compute on it.
+    #[schema(examples(crate::http::examples::tradeoff))]
+    pub struct TradeoffRequest {
+        /// `joint` (default) or `paper`.
+        #[serde(default)]
+        pub model: ModelDto,
+        /// The method when `tradeoff.methods` is not given (default `exact`).
+        #[serde(default)]
+        pub method: Option<MethodDto>,
+        /// Limits of each point's solve.
+        #[serde(default)]
+        pub options: Option<OptionsDto>,
+        /// The trade-off.
+        pub tradeoff: TradeoffDto,
+    }
+}
+
+impl TradeoffRequest {
+    /// The request as a plain co-design request, for its defaults.
+    pub fn base(&self) -> CodesignRequest {
+        CodesignRequest {
+            rates: self.rates.clone(),
+            powers: self.powers.clone(),
+            environment: self.environment.clone(),
+            channel: self.channel.clone(),
+            comm_cost: self.comm_cost.clone(),
+            stability: self.stability.clone(),
+            plant: self.plant.clone(),
+            initial_rate: self.initial_rate.clone(),
+            initial_state: self.initial_state.clone(),
+            model: self.model,
+            method: self.method,
+            options: self.options.clone(),
+        }
+    }
+
+    /// The parameter the cost is plotted against.
+    pub fn parameter(&self) -> &'static str {
+        match self.tradeoff.against {
+            AgainstDto::IntervalS => "interval_s",
+            AgainstDto::LambdaBar => "lambda_bar",
+        }
+    }
+}
+
+/// A vertex of the almost-sure curve.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct VertexDto {
+    /// The interval, seconds.
+    pub interval_s: f64,
+    /// The least cost of a policy certified almost surely at it.
+    pub cost: f64,
+    /// Its communication part.
+    pub communication: f64,
+    /// Its control part.
+    pub control: f64,
+}
+
+/// The almost-sure LP's cost from interval 0 to the largest certified one: convex and piecewise
+/// linear, exact between its vertices.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct BreakpointsDto {
+    /// `optimal` when every vertex was found; `infeasible` when no positive interval can be
+    /// certified; `time_limit` or `numerical_error` keep the vertices found.
+    pub status: StatusDto,
+    /// The start (interval 0), every breakpoint, and the end (the largest certified interval).
+    pub vertices: Vec<VertexDto>,
+}
+
+impl From<&Curve> for BreakpointsDto {
+    fn from(c: &Curve) -> Self {
+        Self {
+            status: c.status.into(),
+            vertices: c
+                .vertices
+                .iter()
+                .map(|v| VertexDto {
+                    interval_s: v.interval_s,
+                    cost: v.cost.0 + v.cost.1,
+                    communication: v.cost.0,
+                    control: v.cost.1,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// One weighted design.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ParetoPointDto {
+    /// The weight `w` on communication (`1 - w` on control).
+    pub weight: f64,
+    /// How the solve ended.
+    pub status: StatusDto,
+    /// The policy's communication cost, unweighted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub communication: Option<f64>,
+    /// Its control cost, unweighted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub control: Option<f64>,
+}
+
+/// The Pareto front of communication against control cost.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ParetoDto {
+    /// The series the designs use (the request's method and certificate).
+    pub series: SeriesDto,
+    /// Every weighted design.
+    pub points: Vec<ParetoPointDto>,
+    /// The indices of the non-dominated points, by increasing communication cost.
+    pub front: Vec<usize>,
+}
+
+impl ParetoDto {
+    /// The front of the designs `solved` at `weights`.
+    pub fn new(series: &StudySeries, weights: &[f64], solved: &[Codesign]) -> Self {
+        let points: Vec<ParetoPointDto> = weights
+            .iter()
+            .zip(solved)
+            .map(|(&w, out)| ParetoPointDto {
+                weight: w,
+                status: out.status.into(),
+                communication: out.cost.map(|c| c.0 / w),
+                control: out.cost.map(|c| c.1 / (1.0 - w)),
+            })
+            .collect();
+        let pairs: Vec<(f64, f64)> = points
+            .iter()
+            .map(|p| {
+                (
+                    p.communication.unwrap_or(f64::NAN),
+                    p.control.unwrap_or(f64::NAN),
+                )
+            })
+            .collect();
+        Self {
+            series: series.into(),
+            front: crate::study::pareto_front(&pairs),
+            points,
+        }
+    }
+}
+
+/// The answer of a trade-off study.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct TradeoffResponse {
+    /// `interval_s` or `lambda_bar`.
+    pub against: AgainstDto,
+    /// The series: one per method and certificate.
+    pub series: Vec<SeriesDto>,
+    /// The cost at every value, per series (`values` holds the one value).
+    pub points: Vec<SweepPointDto>,
+    /// With a plant: the almost-sure LP's exact curve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub breakpoints: Option<BreakpointsDto>,
+    /// When asked for: the Pareto front.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pareto: Option<ParetoDto>,
+    /// Wall-clock time of the study, milliseconds.
+    pub elapsed_ms: f64,
+}
+
+impl TradeoffResponse {
+    fn parameter(&self) -> &'static str {
+        match self.against {
+            AgainstDto::IntervalS => "interval_s",
+            AgainstDto::LambdaBar => "lambda_bar",
+        }
+    }
+}
+
+impl Tabular for TradeoffResponse {
+    fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
+        match query.plot.as_deref().unwrap_or("cost") {
+            "cost" => {
+                let rows: Vec<&[StudyResultDto]> =
+                    self.points.iter().map(|p| p.results.as_slice()).collect();
+                let (columns, cells) = result_columns(&self.series, &rows);
+                let mut table = Table::new(
+                    std::iter::once(self.parameter().to_string())
+                        .chain(columns)
+                        .collect(),
+                );
+                for (p, c) in self.points.iter().zip(cells) {
+                    table.push(
+                        std::iter::once(number(Some(p.values[0])))
+                            .chain(c)
+                            .collect(),
+                    );
+                }
+                Ok(table)
+            }
+            "breakpoints" => {
+                let b = self.breakpoints.as_ref().ok_or_else(no_breakpoints)?;
+                let mut table = Table::new(
+                    ["interval_s", "cost", "communication", "control"]
+                        .map(String::from)
+                        .to_vec(),
+                );
+                for v in &b.vertices {
+                    table.push(
+                        [v.interval_s, v.cost, v.communication, v.control]
+                            .map(|x| number(Some(x)))
+                            .to_vec(),
+                    );
+                }
+                Ok(table)
+            }
+            "pareto" => {
+                let p = self.pareto.as_ref().ok_or_else(no_pareto)?;
+                let mut table = Table::new(
+                    ["weight", "status", "communication", "control", "on_front"]
+                        .map(String::from)
+                        .to_vec(),
+                );
+                for (i, q) in p.points.iter().enumerate() {
+                    table.push(vec![
+                        number(Some(q.weight)),
+                        wire(q.status),
+                        number(q.communication),
+                        number(q.control),
+                        p.front.contains(&i).to_string(),
+                    ]);
+                }
+                Ok(table)
+            }
+            other => Err(unknown_plot(other)),
+        }
+    }
+
+    fn chart(&self, query: &PlotQuery) -> Result<String, ApiError> {
+        let chart = match query.plot.as_deref().unwrap_or("cost") {
+            "cost" => {
+                let mut series: Vec<Series> = Vec::new();
+                if let Some(b) = &self.breakpoints
+                    && self.against == AgainstDto::IntervalS
+                {
+                    series.push(Series {
+                        name: "almost_sure LP, exact curve".into(),
+                        points: b.vertices.iter().map(|v| (v.interval_s, v.cost)).collect(),
+                        marker: Marker::Line,
+                        fill_above: true,
+                    });
+                }
+                for (k, s) in self.series.iter().enumerate() {
+                    let pts = self
+                        .points
+                        .iter()
+                        .filter_map(|p| p.results[k].cost.map(|c| (p.values[0], c)))
+                        .collect();
+                    series.push(Series::new(s.name.clone(), pts));
+                }
+                Chart {
+                    title: if self.breakpoints.is_some() {
+                        format!(
+                            "Optimal cost against {} (shaded: feasible almost surely)",
+                            self.parameter()
+                        )
+                    } else {
+                        format!("Optimal cost against {}", self.parameter())
+                    },
+                    x_label: axis_label(self.parameter()),
+                    y_label: "long-run cost per transmission".into(),
+                    log_y: false,
+                    series,
+                }
+            }
+            "pareto" => {
+                let p = self.pareto.as_ref().ok_or_else(no_pareto)?;
+                let all = p
+                    .points
+                    .iter()
+                    .filter_map(|q| q.communication.zip(q.control))
+                    .collect();
+                let front = p
+                    .front
+                    .iter()
+                    .filter_map(|&i| p.points[i].communication.zip(p.points[i].control))
+                    .collect();
+                Chart {
+                    title: format!("Communication against control cost ({})", p.series.name),
+                    x_label: "communication cost per transmission".into(),
+                    y_label: "control cost per transmission".into(),
+                    log_y: false,
+                    series: vec![
+                        Series {
+                            marker: Marker::Points,
+                            ..Series::new("weighted designs", all)
+                        },
+                        Series {
+                            marker: Marker::Line,
+                            ..Series::new("Pareto front", front)
+                        },
+                    ],
+                }
+            }
+            "mati" => {
+                let k = pick_series(&self.series, query)?;
+                let mut names: Vec<String> = Vec::new();
+                for p in &self.points {
+                    for c in p.results[k].mati_s.keys() {
+                        if !names.contains(c) {
+                            names.push(c.clone());
+                        }
+                    }
+                }
+                Chart {
+                    title: format!("Certified MATI of the {} policy", self.series[k].name),
+                    x_label: axis_label(self.parameter()),
+                    y_label: "MATI (s)".into(),
+                    log_y: false,
+                    series: names
+                        .iter()
+                        .map(|c| {
+                            let pts = self
+                                .points
+                                .iter()
+                                .filter_map(|p| {
+                                    p.results[k].mati_s.get(c).map(|m| (p.values[0], *m))
+                                })
+                                .collect();
+                            Series::new(c.clone(), pts)
+                        })
+                        .collect(),
+                }
+            }
+            other => return Err(unknown_plot(other)),
+        };
+        chart.to_svg().map_err(ApiError::Internal)
+    }
+}
+
+fn unknown_plot(other: &str) -> ApiError {
+    bad_query(
+        "plot",
+        format!("unknown plot {other:?}; a trade-off has cost, breakpoints (CSV), pareto or mati"),
+    )
+}
+
+fn no_breakpoints() -> ApiError {
+    bad_query(
+        "plot",
+        "this answer has no breakpoints: they need a plant (the almost-sure certificate)".into(),
+    )
+}
+
+fn no_pareto() -> ApiError {
+    bad_query(
+        "plot",
+        "this answer has no Pareto front: ask for one with tradeoff.pareto".into(),
+    )
+}

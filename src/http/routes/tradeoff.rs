@@ -1,0 +1,130 @@
+use std::time::Instant;
+
+use axum::extract::State;
+use axum::response::Response;
+
+use crate::control::Control;
+use crate::http::dto::sweep::{study_axis, study_points};
+use crate::http::dto::tradeoff::{BreakpointsDto, ParetoDto, TradeoffRequest, TradeoffResponse};
+use crate::http::study::{StudyAxis, base_document, plan, solve_all, study_deadline, study_series};
+use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
+use crate::model::ValidationError;
+use crate::solve::{DefaultEngine, almost_sure_tradeoff};
+use crate::study::{Axis, Edit};
+
+/// The cost of every transmission interval (or level), per method and certificate; with a
+/// `plant`, the almost-sure LP's exact piecewise-linear curve (`breakpoints`); with
+/// `tradeoff.pareto`, the Pareto front of communication against control cost by weighting.
+///
+/// `Accept: text/csv` gives the points (`?plot=breakpoints` or `pareto` for those tables);
+/// `Accept: image/svg+xml` a chart: `?plot=cost` (default; the almost-sure curve with its
+/// feasible region shaded), `pareto` or `mati`.
+#[utoipa::path(post, path = "/v1/tradeoff", tag = "studies", request_body = TradeoffRequest,
+    params(
+        ("plot" = Option<String>, Query, description = "`cost` (default), `pareto`, `mati`; for CSV also `breakpoints`"),
+        ("series" = Option<String>, Query, description = "SVG only: the series a MATI plot shows (default the first)"),
+    ),
+    responses(
+        (status = 200, description = "The trade-off; CSV and SVG by Accept",
+            content(
+                (TradeoffResponse = "application/json"),
+                (String = "text/csv"),
+                (String = "image/svg+xml"),
+            )),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
+        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field: a value that no request could take, too many points, an empty range", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn tradeoff_handler(
+    State(state): State<AppState>,
+    negotiated: Negotiated,
+    ApiJsonDocument(req, doc): ApiJsonDocument<TradeoffRequest>,
+) -> Result<Response, ApiError> {
+    let settings = state.settings.clone();
+    let out = crate::http::run_cancellable(&state, move |cancel| {
+        let started = Instant::now();
+        let t = &req.tradeoff;
+        let base = base_document(&doc, "tradeoff");
+        let axes = [study_axis(
+            "tradeoff",
+            req.parameter(),
+            None,
+            (t.values.as_deref(), t.from, t.to, t.steps),
+            &base,
+        )?];
+        let series = study_series(
+            "tradeoff",
+            t.methods.as_deref(),
+            t.certificates.as_deref(),
+            &req.base(),
+        )?;
+        let deadline = study_deadline("tradeoff", t.time_limit_ms, &settings)?;
+        let planned = plan(&base, &axes, &series, &settings, "tradeoff")?;
+        let solved = solve_all(&planned, &cancel, deadline, "tradeoff")?;
+        let breakpoints = planned.inputs.first().and_then(|input| {
+            let linear = input.params.linear?;
+            let left = deadline.saturating_duration_since(Instant::now());
+            let curve = almost_sure_tradeoff(
+                &input.spec,
+                input.model,
+                linear.growth_rate,
+                &Control::new(cancel.clone(), left),
+                &DefaultEngine::default(),
+            );
+            Some(BreakpointsDto::from(&curve))
+        });
+        let pareto = match &t.pareto {
+            None => None,
+            Some(p) => {
+                if !(1..=1000).contains(&p.steps) {
+                    return Err(ValidationError::new(
+                        "tradeoff.pareto.steps",
+                        format!("must be between 1 and 1000, got {}", p.steps),
+                    )
+                    .into());
+                }
+                let weights: Vec<f64> = (1..=p.steps)
+                    .map(|k| k as f64 / (p.steps + 1) as f64)
+                    .collect();
+                let own = study_series("tradeoff", None, None, &req.base())?;
+                let axis = StudyAxis {
+                    name: "weight".into(),
+                    field: "tradeoff.pareto".into(),
+                    edit: Edit::Weight,
+                    axis: Axis::parse("tradeoff.pareto", Some(&weights), None, None, None)?,
+                };
+                let planned = plan(&base, &[axis], &own[..1], &settings, "tradeoff").map_err(
+                    |e| match e {
+                        ApiError::InvalidField(v) => ValidationError::new(
+                            "tradeoff.pareto",
+                            format!(
+                                "the front is designed at the request's own stability \
+                                 parameters: {}",
+                                v.message
+                            ),
+                        )
+                        .into(),
+                        other => other,
+                    },
+                )?;
+                let solved = solve_all(&planned, &cancel, deadline, "tradeoff")?;
+                Some(ParetoDto::new(&own[0], &weights, &solved))
+            }
+        };
+        Ok(TradeoffResponse {
+            against: t.against,
+            series: series.iter().map(Into::into).collect(),
+            points: study_points(&axes, &series, &planned, &solved),
+            breakpoints,
+            pareto,
+            elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
+        })
+    })
+    .await?;
+    Ok(respond(&negotiated, &out))
+}
