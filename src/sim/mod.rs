@@ -16,5 +16,5 @@ pub use quantizer::BoxQuantizer;
 pub use rng::Xoshiro;
 pub use run::{RateLaw, RunSetup};
 pub use search::{MatiSearch, SearchStatus, empirical_mati};
-pub use setup::{Prediction, SimLimits, Simulation, SimulationInput};
+pub use setup::{DEFAULT_PROBES, Prediction, SimLimits, Simulation, SimulationInput};
 pub use simulate::{Envelope, Estimate, SimConfig, SimReport, simulate};

@@ -4,8 +4,11 @@
 use super::run::{RateLaw, RunSetup};
 use super::search::{MatiSearch, empirical_mati};
 use super::simulate::{SimConfig, SimReport, simulate};
+use nalgebra::DMatrix;
+
 use crate::analysis::{
-    EvaluationError, check_lambda_bar, evaluate, mati, rate_state_chain, stationary,
+    BoxCertificates, EvaluationError, RateTransitions, box_certificates, check_lambda_bar,
+    evaluate, mati, rate_state_chain, required_lambda_bar, stationary,
 };
 use crate::control::Control;
 use crate::model::{
@@ -71,6 +74,8 @@ pub struct SimulationInput {
     pub samples: Option<usize>,
     /// Bits per state dimension of each rate.
     pub bits: Vec<u32>,
+    /// Each rate's `lambda`, for Theorem 1's condition.
+    pub lambdas: Vec<f64>,
     /// How rates are drawn.
     pub law: RateLaw,
     /// Initial rate index.
@@ -111,6 +116,7 @@ pub struct Simulation {
     config: SimConfig,
     samples: usize,
     bits: Vec<u32>,
+    lambdas: Vec<f64>,
     law: RateLaw,
     initial_rate: usize,
     initial_state: usize,
@@ -277,6 +283,7 @@ impl Simulation {
             },
             samples,
             bits: input.bits,
+            lambdas: input.lambdas,
             law: input.law,
             initial_rate: input.initial_rate,
             initial_state: input.initial_state,
@@ -343,7 +350,7 @@ impl Simulation {
 
     /// Checks that `repeats` simulations at `interval_s` stay within `SDMC_MAX_SIM_STEPS`
     /// transmissions (weighted by the plant's size); `field` names the interval in errors.
-    fn check_work(
+    pub fn check_work(
         &self,
         field: &str,
         interval_s: f64,
@@ -474,6 +481,41 @@ impl Simulation {
             _ => return None,
         };
         Some(self.growth_rate() * setup.interval_s - std::f64::consts::LN_2 * mean_bits)
+    }
+
+    /// The certificates of the box-quantizer loop this simulation runs (mathematics section 9),
+    /// with the box's own factors `2^-bits`: exact for this loop, so they can be set beside its
+    /// empirical MATI. Absent when the policy's chain could not be solved.
+    pub fn certificates(&self) -> Option<BoxCertificates> {
+        let lambdas: Vec<f64> = self.bits.iter().map(|b| 0.5f64.powi(*b as i32)).collect();
+        let (chain, rate_of, start) = match &self.law {
+            RateLaw::Iid(p) => {
+                let m = p.len();
+                let chain = DMatrix::from_fn(m, m, |_, j| p[j]);
+                (chain, (0..m).collect::<Vec<_>>(), self.initial_rate)
+            }
+            RateLaw::Channel { spec, policy } => {
+                let ns = spec.n_states();
+                let chain = rate_state_chain(spec, policy);
+                let rate_of = (0..chain.nrows()).map(|y| y / ns).collect();
+                (chain, rate_of, self.initial_rate * ns + self.initial_state)
+            }
+        };
+        box_certificates(&chain, &rate_of, &lambdas, start, self.growth_rate()).ok()
+    }
+
+    /// The smallest `lambda_bar` the rate chain meets (Theorem 1's infinity-norm condition, with
+    /// the rates' `lambda`); absent when the policy's long run is not unique.
+    pub fn required_lambda_bar(&self) -> Option<f64> {
+        match &self.law {
+            RateLaw::Iid(p) => {
+                let pbar = RateTransitions::from_rows(vec![Some(p.clone()); p.len()]);
+                Some(required_lambda_bar(&self.lambdas, &pbar))
+            }
+            RateLaw::Channel { spec, policy } => {
+                evaluate(spec, policy).ok().map(|e| e.required_lambda_bar)
+            }
+        }
     }
 
     /// Theorem 1's sufficient MATI, when `zeta` and `lambda_bar` were given.

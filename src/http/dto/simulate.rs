@@ -182,6 +182,30 @@ simulation_request! {
     }
 }
 
+simulation_request! {
+    /// The empirical MATI search at every value of one parameter (the paper's Fig. 4): a
+    /// `/v1/simulate/mati` request and the `sweep` to run on it.
+    #[schema(examples(crate::http::examples::simulate_mati_sweep))]
+    pub struct SimulateMatiSweepRequest {
+        /// Smallest interval to probe, seconds.
+        #[schema(exclusive_minimum = 0)]
+        pub lo_s: f64,
+        /// Largest interval to probe, seconds.
+        #[schema(exclusive_minimum = 0)]
+        pub hi_s: f64,
+        /// Largest share of diverged runs still counted as stable, in `[0, 1)` (default 0).
+        #[serde(default)]
+        #[schema(minimum = 0, exclusive_maximum = 1)]
+        pub tolerance: Option<f64>,
+        /// Bisection probes per point, in `[2, 40]` (default 12).
+        #[serde(default)]
+        #[schema(minimum = 2, maximum = 40)]
+        pub probes: Option<usize>,
+        /// The parameter and its values.
+        pub sweep: super::sweep::SweepAxisDto,
+    }
+}
+
 /// The shared fields of a simulation request, borrowed.
 struct SimulationFields<'a> {
     plant: &'a PlantDto,
@@ -294,6 +318,7 @@ fn simulation(
         seed: f.seed.unwrap_or(0),
         samples: f.samples,
         bits: f.rates.iter().map(|r| r.bits).collect(),
+        lambdas: f.rates.iter().map(|r| r.lambda).collect(),
         law,
         initial_rate,
         initial_state,

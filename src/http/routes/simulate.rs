@@ -1,13 +1,20 @@
 use std::time::Duration;
 
-use axum::Json;
 use axum::extract::State;
 
 use crate::control::Control;
+use axum::response::Response;
+
+use crate::http::dto::mati_sweep::{MAX_MATI_POINTS, MatiSweepPointDto, MatiSweepResponse};
 use crate::http::dto::simulate::{
-    SimulateMatiRequest, SimulateMatiResponse, SimulateRequest, SimulateResponse,
+    SimulateMatiRequest, SimulateMatiResponse, SimulateMatiSweepRequest, SimulateRequest,
+    SimulateResponse,
 };
-use crate::http::{ApiError, ApiJson, AppState, Problem};
+use crate::http::dto::sweep::study_axis;
+use crate::http::study::{base_document, error_text};
+use crate::http::{ApiError, ApiJson, ApiJsonDocument, AppState, Negotiated, Problem, respond};
+use crate::model::{ValidationError, positive};
+use crate::sim::DEFAULT_PROBES;
 
 /// Monte Carlo runs of the loop closed over the channel: a linear plant with a model-based
 /// controller and a box quantizer whose packets carry each rate's `bits`.
@@ -16,7 +23,13 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
 /// `channel`) or `rate_law` (`{"iid": {rate: p}}`). The same seed gives the same output.
 #[utoipa::path(post, path = "/v1/simulate", tag = "simulation", request_body = SimulateRequest,
     responses(
-        (status = 200, description = "Envelopes, divergences, empirical against predicted values", body = SimulateResponse),
+        (status = 200, description = "Envelopes, divergences, empirical against predicted values; `text/csv` gives the envelopes per sample time, `image/svg+xml` the max/min envelope on a log axis (Fig. 3)",
+            content(
+                (SimulateResponse = "application/json"),
+                (String = "text/csv"),
+                (String = "image/svg+xml"),
+            )),
+        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
@@ -27,8 +40,9 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
     ))]
 pub async fn simulate_handler(
     State(state): State<AppState>,
+    negotiated: Negotiated,
     ApiJson(req): ApiJson<SimulateRequest>,
-) -> Result<Json<SimulateResponse>, ApiError> {
+) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
         let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
@@ -36,14 +50,20 @@ pub async fn simulate_handler(
         Ok(SimulateResponse::new(&sim, &setup, &report))
     })
     .await?;
-    Ok(Json(out))
+    Ok(respond(&negotiated, &out))
 }
 
 /// The empirical (necessary) MATI of the paper's Fig. 4: bisection on the interval within
 /// `[lo_s, hi_s]` for the largest at which at most `tolerance` of the runs diverge.
 #[utoipa::path(post, path = "/v1/simulate/mati", tag = "simulation", request_body = SimulateMatiRequest,
     responses(
-        (status = 200, description = "The empirical MATI and every probe", body = SimulateMatiResponse),
+        (status = 200, description = "The empirical MATI and every probe; `text/csv` gives the probes, `image/svg+xml` draws them",
+            content(
+                (SimulateMatiResponse = "application/json"),
+                (String = "text/csv"),
+                (String = "image/svg+xml"),
+            )),
+        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
@@ -54,8 +74,9 @@ pub async fn simulate_handler(
     ))]
 pub async fn simulate_mati_handler(
     State(state): State<AppState>,
+    negotiated: Negotiated,
     ApiJson(req): ApiJson<SimulateMatiRequest>,
-) -> Result<Json<SimulateMatiResponse>, ApiError> {
+) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
         let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
@@ -68,5 +89,92 @@ pub async fn simulate_mati_handler(
         Ok(SimulateMatiResponse::new(&sim, &search))
     })
     .await?;
-    Ok(Json(out))
+    Ok(respond(&negotiated, &out))
+}
+
+/// The empirical MATI search at every value of one parameter, beside every certificate's
+/// sufficient MATI at that value: the paper's Fig. 4 in one request (`Accept: image/svg+xml`
+/// draws it; `text/csv` gives a row per value). The points run one after another, each search
+/// using every core; the whole sweep is held to `SDMC_MAX_SIM_STEPS`.
+#[utoipa::path(post, path = "/v1/simulate/mati/sweep", tag = "simulation", request_body = SimulateMatiSweepRequest,
+    responses(
+        (status = 200, description = "Each value's empirical and sufficient MATIs; CSV and SVG by Accept",
+            content(
+                (MatiSweepResponse = "application/json"),
+                (String = "text/csv"),
+                (String = "image/svg+xml"),
+            )),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
+        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field: a bad parameter or value, too many points, more work than the service allows", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn simulate_mati_sweep_handler(
+    State(state): State<AppState>,
+    negotiated: Negotiated,
+    ApiJsonDocument(req, doc): ApiJsonDocument<SimulateMatiSweepRequest>,
+) -> Result<Response, ApiError> {
+    let settings = state.settings.clone();
+    let out = crate::http::run_cancellable(&state, move |cancel| {
+        let s = &req.sweep;
+        let base = base_document(&doc, "sweep");
+        let axis = study_axis(
+            "sweep",
+            &s.parameter,
+            s.complement.as_deref(),
+            (s.values.as_deref(), s.from, s.to, s.steps),
+            &base,
+        )?;
+        let n = axis.axis.len();
+        if n > MAX_MATI_POINTS {
+            return Err(ValidationError::new(
+                "sweep",
+                format!("too many points: {n}, at most {MAX_MATI_POINTS} searches per sweep"),
+            )
+            .into());
+        }
+        let mut runs = Vec::with_capacity(n);
+        for (k, &v) in axis.axis.values().iter().enumerate() {
+            let at = |message: String| -> ApiError {
+                ValidationError::new(
+                    format!("sweep.values[{k}]"),
+                    format!("at {} = {v}: {message}", axis.name),
+                )
+                .into()
+            };
+            let mut point = base.clone();
+            axis.edit
+                .apply(&mut point, v)
+                .map_err(|e| at(e.to_string()))?;
+            let bytes = serde_json::to_vec(&point).map_err(|e| at(e.to_string()))?;
+            let one: SimulateMatiRequest =
+                crate::http::parse(&bytes).map_err(|e| at(error_text(&e)))?;
+            let sim = one
+                .to_simulation(&settings.limits, settings.sim_limits())
+                .map_err(|e| at(format!("{}: {}", e.field, e.message)))?;
+            runs.push((v, one, sim));
+        }
+        positive("lo_s", req.lo_s)?;
+        let probes = req.probes.unwrap_or(DEFAULT_PROBES);
+        runs[0]
+            .2
+            .check_work("sweep", req.lo_s, probes.saturating_mul(n))?;
+        let control = Control::new(cancel, Duration::MAX);
+        let mut points = Vec::with_capacity(n);
+        for (v, one, sim) in &runs {
+            let search =
+                sim.empirical_mati((one.lo_s, one.hi_s), one.tolerance, one.probes, &control)?;
+            points.push(MatiSweepPointDto::new(*v, sim, &search, one.zeta));
+        }
+        Ok(MatiSweepResponse {
+            parameter: axis.name.clone(),
+            points,
+        })
+    })
+    .await?;
+    Ok(respond(&negotiated, &out))
 }

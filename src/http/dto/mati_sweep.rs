@@ -1,0 +1,154 @@
+//! `POST /v1/simulate/mati/sweep`: the empirical MATI against every certificate's sufficient one
+//! across channel conditions (the paper's Fig. 4), as JSON, CSV or SVG.
+
+use indexmap::IndexMap;
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use super::simulate::SimulateMatiResponse;
+use super::sweep::axis_label;
+use crate::analysis::mati;
+use crate::http::study::wire;
+use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
+use crate::render::{Chart, Marker, Series, Table, number};
+use crate::sim::{MatiSearch, Simulation};
+
+/// Most points of one MATI sweep: each is a whole search.
+pub const MAX_MATI_POINTS: usize = 64;
+
+/// The search at one value.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct MatiSweepPointDto {
+    /// The parameter's value.
+    pub value: f64,
+    /// The smallest `lambda_bar` the rate chain meets at this value (Theorem 1's condition).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub required_lambda_bar: Option<f64>,
+    /// Each certificate's sufficient MATI at this value, seconds: `theorem1` at
+    /// `required_lambda_bar` (with `zeta`), and the box-quantizer loop's `almost_sure`,
+    /// `first_moment` and `mean_square`, with the box's own factors `2^-bits`.
+    pub sufficient_mati_s: IndexMap<String, f64>,
+    /// The empirical search, as `/v1/simulate/mati` answers it.
+    pub search: SimulateMatiResponse,
+}
+
+impl MatiSweepPointDto {
+    /// The point at `value` of `sim`, searched as `search`.
+    pub fn new(value: f64, sim: &Simulation, search: &MatiSearch, zeta: Option<f64>) -> Self {
+        let required = sim.required_lambda_bar();
+        let mut sufficient = IndexMap::new();
+        if let (Some(level), Some(zeta)) = (required, zeta)
+            && level < 1.0
+            && sim.l() > 0.0
+        {
+            sufficient.insert("theorem1".to_string(), mati(level, sim.l(), zeta));
+        }
+        if let Some(c) = sim.certificates() {
+            sufficient.insert("almost_sure".into(), c.almost_sure_mati_s);
+            sufficient.insert("first_moment".into(), c.first_moment_mati_s);
+            sufficient.insert("mean_square".into(), c.mean_square_mati_s);
+        }
+        sufficient.retain(|_, t| t.is_finite());
+        Self {
+            value,
+            required_lambda_bar: required,
+            sufficient_mati_s: sufficient,
+            search: SimulateMatiResponse::new(sim, search),
+        }
+    }
+}
+
+/// The answer of a MATI sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct MatiSweepResponse {
+    /// The parameter swept, as given.
+    pub parameter: String,
+    /// Every point, in the order of the values.
+    pub points: Vec<MatiSweepPointDto>,
+}
+
+impl MatiSweepResponse {
+    fn certificates(&self) -> Vec<String> {
+        let mut names: Vec<String> = Vec::new();
+        for p in &self.points {
+            for c in p.sufficient_mati_s.keys() {
+                if !names.contains(c) {
+                    names.push(c.clone());
+                }
+            }
+        }
+        names
+    }
+}
+
+impl Tabular for MatiSweepResponse {
+    fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
+        let certificates = self.certificates();
+        let header = [
+            self.parameter.as_str(),
+            "status",
+            "empirical_mati_s",
+            "required_lambda_bar",
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain(
+            certificates
+                .iter()
+                .map(|c| format!("sufficient_mati_s.{c}")),
+        )
+        .collect();
+        let mut table = Table::new(header);
+        for p in &self.points {
+            let mut row = vec![
+                number(Some(p.value)),
+                wire(p.search.status),
+                number(p.search.empirical_mati_s),
+                number(p.required_lambda_bar),
+            ];
+            row.extend(
+                certificates
+                    .iter()
+                    .map(|c| number(p.sufficient_mati_s.get(c).copied())),
+            );
+            table.push(row);
+        }
+        Ok(table)
+    }
+
+    fn chart(&self, query: &PlotQuery) -> Result<String, ApiError> {
+        if let Some(plot) = query.plot.as_deref().filter(|p| *p != "mati") {
+            return Err(bad_query(
+                "plot",
+                format!("unknown plot {plot:?}; a MATI sweep draws mati"),
+            ));
+        }
+        let mut series = vec![Series {
+            marker: Marker::LineAndPoints,
+            ..Series::new(
+                "empirical (Monte Carlo)",
+                self.points
+                    .iter()
+                    .filter_map(|p| p.search.empirical_mati_s.map(|m| (p.value, m)))
+                    .collect(),
+            )
+        }];
+        for c in self.certificates() {
+            let pts = self
+                .points
+                .iter()
+                .filter_map(|p| p.sufficient_mati_s.get(&c).map(|m| (p.value, *m)))
+                .collect();
+            series.push(Series::new(format!("sufficient: {c}"), pts));
+        }
+        Chart {
+            title: "Sufficient against empirical MATI".into(),
+            x_label: axis_label(&self.parameter),
+            y_label: "MATI (s)".into(),
+            log_y: true,
+            series,
+        }
+        .to_svg()
+        .map_err(ApiError::Internal)
+    }
+}
