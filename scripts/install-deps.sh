@@ -4,6 +4,7 @@
 #                                     Dockerfile's build stage)
 #   scripts/install-deps.sh runtime   what the release binary needs at run time (the Dockerfile's
 #                                     runtime stage)
+#   scripts/install-deps.sh browser   Chromium and ChromeDriver, for the dashboard's browser test
 # Installs only what is missing, so a second run does nothing.
 set -euo pipefail
 
@@ -12,7 +13,8 @@ set -euo pipefail
 case "${1:-build}" in
   build) packages=(curl ca-certificates libopenblas-dev) ;;
   runtime) packages=(curl ca-certificates libopenblas0-pthread libgfortran5) ;;
-  *) echo "usage: $0 build|runtime" >&2; exit 2 ;;
+  browser) packages=(chromium chromium-driver) ;;
+  *) echo "usage: $0 build|runtime|browser" >&2; exit 2 ;;
 esac
 
 missing=()

@@ -91,9 +91,10 @@ pub fn limiter(per_second: u32, burst: u32) -> Option<Arc<Limiter>> {
     )))
 }
 
-/// Paths that stay open without a token: probes and the API's own description.
+/// Paths that stay open without a token: the dashboard page (its calls carry the token),
+/// probes and the API's own description.
 fn is_open(path: &str) -> bool {
-    matches!(path, "/healthz" | "/readyz" | "/openapi.json") || path.starts_with("/docs")
+    matches!(path, "/" | "/healthz" | "/readyz" | "/openapi.json") || path.starts_with("/docs")
 }
 
 /// Checks the bearer token (when tokens are configured) and the token's rate, and records the

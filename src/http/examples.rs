@@ -56,3 +56,24 @@ pub fn simulate_mati() -> Value {
         "../../examples/requests/simulate-mati-batch-reactor.json"
     ))
 }
+
+/// `/v1/sweep`: the paper's fading sweep (Fig. 5), co-design against separation.
+pub fn sweep() -> Value {
+    parse(include_str!("../../examples/requests/sweep-fading.json"))
+}
+
+/// `/v1/tradeoff`: cost against the interval for the batch reactor over the worked instance's
+/// channel, under Theorem 1 for the linear plant and the almost-sure certificate.
+pub fn tradeoff() -> Value {
+    parse(include_str!(
+        "../../examples/requests/tradeoff-interval.json"
+    ))
+}
+
+/// `/v1/simulate/mati/sweep`: the paper's Fig. 4, the batch reactor over a Markov rate chain
+/// whose `P(r1 | r1)` goes from 0.2 to 0.7.
+pub fn simulate_mati_sweep() -> Value {
+    parse(include_str!(
+        "../../examples/requests/simulate-mati-sweep-fig4.json"
+    ))
+}

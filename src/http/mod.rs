@@ -5,14 +5,16 @@ pub mod access;
 mod blocking;
 pub mod dto;
 mod error;
-mod examples;
+pub(crate) mod examples;
 mod extract;
+mod format;
 mod openapi;
 mod problem;
 pub mod routes;
 mod server;
 mod state;
 mod strict;
+pub mod study;
 
 use std::time::Duration;
 
@@ -34,7 +36,8 @@ use utoipa_swagger_ui::SwaggerUi;
 
 pub use blocking::{run_blocking, run_cancellable};
 pub use error::ApiError;
-pub use extract::{ApiJson, parse};
+pub use extract::{ApiJson, ApiJsonDocument, parse};
+pub use format::{Format, Negotiated, PlotQuery, Tabular, bad_query, negotiate, respond};
 pub use problem::{PROBLEM_JSON, Problem, ProblemType};
 pub use server::serve;
 pub use state::AppState;
@@ -45,6 +48,7 @@ pub const REQUEST_ID: &str = "x-request-id";
 /// The routes with their OpenAPI description, before state and middleware.
 fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
     OpenApiRouter::with_openapi(openapi::base())
+        .routes(routes!(routes::dashboard::dashboard))
         .routes(routes!(routes::health::healthz))
         .routes(routes!(routes::health::readyz))
         .routes(routes!(routes::mati::mati))
@@ -53,6 +57,9 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::codesign::codesign_handler))
         .routes(routes!(routes::simulate::simulate_handler))
         .routes(routes!(routes::simulate::simulate_mati_handler))
+        .routes(routes!(routes::simulate::simulate_mati_sweep_handler))
+        .routes(routes!(routes::sweep::sweep_handler))
+        .routes(routes!(routes::tradeoff::tradeoff_handler))
         .split_for_parts()
 }
 

@@ -7,9 +7,13 @@
 pub mod certificates;
 pub mod codesign;
 pub mod mati;
+pub mod mati_sweep;
 pub mod policy;
 pub mod rayleigh;
 pub mod simulate;
+pub mod simulate_views;
 pub mod spec;
 pub mod stability;
+pub mod sweep;
 pub mod tables;
+pub mod tradeoff;

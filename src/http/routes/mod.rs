@@ -2,7 +2,10 @@
 
 pub mod channels;
 pub mod codesign;
+pub mod dashboard;
 pub mod health;
 pub mod mati;
 pub mod simulate;
 pub mod stability;
+pub mod sweep;
+pub mod tradeoff;

@@ -1,0 +1,118 @@
+"""The dashboard in a real browser (Debian's Chromium, headless, through ChromeDriver), against
+a running service:
+
+    check_dashboard.py BASE_URL SCREENSHOT.png
+
+1. loads `/` and runs the preloaded worked instance's co-design: the table shows the certified
+   optimum 1.502328 (mathematics section 8);
+2. runs a 5-point sweep (exact and lp): the table has 5 rows and the SVG chart 5 points per
+   series;
+3. submits a spec with a channel row summing to 0.9: the page shows the server's problem,
+   naming that row;
+4. saves a screenshot of the sweep.
+"""
+
+import json
+import sys
+
+from selenium import webdriver
+from selenium.webdriver.chrome.options import Options
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+from selenium.webdriver.support import expected_conditions as ec
+from selenium.webdriver.support.ui import WebDriverWait
+
+base, screenshot = sys.argv[1], sys.argv[2]
+
+options = Options()
+options.binary_location = "/usr/bin/chromium"
+for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+            "--window-size=1400,1100"):
+    options.add_argument(arg)
+driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
+wait = WebDriverWait(driver, 30)
+
+
+def run_and_wait():
+    driver.find_element(By.ID, "run").click()
+    wait.until(lambda d: d.find_element(By.ID, "run").is_enabled()
+               and not d.find_element(By.ID, "status").text.startswith("running"))
+    return driver.find_element(By.ID, "status").text
+
+
+def table_rows():
+    return driver.find_elements(By.CSS_SELECTOR, "#result-table tr")
+
+
+def cell(label):
+    for row in table_rows():
+        cells = row.find_elements(By.TAG_NAME, "td")
+        if cells and cells[0].text == label:
+            return cells[1].text
+    raise AssertionError(f"no row {label!r} in the result table")
+
+
+try:
+    driver.get(base + "/")
+    wait.until(lambda d: d.find_element(By.ID, "spec").get_attribute("value").startswith("{"))
+    assert "sdmc-codesign" in driver.title, driver.title
+
+    # 1. The preloaded co-design.
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    assert cell("status") == "optimal", cell("status")
+    assert cell("cost") == "1.502328", cell("cost")
+    print("co-design: optimal, cost", cell("cost"))
+
+    # 2. A 5-point sweep with exact and lp.
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="sweep"]').click()
+    steps = driver.find_element(By.ID, "sweep-steps")
+    steps.clear()
+    steps.send_keys("5")
+    for box in driver.find_elements(By.CSS_SELECTOR, "input[name=sweep-method]"):
+        if box.is_selected() != (box.get_attribute("value") in ("exact", "lp")):
+            box.click()
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    rows = table_rows()
+    assert len(rows) == 1 + 5, f"{len(rows)} rows"
+    header = [c.text for c in rows[0].find_elements(By.TAG_NAME, "th")]
+    assert header == ["/channel/r1/s1/H/r1", "exact status", "exact cost", "lp status",
+                      "lp cost"], header
+    for row in rows[1:]:
+        cells = [c.text for c in row.find_elements(By.TAG_NAME, "td")]
+        assert cells[1] == "optimal" and cells[3] == "optimal", cells
+    wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, "#plot svg")))
+    circles = driver.find_elements(By.CSS_SELECTOR, "#plot svg circle")
+    by_colour = {}
+    for c in circles:
+        by_colour[c.get_attribute("fill")] = by_colour.get(c.get_attribute("fill"), 0) + 1
+    assert sorted(by_colour.values()) == [5, 5], by_colour
+    print("sweep: 5 rows, an SVG with 5 points per series", by_colour)
+    driver.save_screenshot(screenshot)
+
+    # 3. A row that sums to 0.9.
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="codesign"]').click()
+    spec = driver.find_element(By.ID, "spec")
+    doc = json.loads(spec.get_attribute("value"))
+    assert doc["channel"]["r1"]["s1"]["L"] == {"r1": 0.9, "r2": 0.1}
+    doc["channel"]["r1"]["s1"]["L"]["r1"] = 0.8
+    driver.execute_script("arguments[0].value = arguments[1];", spec, json.dumps(doc, indent=2))
+    status = run_and_wait()
+    assert status.startswith("422"), status
+    problem = driver.find_element(By.ID, "problem")
+    assert problem.is_displayed()
+    field = driver.find_element(By.ID, "problem-field").text
+    detail = driver.find_element(By.ID, "problem-detail").text
+    assert field == "channel.r1.s1.L", field
+    assert "channel.r1.s1.L" in detail and "sum to 1" in detail and "0.9" in detail, detail
+    print("bad row: the page shows", repr(detail))
+    print("screenshot:", screenshot)
+except BaseException:
+    driver.save_screenshot(screenshot)
+    print("failed; screenshot:", screenshot, "; browser log:", file=sys.stderr)
+    for entry in driver.get_log("browser"):
+        print(" ", entry, file=sys.stderr)
+    raise
+finally:
+    driver.quit()
