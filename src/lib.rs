@@ -3,8 +3,9 @@
 //! over HTTP.
 //!
 //! The numerical core (`model`, `analysis`, `channel`, `solve`, `sim`, and `control`, which they
-//! share for cancellation and progress) knows nothing of HTTP; `http` is a thin layer over it,
-//! and `config` holds the service settings.
+//! share for cancellation and progress) knows nothing of HTTP; nor do `study` (the parameters a
+//! planning study varies) and `render` (CSV tables and SVG charts). `http` is a thin layer over
+//! them, and `config` holds the service settings.
 
 pub mod analysis;
 pub mod channel;

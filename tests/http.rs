@@ -298,7 +298,7 @@ async fn documented_examples_are_valid_requests() {
             checked += 1;
         }
     }
-    assert_eq!(checked, 8);
+    assert_eq!(checked, 11);
 }
 
 /// A number where a name is expected is valid JSON of the wrong shape: a 422 naming the field,

@@ -17,7 +17,12 @@ from client.api.analysis import mati, stability  # noqa: E402
 from client.api.channels import rayleigh  # noqa: E402
 from client.api.codesign import codesign_handler  # noqa: E402
 from client.api.service import healthz, readyz  # noqa: E402
-from client.api.simulation import simulate_handler, simulate_mati_handler  # noqa: E402
+from client.api.simulation import (  # noqa: E402
+    simulate_handler,
+    simulate_mati_handler,
+    simulate_mati_sweep_handler,
+)
+from client.api.studies import sweep_handler, tradeoff_handler  # noqa: E402
 from client import models  # noqa: E402
 
 
@@ -124,6 +129,38 @@ CASES = [
         load("examples/requests/simulate-mati-batch-reactor.json"),
         200,
         models.SimulateMatiResponse,
+    ),
+    (
+        "sweep",
+        sweep_handler,
+        models.SweepRequest,
+        load("examples/requests/sweep-fading.json"),
+        200,
+        models.SweepResponse,
+    ),
+    (
+        "sweep 422",
+        sweep_handler,
+        models.SweepRequest,
+        load("tests/golden/sweep-breaks-row.json")["request"]["body"],
+        422,
+        models.Problem,
+    ),
+    (
+        "tradeoff",
+        tradeoff_handler,
+        models.TradeoffRequest,
+        load("examples/requests/tradeoff-interval.json"),
+        200,
+        models.TradeoffResponse,
+    ),
+    (
+        "simulate mati sweep",
+        simulate_mati_sweep_handler,
+        models.SimulateMatiSweepRequest,
+        load("examples/requests/simulate-mati-sweep-fig4.json"),
+        200,
+        models.MatiSweepResponse,
     ),
 ]
 
