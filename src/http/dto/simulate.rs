@@ -73,10 +73,10 @@ macro_rules! simulation_request {
             pub environment: Option<EnvironmentDto>,
             /// Channel `channel[from][state][power][to]` (with `policy`).
             #[serde(default)]
-            pub channel: Option<Table4>,
+            pub channel: Option<IndexMap<String, IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>>,
             /// Extra communication cost, as in the spec.
             #[serde(default)]
-            pub comm_cost: Option<Table3>,
+            pub comm_cost: Option<IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>,
             /// A policy, e.g. the `policy` of a `/v1/codesign` response.
             #[serde(default)]
             pub policy: Option<PolicyDto>,
