@@ -18,7 +18,7 @@ use crate::analysis::{policy_certificates, theorem1_linear_mati};
 use crate::config::Settings;
 use crate::control::Control;
 use crate::model::ValidationError;
-use crate::solve::{Codesign, DefaultEngine, design};
+use crate::solve::Codesign;
 use crate::study::{Axis, Edit};
 
 /// Most co-design solves (points times series) one study may ask for.
@@ -296,22 +296,71 @@ pub fn solve_all(
         .map(|input| {
             let left = deadline.saturating_duration_since(Instant::now());
             let control = Control::new(cancel.clone(), input.options.time_limit.min(left));
-            design(
-                &input.spec,
-                input.model,
-                input.method,
-                input.requirement,
-                &input.options,
-                &control,
-                &DefaultEngine::default(),
-            )
-            .map_err(|e| ApiError::Unanswerable {
+            input.solve(&control).map_err(|e| ApiError::Unanswerable {
                 kind: super::ProblemType::UnsupportedMethod,
                 detail: format!("{field}.methods: {e}"),
                 field: Some(format!("{field}.methods")),
             })
         })
         .collect()
+}
+
+/// The co-design request a study's document makes without the study: what its series default
+/// to.
+pub fn base_request(base: &Value) -> Result<CodesignRequest, ApiError> {
+    let bytes = serde_json::to_vec(base).map_err(|e| ApiError::Internal(e.to_string()))?;
+    super::parse(&bytes)
+}
+
+/// What a co-design study asks for besides its axes.
+pub struct StudyRequest<'a> {
+    /// Where the study is given (`sweep`, `tradeoff`).
+    pub field: &'a str,
+    /// Its methods, when given.
+    pub methods: Option<&'a [MethodDto]>,
+    /// Its certificates, when given.
+    pub certificates: Option<&'a [CertificateDto]>,
+    /// Its time limit, when given.
+    pub time_limit_ms: Option<u64>,
+}
+
+/// A co-design study solved: its series, its validated points and their answers, and the
+/// deadline it ran under.
+pub struct Solved {
+    /// The series.
+    pub series: Vec<StudySeries>,
+    /// The validated points.
+    pub planned: Planned,
+    /// Their answers, in the order of `planned.inputs`.
+    pub answers: Vec<Codesign>,
+    /// The study's deadline.
+    pub deadline: Instant,
+}
+
+/// Plans and solves the co-design study `study` over `axes` on the request document `base`.
+pub fn run_study(
+    base: &Value,
+    axes: &[StudyAxis],
+    study: &StudyRequest,
+    settings: &Settings,
+    cancel: &Arc<AtomicBool>,
+) -> Result<Solved, ApiError> {
+    let field = study.field;
+    let series = study_series(
+        field,
+        study.methods,
+        study.certificates,
+        &base_request(base)?,
+    )?;
+    let deadline = study_deadline(field, study.time_limit_ms, settings)?;
+    let planned = plan(base, axes, &series, settings, field)?;
+    let answers = solve_all(&planned, cancel, deadline, field)?;
+    Ok(Solved {
+        series,
+        planned,
+        answers,
+        deadline,
+    })
 }
 
 /// The deadline of a study given `time_limit_ms` under `field`: at most the service's

@@ -10,10 +10,11 @@ use super::spec::{CertificateDto, spec_request};
 use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
 use crate::analysis::{BoxCertificates, Certificate, StabilityParams, check_box_rates};
+use crate::control::Control;
 use crate::model::{Spec, ValidationError};
 use crate::solve::{
-    AlmostSureVerification, Codesign, Method, Model, Requirement, SolveOptions, SolvedPolicy,
-    Status, Verification,
+    AlmostSureVerification, Codesign, DefaultEngine, Method, Model, Requirement, SolveError,
+    SolveOptions, SolvedPolicy, Status, Verification, design,
 };
 
 /// Which occupation-measure program to solve.
@@ -135,6 +136,21 @@ pub struct CodesignInput {
     pub method: Method,
     /// The limits.
     pub options: SolveOptions,
+}
+
+impl CodesignInput {
+    /// Solves the validated request under `control` with the service's engine.
+    pub fn solve(&self, control: &Control) -> Result<Codesign, SolveError> {
+        design(
+            &self.spec,
+            self.model,
+            self.method,
+            self.requirement,
+            &self.options,
+            control,
+            &DefaultEngine::default(),
+        )
+    }
 }
 
 impl CodesignRequest {

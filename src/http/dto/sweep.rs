@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::ToSchema;
 
-use super::codesign::{CodesignInput, CodesignRequest, MethodDto, ModelDto, OptionsDto, StatusDto};
+use super::codesign::{CodesignInput, MethodDto, ModelDto, OptionsDto, StatusDto};
 use super::spec::{CertificateDto, spec_request};
 use super::tables::{Table2, table2};
 use crate::http::study::{StudyAxis, StudySeries};
@@ -161,24 +161,6 @@ impl SweepRequest {
                     doc,
                 )?])
             }
-        }
-    }
-
-    /// The request as a plain co-design request, for its defaults.
-    pub fn base(&self) -> CodesignRequest {
-        CodesignRequest {
-            rates: self.rates.clone(),
-            powers: self.powers.clone(),
-            environment: self.environment.clone(),
-            channel: self.channel.clone(),
-            comm_cost: self.comm_cost.clone(),
-            stability: self.stability.clone(),
-            plant: self.plant.clone(),
-            initial_rate: self.initial_rate.clone(),
-            initial_state: self.initial_state.clone(),
-            model: self.model,
-            method: self.method,
-            options: self.options.clone(),
         }
     }
 }

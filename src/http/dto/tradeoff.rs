@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::codesign::{CodesignRequest, MethodDto, ModelDto, OptionsDto, StatusDto};
+use super::codesign::{MethodDto, ModelDto, OptionsDto, StatusDto};
 use super::spec::{CertificateDto, spec_request};
 use super::sweep::{
     SeriesDto, StudyResultDto, SweepPointDto, axis_label, pick_series, result_columns,
@@ -94,24 +94,6 @@ spec_request! {
 }
 
 impl TradeoffRequest {
-    /// The request as a plain co-design request, for its defaults.
-    pub fn base(&self) -> CodesignRequest {
-        CodesignRequest {
-            rates: self.rates.clone(),
-            powers: self.powers.clone(),
-            environment: self.environment.clone(),
-            channel: self.channel.clone(),
-            comm_cost: self.comm_cost.clone(),
-            stability: self.stability.clone(),
-            plant: self.plant.clone(),
-            initial_rate: self.initial_rate.clone(),
-            initial_state: self.initial_state.clone(),
-            model: self.model,
-            method: self.method,
-            options: self.options.clone(),
-        }
-    }
-
     /// The parameter the cost is plotted against.
     pub fn parameter(&self) -> &'static str {
         match self.tradeoff.against {

@@ -6,7 +6,6 @@ use axum::extract::State;
 use crate::control::Control;
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
-use crate::solve::{DefaultEngine, design};
 
 /// Co-designs the control and transmission-power policies: the cheapest joint policy whose rate
 /// transitions meet the stability condition at `lambda_bar`.
@@ -34,16 +33,7 @@ pub async fn codesign_handler(
     let out = crate::http::run_cancellable(&state, move |cancel| {
         let max_time = Duration::from_millis(settings.max_time_limit_ms);
         let input = req.to_input(&settings.limits, max_time)?;
-        let control = Control::new(cancel, input.options.time_limit);
-        let solved = design(
-            &input.spec,
-            input.model,
-            input.method,
-            input.requirement,
-            &input.options,
-            &control,
-            &DefaultEngine::default(),
-        )?;
+        let solved = input.solve(&Control::new(cancel, input.options.time_limit))?;
         Ok(CodesignResponse::new(&input, &solved))
     })
     .await?;

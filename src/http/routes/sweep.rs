@@ -4,7 +4,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::http::dto::sweep::{SweepRequest, SweepResponse};
-use crate::http::study::{base_document, plan, solve_all, study_deadline, study_series};
+use crate::http::study::{StudyRequest, base_document, run_study};
 use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
 
 /// Solves a co-design request at every value of one parameter, or on a grid of two, for each
@@ -46,20 +46,18 @@ pub async fn sweep_handler(
         let started = Instant::now();
         let base = base_document(&doc, "sweep");
         let axes = req.axes(&base)?;
-        let series = study_series(
-            "sweep",
-            req.sweep.methods.as_deref(),
-            req.sweep.certificates.as_deref(),
-            &req.base(),
-        )?;
-        let deadline = study_deadline("sweep", req.sweep.time_limit_ms, &settings)?;
-        let planned = plan(&base, &axes, &series, &settings, "sweep")?;
-        let solved = solve_all(&planned, &cancel, deadline, "sweep")?;
+        let study = StudyRequest {
+            field: "sweep",
+            methods: req.sweep.methods.as_deref(),
+            certificates: req.sweep.certificates.as_deref(),
+            time_limit_ms: req.sweep.time_limit_ms,
+        };
+        let solved = run_study(&base, &axes, &study, &settings, &cancel)?;
         Ok(SweepResponse::new(
             &axes,
-            &series,
-            &planned,
-            &solved,
+            &solved.series,
+            &solved.planned,
+            &solved.answers,
             started.elapsed(),
         ))
     })

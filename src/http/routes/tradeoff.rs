@@ -6,7 +6,10 @@ use axum::response::Response;
 use crate::control::Control;
 use crate::http::dto::sweep::{study_axis, study_points};
 use crate::http::dto::tradeoff::{BreakpointsDto, ParetoDto, TradeoffRequest, TradeoffResponse};
-use crate::http::study::{StudyAxis, base_document, plan, solve_all, study_deadline, study_series};
+use crate::http::study::{
+    Solved, StudyAxis, StudyRequest, base_document, base_request, plan, run_study, solve_all,
+    study_series,
+};
 use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
 use crate::model::ValidationError;
 use crate::solve::{DefaultEngine, almost_sure_tradeoff};
@@ -57,15 +60,18 @@ pub async fn tradeoff_handler(
             (t.values.as_deref(), t.from, t.to, t.steps),
             &base,
         )?];
-        let series = study_series(
-            "tradeoff",
-            t.methods.as_deref(),
-            t.certificates.as_deref(),
-            &req.base(),
-        )?;
-        let deadline = study_deadline("tradeoff", t.time_limit_ms, &settings)?;
-        let planned = plan(&base, &axes, &series, &settings, "tradeoff")?;
-        let solved = solve_all(&planned, &cancel, deadline, "tradeoff")?;
+        let study = StudyRequest {
+            field: "tradeoff",
+            methods: t.methods.as_deref(),
+            certificates: t.certificates.as_deref(),
+            time_limit_ms: t.time_limit_ms,
+        };
+        let Solved {
+            series,
+            planned,
+            answers,
+            deadline,
+        } = run_study(&base, &axes, &study, &settings, &cancel)?;
         let breakpoints = planned.inputs.first().and_then(|input| {
             let linear = input.params.linear?;
             let left = deadline.saturating_duration_since(Instant::now());
@@ -91,7 +97,7 @@ pub async fn tradeoff_handler(
                 let weights: Vec<f64> = (1..=p.steps)
                     .map(|k| k as f64 / (p.steps + 1) as f64)
                     .collect();
-                let own = study_series("tradeoff", None, None, &req.base())?;
+                let own = study_series("tradeoff", None, None, &base_request(&base)?)?;
                 let axis = StudyAxis {
                     name: "weight".into(),
                     field: "tradeoff.pareto".into(),
@@ -112,14 +118,14 @@ pub async fn tradeoff_handler(
                         other => other,
                     },
                 )?;
-                let solved = solve_all(&planned, &cancel, deadline, "tradeoff")?;
-                Some(ParetoDto::new(&own[0], &weights, &solved))
+                let weighted = solve_all(&planned, &cancel, deadline, "tradeoff")?;
+                Some(ParetoDto::new(&own[0], &weights, &weighted))
             }
         };
         Ok(TradeoffResponse {
             against: t.against,
             series: series.iter().map(Into::into).collect(),
-            points: study_points(&axes, &series, &planned, &solved),
+            points: study_points(&axes, &series, &planned, &answers),
             breakpoints,
             pareto,
             elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
