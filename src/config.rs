@@ -33,6 +33,12 @@ pub struct Settings {
     /// How long a request waits for a computation slot before its 503. Default 2000 ms;
     /// `SDMC_QUEUE_WAIT_MS` (0: answer 503 at once).
     pub queue_wait_ms: u64,
+    /// Most computations one client runs at once (a token's name when tokens are configured,
+    /// else the peer's IP address); past it the client's request waits up to
+    /// `SDMC_QUEUE_WAIT_MS` like any other, then gets a 503. Default 0: no cap, so that one
+    /// client may use every slot; `SDMC_MAX_SOLVES_PER_CLIENT` (set it below
+    /// `SDMC_MAX_CONCURRENT` to keep a slot for others).
+    pub max_solves_per_client: usize,
     /// Most open connections; past it the service stops accepting until one closes. Default
     /// 1024, below common descriptor limits; `SDMC_MAX_CONNECTIONS`.
     pub max_connections: usize,
@@ -70,6 +76,7 @@ impl Default for Settings {
             max_sim_steps: 50_000_000,
             max_sim_runs: 1_000_000,
             queue_wait_ms: 2_000,
+            max_solves_per_client: 0,
             max_connections: 1024,
             header_timeout_ms: 10_000,
             body_timeout_ms: 30_000,
@@ -113,6 +120,7 @@ impl Settings {
         s.max_sim_runs = number("SDMC_MAX_RUNS", s.max_sim_runs)?;
         s.max_connections = number("SDMC_MAX_CONNECTIONS", s.max_connections)?;
         s.queue_wait_ms = number("SDMC_QUEUE_WAIT_MS", s.queue_wait_ms as usize)? as u64;
+        s.max_solves_per_client = number("SDMC_MAX_SOLVES_PER_CLIENT", s.max_solves_per_client)?;
         s.header_timeout_ms =
             number("SDMC_HEADER_TIMEOUT_MS", s.header_timeout_ms as usize)? as u64;
         s.body_timeout_ms = number("SDMC_BODY_TIMEOUT_MS", s.body_timeout_ms as usize)? as u64;

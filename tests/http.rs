@@ -401,3 +401,56 @@ async fn each_token_has_its_own_rate_limit() {
     let other = mati_with(state, Some("Bearer d4sh")).await;
     assert_eq!(other.status, 200);
 }
+
+/// With `SDMC_MAX_SOLVES_PER_CLIENT` 1, a client running a long sweep gets a 503 for a second
+/// computation while another client is served at once (finding 3 of the hardening review: one
+/// client's long solves must not starve everyone).
+#[tokio::test]
+async fn one_client_cannot_take_every_slot() {
+    use sdmc_codesign::http::access::Tokens;
+    let settings = Settings {
+        api_tokens: Tokens::parse("a:token-a\nb:token-b", "test").unwrap(),
+        max_solves_per_client: 1,
+        max_concurrent: 2,
+        queue_wait_ms: 0,
+        ..Settings::default()
+    };
+    let app = app(AppState::new(settings));
+    let post = |app: axum::Router,
+                token: &'static str,
+                path: &'static str,
+                body: serde_json::Value| async move {
+        support::send_with(
+            app,
+            "POST",
+            path,
+            &[
+                ("content-type", "application/json"),
+                ("authorization", token),
+            ],
+            serde_json::to_vec(&body).unwrap(),
+        )
+        .await
+    };
+    let mut long = support::worked_instance();
+    long["sweep"] = json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
+        "from": 0.0, "to": 0.6, "steps": 400});
+    let running = tokio::spawn(post(app.clone(), "Bearer token-a", "/v1/sweep", long));
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    assert!(
+        !running.is_finished(),
+        "the long sweep ended too soon to test the cap"
+    );
+    let quick = support::worked_instance();
+    let second = post(app.clone(), "Bearer token-a", "/v1/codesign", quick.clone()).await;
+    assert_eq!(second.status, 503, "{}", second.body);
+    assert_eq!(second.headers["retry-after"], "1");
+    assert_eq!(
+        second.body["detail"],
+        "this client already runs 1 computation(s) at once, this service's cap per client \
+         (SDMC_MAX_SOLVES_PER_CLIENT); retry after the number of seconds in Retry-After"
+    );
+    let other = post(app.clone(), "Bearer token-b", "/v1/codesign", quick).await;
+    assert_eq!(other.status, 200, "{}", other.body);
+    assert_eq!(running.await.unwrap().status, 200);
+}

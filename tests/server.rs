@@ -140,3 +140,45 @@ async fn shutdown_ends_within_the_grace_period_whatever_the_clients_do() {
     assert!(matches!(ended, Ok(Ok(Ok(())))), "{ended:?}");
     assert!(!server.state.is_ready(), "readiness reports draining");
 }
+
+/// Without tokens a client is its IP address: with `SDMC_MAX_SOLVES_PER_CLIENT` 1, a second
+/// computation from the same address while the first runs gets a 503.
+#[tokio::test]
+async fn without_tokens_the_peer_address_names_the_client() {
+    let server = start(Settings {
+        max_solves_per_client: 1,
+        queue_wait_ms: 0,
+        ..Settings::default()
+    })
+    .await;
+    let mut long: serde_json::Value =
+        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
+    long["sweep"] = serde_json::json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
+        "from": 0.0, "to": 0.6, "steps": 400});
+    let request = |body: &serde_json::Value, path: &str| {
+        let body = body.to_string();
+        format!(
+            "POST {path} HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
+             content-length: {}\r\nconnection: close\r\n\r\n{body}",
+            body.len()
+        )
+    };
+    let mut first = TcpStream::connect(server.addr).await.unwrap();
+    first
+        .write_all(request(&long, "/v1/sweep").as_bytes())
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let mut second = TcpStream::connect(server.addr).await.unwrap();
+    let quick: serde_json::Value =
+        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
+    second
+        .write_all(request(&quick, "/v1/codesign").as_bytes())
+        .await
+        .unwrap();
+    let refused = status_line(&mut second, Duration::from_secs(5)).await;
+    assert_eq!(refused.as_deref(), Some("HTTP/1.1 503 Service Unavailable"));
+    let served = status_line(&mut first, Duration::from_secs(60)).await;
+    assert_eq!(served.as_deref(), Some("HTTP/1.1 200 OK"));
+    server.stop.send(()).unwrap();
+}

@@ -99,7 +99,7 @@ fn is_open(path: &str) -> bool {
 
 /// Checks the bearer token (when tokens are configured) and the token's rate, and records the
 /// token's name in the request's span.
-pub async fn authorize(State(state): State<AppState>, req: Request, next: Next) -> Response {
+pub async fn authorize(State(state): State<AppState>, mut req: Request, next: Next) -> Response {
     let tokens = &state.settings.api_tokens;
     if tokens.is_empty() || is_open(req.uri().path()) {
         return next.run(req).await;
@@ -121,6 +121,8 @@ pub async fn authorize(State(state): State<AppState>, req: Request, next: Next) 
         let seconds = wait.as_secs() + u64::from(wait.subsec_nanos() > 0);
         return ApiError::RateLimited(seconds.max(1)).into_response();
     }
+    req.extensions_mut()
+        .insert(super::fairness::TokenName(name.to_string()));
     next.run(req).await
 }
 

@@ -40,6 +40,8 @@ pub enum ApiError {
     PayloadTooLarge(usize),
     /// Every computation slot is taken (503, with `Retry-After`).
     Busy,
+    /// The client already runs its cap of computations (503, with `Retry-After`).
+    ClientBusy(usize),
     /// No valid bearer token (401, with `WWW-Authenticate`).
     Unauthorized,
     /// The token's rate limit is reached (429, with `Retry-After` seconds).
@@ -158,6 +160,18 @@ impl IntoResponse for ApiError {
                 "every computation slot is in use; retry after the number of seconds in \
                  Retry-After"
                     .into(),
+                None,
+                Some(1),
+            ),
+            ApiError::ClientBusy(cap) => problem_response(
+                S::SERVICE_UNAVAILABLE,
+                ProblemType::Busy,
+                "Service busy",
+                format!(
+                    "this client already runs {cap} computation(s) at once, this service's cap \
+                     per client (SDMC_MAX_SOLVES_PER_CLIENT); retry after the number of seconds \
+                     in Retry-After"
+                ),
                 None,
                 Some(1),
             ),

@@ -7,6 +7,7 @@ pub mod dto;
 mod error;
 pub(crate) mod examples;
 mod extract;
+mod fairness;
 mod format;
 mod openapi;
 mod problem;
@@ -37,6 +38,7 @@ use utoipa_swagger_ui::SwaggerUi;
 pub use blocking::{run_blocking, run_cancellable};
 pub use error::ApiError;
 pub use extract::{ApiJson, ApiJsonDocument, parse};
+pub use fairness::PeerAddr;
 pub use format::{Format, Negotiated, PlotQuery, Tabular, bad_query, negotiate, respond};
 pub use problem::{PROBLEM_JSON, Problem, ProblemType};
 pub use server::serve;
@@ -101,6 +103,10 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::from_fn_with_state(
             settings.body_limit_bytes,
             refuse_declared_oversize,
+        ))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            fairness::limit_per_client,
         ))
         .layer(middleware::from_fn_with_state(
             state.clone(),

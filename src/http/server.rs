@@ -14,7 +14,7 @@ use hyper_util::service::TowerToHyperService;
 use tokio::net::TcpListener;
 use tokio::sync::Semaphore;
 
-use super::{AppState, app};
+use super::{AppState, PeerAddr, app};
 
 /// Serves `app(state)` on `listener` until `shutdown` resolves, then drains within
 /// `state.settings.shutdown_grace_ms`.
@@ -36,9 +36,9 @@ pub async fn serve(
             permit = connections.clone().acquire_owned() => permit.expect("the semaphore stays open"),
             () = &mut shutdown => break,
         };
-        let stream = tokio::select! {
+        let (stream, peer) = tokio::select! {
             accepted = listener.accept() => match accepted {
-                Ok((stream, _)) => stream,
+                Ok(accepted) => accepted,
                 Err(err) => {
                     // Out of descriptors, say: back off briefly rather than spin.
                     tracing::warn!(%err, "accept failed");
@@ -48,7 +48,17 @@ pub async fn serve(
             },
             () = &mut shutdown => break,
         };
-        let service = TowerToHyperService::new(router.clone());
+        // Each request carries its peer's address, which names the client for the cap on
+        // computations per client.
+        let peer = PeerAddr(peer.ip());
+        let service = TowerToHyperService::new(
+            tower::ServiceBuilder::new()
+                .map_request(move |mut req: axum::http::Request<hyper::body::Incoming>| {
+                    req.extensions_mut().insert(peer);
+                    req
+                })
+                .service(router.clone()),
+        );
         let connection = http1::Builder::new()
             .timer(TokioTimer::new())
             .header_read_timeout(header_timeout)

@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use tokio::sync::Semaphore;
 
 use super::access::{Limiter, limiter};
+use super::fairness::ClientSlots;
 use crate::config::Settings;
 
 /// Shared state of the service: its settings, the computation slots and the readiness flag.
@@ -15,6 +16,8 @@ pub struct AppState {
     pub slots: Arc<Semaphore>,
     /// Each token's request rate, when limited.
     pub limiter: Option<Arc<Limiter>>,
+    /// Each client's computations in flight, for `SDMC_MAX_SOLVES_PER_CLIENT`.
+    pub client_slots: Arc<ClientSlots>,
     ready: Arc<AtomicBool>,
 }
 
@@ -33,6 +36,7 @@ impl AppState {
         Self {
             slots: Arc::new(Semaphore::new(settings.max_concurrent)),
             limiter: limiter(settings.rate_limit_per_s, settings.rate_burst),
+            client_slots: Arc::new(ClientSlots::default()),
             settings: Arc::new(settings),
             ready: Arc::new(AtomicBool::new(true)),
         }
