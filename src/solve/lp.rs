@@ -1,5 +1,6 @@
 //! A small linear-program model shared by the methods, and the engines that solve it.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use super::sensitivity::Sensitivity;
@@ -148,6 +149,40 @@ pub struct Basis {
     pub head: Vec<usize>,
     /// Whether each column (nonbasic) is at its upper bound.
     pub at_upper: Vec<bool>,
+    /// The engine's inverse of this basis, where it keeps one: an LP with the same constraint
+    /// matrix (the bound-tightening LPs of a node differ only in their cost) starts from it
+    /// instead of factoring the basis again.
+    pub factor: Option<Factor>,
+}
+
+/// A basis inverse as an engine left it, for the engine that made it.
+#[derive(Clone)]
+pub struct Factor {
+    /// A fingerprint of the constraint matrix it inverts a basis of.
+    pub matrix: u64,
+    /// Pivots applied since it was computed from scratch.
+    pub updates: usize,
+    /// The inverse, in the engine's layout.
+    pub inverse: Arc<Vec<f64>>,
+    /// Whatever else of the matrix the engine keeps with it (its columns, say), for it alone.
+    pub matrix_data: Arc<dyn std::any::Any + Send + Sync>,
+}
+
+impl std::fmt::Debug for Factor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Factor")
+            .field("matrix", &self.matrix)
+            .field("updates", &self.updates)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PartialEq for Factor {
+    fn eq(&self, other: &Self) -> bool {
+        self.matrix == other.matrix
+            && self.updates == other.updates
+            && self.inverse == other.inverse
+    }
 }
 
 /// What a warm-startable solve returns.

@@ -2,12 +2,16 @@
 //! follows from them (columns and rows of the tableau, values, duals, reduced costs).
 
 use super::Iterate;
-use super::{ACCEPT, MAX_ROWS, REBUILD_PIVOT_TOL, Sparse};
-use crate::solve::lp::{Basis, LinearProgram, LpFailure, LpOutcome, Sense};
+use std::sync::Arc;
+
+use super::{ACCEPT, MAX_REUSED_UPDATES, MAX_ROWS, REBUILD_PIVOT_TOL, Sparse};
+use crate::solve::lp::{Basis, Factor, LinearProgram, LpFailure, LpOutcome, Sense};
 
 impl Iterate {
     /// The slack basis of `lp`, or the outcome where none is needed (or possible).
-    pub(super) fn new(lp: &LinearProgram) -> Result<Self, LpOutcome> {
+    /// The iterate of `lp`, its columns taken from `start`'s factor when that factor belongs to
+    /// the same matrix. Its inverse is empty until [`Self::reuse`] or [`Self::identity`].
+    pub(super) fn new(lp: &LinearProgram, start: Option<&Basis>) -> Result<Self, LpOutcome> {
         let (n, m) = (lp.n_vars(), lp.rows.len());
         let width = n + m;
         if m > MAX_ROWS {
@@ -59,11 +63,12 @@ impl Iterate {
             upper.push(-l);
             rows.end_line();
         }
-        let cols = rows.transpose(n);
-        let mut binv = vec![0.0; m * m];
-        for k in 0..m {
-            binv[k * m + k] = 1.0;
-        }
+        let matrix = rows.fingerprint(n);
+        let kept = start
+            .and_then(|b| b.factor.as_ref())
+            .filter(|f| f.matrix == matrix)
+            .and_then(|f| f.matrix_data.clone().downcast::<Sparse>().ok());
+        let cols = kept.unwrap_or_else(|| Arc::new(rows.transpose(n)));
         let mut cost = lp.cost.clone();
         cost.resize(width, 0.0);
         let mut is_basic = vec![false; width];
@@ -74,7 +79,9 @@ impl Iterate {
             width,
             rows,
             cols,
-            binv,
+            matrix,
+            updates: 0,
+            binv: Vec::new(),
             head: (n..width).collect(),
             is_basic,
             at_upper: vec![false; width],
@@ -157,6 +164,7 @@ impl Iterate {
         self.is_basic[self.head[r]] = false;
         self.is_basic[q] = true;
         self.head[r] = q;
+        self.updates += 1;
     }
 
     /// Pivots the structural columns of `basis` into the slack basis, each into the row (still
@@ -248,6 +256,49 @@ impl Iterate {
         Basis {
             head: self.head.clone(),
             at_upper: self.at_upper.clone(),
+            factor: Some(Factor {
+                matrix: self.matrix,
+                updates: self.updates,
+                inverse: Arc::new(self.binv.clone()),
+                matrix_data: self.cols.clone(),
+            }),
         }
+    }
+
+    /// The slack basis: every logical basic, `B^-1 = I`.
+    pub(super) fn identity(&mut self) {
+        let m = self.m;
+        self.binv = vec![0.0; m * m];
+        for k in 0..m {
+            self.binv[k * m + k] = 1.0;
+        }
+        self.updates = 0;
+    }
+
+    /// Starts from `basis`'s own inverse when it inverts a basis of this very matrix and has not
+    /// drifted through too many updates; false when it cannot (then [`Self::rebuild`]).
+    pub(super) fn reuse(&mut self, basis: &Basis) -> bool {
+        let Some(factor) = &basis.factor else {
+            return false;
+        };
+        let m = self.m;
+        let usable = factor.matrix == self.matrix
+            && factor.updates < MAX_REUSED_UPDATES
+            && factor.inverse.len() == m * m
+            && basis.head.len() == m
+            && basis.head.iter().all(|&j| j < self.width)
+            && basis.at_upper.len() == self.width;
+        if !usable {
+            return false;
+        }
+        self.binv = factor.inverse.as_ref().clone();
+        self.updates = factor.updates;
+        self.is_basic.fill(false);
+        for (r, &j) in basis.head.iter().enumerate() {
+            self.head[r] = j;
+            self.is_basic[j] = true;
+        }
+        self.at_upper.copy_from_slice(&basis.at_upper);
+        true
     }
 }

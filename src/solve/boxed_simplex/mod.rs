@@ -15,6 +15,7 @@
 //! infeasible verdict needs a combination of rows that no point of the box can meet. Where a
 //! proof falls short the engine says `Failed`, and the fallback engine answers instead.
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::lp::{Basis, LinearProgram, LpEngine, LpFailure, LpOutcome, Solved};
@@ -48,6 +49,9 @@ const DRIFT_TOL: f64 = 1e-7;
 const MAX_ROWS: usize = 2048;
 /// Iterations between recomputations of the basic values from the nonbasic ones.
 const REFRESH: usize = 64;
+/// Most updates an inverse may have had and still start another LP; past it the basis is
+/// factored afresh, so that round-off does not pile up from LP to LP.
+const MAX_REUSED_UPDATES: usize = 256;
 
 /// The simplex for boxed LPs. It declines (answers `Failed`) LPs with an infinite bound or too
 /// many rows for a dense basis inverse.
@@ -66,13 +70,18 @@ impl LpEngine for BoxedSimplex {
         start: Option<&Basis>,
     ) -> Solved {
         let deadline = deadline_after(Instant::now(), time_limit);
-        let mut it = match Iterate::new(lp) {
+        let mut it = match Iterate::new(lp, start) {
             Ok(it) => it,
             Err(outcome) => return outcome.into(),
         };
         let start = start.filter(|b| b.head.len() == it.m);
-        if let Some(basis) = start {
-            it.rebuild(basis);
+        match start {
+            Some(basis) if it.reuse(basis) => {}
+            Some(basis) => {
+                it.identity();
+                it.rebuild(basis);
+            }
+            None => it.identity(),
         }
         // A start that is primal feasible (an LP whose cost alone changed) goes on with the
         // primal simplex; any other becomes dual feasible for the dual simplex.
@@ -113,8 +122,12 @@ struct Iterate {
     width: usize,
     /// The scaled rows.
     rows: Sparse,
-    /// The scaled structural columns, by row.
-    cols: Sparse,
+    /// The scaled structural columns, by row (shared with the factors made from this matrix).
+    cols: Arc<Sparse>,
+    /// A fingerprint of the scaled matrix, which the basis inverse depends on alone.
+    matrix: u64,
+    /// Pivots applied to `binv` since it was the identity.
+    updates: usize,
     /// `B^-1`, column-major.
     binv: Vec<f64>,
     /// The basic column of each row.

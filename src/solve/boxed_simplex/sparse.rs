@@ -34,6 +34,22 @@ impl Sparse {
             .copied()
     }
 
+    /// A 64-bit fingerprint of the matrix (its shape, every index and every value's bits), to
+    /// tell whether a kept basis inverse belongs to it. A collision could only hand a solve a
+    /// wrong inverse, whose answer then fails its proof against the data.
+    pub(super) fn fingerprint(&self, other_lines: usize) -> u64 {
+        const K: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mix = |h: u64, v: u64| (h ^ v).wrapping_mul(K).rotate_left(29);
+        let mut h = mix(mix(0, self.starts.len() as u64), other_lines as u64);
+        for &s in &self.starts {
+            h = mix(h, s as u64);
+        }
+        for &(j, v) in &self.entries {
+            h = mix(mix(h, j as u64), v.to_bits());
+        }
+        h
+    }
+
     /// The same matrix by the other lines, of which there are `lines`.
     pub(super) fn transpose(&self, lines: usize) -> Self {
         let mut counts = vec![0usize; lines + 1];
