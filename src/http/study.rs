@@ -13,12 +13,18 @@ use serde_json::Value;
 
 use super::ApiError;
 use super::dto::codesign::{CodesignInput, CodesignRequest, MethodDto};
+use super::dto::mati_sweep::{MAX_MATI_POINTS, MatiSweepPointDto, MatiSweepResponse};
+use super::dto::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest};
 use super::dto::spec::CertificateDto;
-use crate::analysis::{policy_certificates, theorem1_linear_mati};
+use super::dto::sweep::study_axis;
+use super::dto::tradeoff::{BreakpointsDto, ParetoDto};
+use crate::analysis::policy_certificates;
 use crate::config::Settings;
 use crate::control::Control;
 use crate::model::ValidationError;
-use crate::solve::Codesign;
+use crate::model::positive;
+use crate::sim::DEFAULT_PROBES;
+use crate::solve::{Codesign, DefaultEngine, almost_sure_tradeoff};
 use crate::study::{Axis, Edit};
 
 /// Most co-design solves (points times series) one study may ask for.
@@ -50,10 +56,6 @@ pub struct StudyAxis {
 
 /// The name `value` has on the wire (a snake_case enum's string).
 pub fn wire<T: serde::Serialize>(value: T) -> String {
-    wire_name(value)
-}
-
-fn wire_name<T: serde::Serialize>(value: T) -> String {
     serde_json::to_value(value)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
@@ -96,7 +98,7 @@ pub fn study_series(
                 format!(
                     "{} certifies a policy but cannot be designed under: give theorem1, \
                      theorem1_linear or almost_sure (every result reports its MATI anyway)",
-                    wire_name(c)
+                    wire(c)
                 ),
             ));
         }
@@ -111,9 +113,9 @@ pub fn study_series(
         };
         for method in methods {
             let name = match (certificate, several) {
-                (CertificateDto::AlmostSure, _) => wire_name(certificate),
-                (_, false) => wire_name(method),
-                (_, true) => format!("{}/{}", wire_name(method), wire_name(certificate)),
+                (CertificateDto::AlmostSure, _) => wire(certificate),
+                (_, false) => wire(method),
+                (_, true) => format!("{}/{}", wire(method), wire(certificate)),
             };
             if !out.iter().any(|s| s.name == name) {
                 out.push(StudySeries {
@@ -179,27 +181,33 @@ fn point_request(
 ) -> Result<CodesignInput, (Option<usize>, String)> {
     let mut doc = base.clone();
     if let (Some(s), Value::Object(map)) = (series, &mut doc) {
-        map.insert("method".into(), Value::String(wire_name(s.method)));
+        map.insert("method".into(), Value::String(wire(s.method)));
         let stability = map
             .entry("stability")
             .or_insert_with(|| Value::Object(Default::default()));
         if let Value::Object(st) = stability {
-            st.insert(
-                "certificate".into(),
-                Value::String(wire_name(s.certificate)),
-            );
+            st.insert("certificate".into(), Value::String(wire(s.certificate)));
         }
     }
+    let req: CodesignRequest = edited(doc, axes)?;
+    let max_time = Duration::from_millis(settings.max_time_limit_ms);
+    req.to_input(&settings.limits, max_time)
+        .map_err(|e| (None, format!("{}: {}", e.field, e.message)))
+}
+
+/// `doc` with each axis at its value, read as the request `T` is read from a body; a failure
+/// says which axis's edit failed (`None`: the request as a whole) and why.
+fn edited<T: serde::de::DeserializeOwned>(
+    mut doc: Value,
+    axes: &[(usize, &StudyAxis)],
+) -> Result<T, (Option<usize>, String)> {
     for (k, (j, a)) in axes.iter().enumerate() {
         a.edit
             .apply(&mut doc, a.axis.values()[*j])
             .map_err(|e| (Some(k), e.to_string()))?;
     }
     let bytes = serde_json::to_vec(&doc).map_err(|e| (None, e.to_string()))?;
-    let req: CodesignRequest = super::parse(&bytes).map_err(|e| (None, error_text(&e)))?;
-    let max_time = Duration::from_millis(settings.max_time_limit_ms);
-    req.to_input(&settings.limits, max_time)
-        .map_err(|e| (None, format!("{}: {}", e.field, e.message)))
+    super::parse(&bytes).map_err(|e| (None, error_text(&e)))
 }
 
 /// A problem as one line of text, for the message of a point that fails.
@@ -387,29 +395,134 @@ pub fn study_deadline(
 /// The MATI every certificate gives the returned policy, seconds: `theorem1` (with `L` and
 /// `zeta`), and with a plant `theorem1_linear`, `almost_sure`, `first_moment`, `mean_square`.
 pub fn certified_matis(input: &CodesignInput, out: &Codesign) -> IndexMap<String, f64> {
-    let mut matis = IndexMap::new();
     let Some(level) = out.required_lambda_bar else {
-        return matis;
+        return IndexMap::new();
     };
-    if let Some(t) = input.params.mati_at(level) {
-        matis.insert("theorem1".into(), t);
-    }
-    if let Some(linear) = input.params.linear {
-        if level < 1.0 {
-            matis.insert(
-                "theorem1_linear".into(),
-                theorem1_linear_mati(level, linear.growth_rate),
-            );
-        }
-        let certificates = out.policy.as_ref().and_then(|p| {
-            policy_certificates(&input.spec, &p.policy, input.initial, linear.growth_rate).ok()
+    let certificates = input
+        .params
+        .linear
+        .zip(out.policy.as_ref())
+        .and_then(|(l, p)| {
+            policy_certificates(&input.spec, &p.policy, input.initial, l.growth_rate).ok()
         });
-        if let Some(c) = certificates {
-            matis.insert("almost_sure".into(), c.almost_sure_mati_s);
-            matis.insert("first_moment".into(), c.first_moment_mati_s);
-            matis.insert("mean_square".into(), c.mean_square_mati_s);
-        }
+    super::dto::certificates::certified_matis(&input.params, level, certificates.as_ref())
+}
+
+/// The almost-sure LP's exact trade-off curve for the first planned input, when its request has a
+/// plant; within `deadline`.
+pub fn breakpoints(
+    planned: &Planned,
+    cancel: &Arc<AtomicBool>,
+    deadline: Instant,
+) -> Option<BreakpointsDto> {
+    let input = planned.inputs.first()?;
+    let linear = input.params.linear?;
+    let left = deadline.saturating_duration_since(Instant::now());
+    let curve = almost_sure_tradeoff(
+        &input.spec,
+        input.model,
+        linear.growth_rate,
+        &Control::new(cancel.clone(), left),
+        &DefaultEngine::default(),
+    );
+    Some(BreakpointsDto::from(&curve))
+}
+
+/// The Pareto front of communication against control cost at the request's own stability
+/// parameters, by `steps` weights `k / (steps + 1)`, with its method and certificate.
+pub fn pareto(
+    base: &Value,
+    steps: usize,
+    settings: &Settings,
+    cancel: &Arc<AtomicBool>,
+    deadline: Instant,
+) -> Result<ParetoDto, ApiError> {
+    if !(1..=1000).contains(&steps) {
+        return Err(ValidationError::new(
+            "tradeoff.pareto.steps",
+            format!("must be between 1 and 1000, got {steps}"),
+        )
+        .into());
     }
-    matis.retain(|_, t| t.is_finite());
-    matis
+    let weights: Vec<f64> = (1..=steps).map(|k| k as f64 / (steps + 1) as f64).collect();
+    let own = study_series("tradeoff", None, None, &base_request(base)?)?;
+    let axis = StudyAxis {
+        name: "weight".into(),
+        field: "tradeoff.pareto".into(),
+        edit: Edit::Weight,
+        axis: Axis::parse("tradeoff.pareto", Some(&weights), None, None, None)?,
+    };
+    let planned = plan(base, &[axis], &own[..1], settings, "tradeoff").map_err(|e| match e {
+        ApiError::InvalidField(v) => ValidationError::new(
+            "tradeoff.pareto",
+            format!(
+                "the front is designed at the request's own stability parameters: {}",
+                v.message
+            ),
+        )
+        .into(),
+        other => other,
+    })?;
+    let weighted = solve_all(&planned, cancel, deadline, "tradeoff")?;
+    Ok(ParetoDto::new(&own[0], &weights, &weighted))
+}
+
+/// The empirical MATI search of `req` (read from the document `doc`) at every value of its
+/// `sweep`, each point validated before any runs, the whole sweep held to
+/// `SDMC_MAX_SIM_STEPS`.
+pub fn mati_sweep(
+    req: &SimulateMatiSweepRequest,
+    doc: &Value,
+    settings: &Settings,
+    cancel: Arc<AtomicBool>,
+) -> Result<MatiSweepResponse, ApiError> {
+    let s = &req.sweep;
+    let base = base_document(doc, "sweep");
+    let axis = study_axis(
+        "sweep",
+        &s.parameter,
+        s.complement.as_deref(),
+        (s.values.as_deref(), s.from, s.to, s.steps),
+        &base,
+    )?;
+    let n = axis.axis.len();
+    if n > MAX_MATI_POINTS {
+        return Err(ValidationError::new(
+            "sweep",
+            format!("too many points: {n}, at most {MAX_MATI_POINTS} searches per sweep"),
+        )
+        .into());
+    }
+    let mut runs = Vec::with_capacity(n);
+    for (k, &v) in axis.axis.values().iter().enumerate() {
+        let at = |message: String| -> ApiError {
+            ValidationError::new(
+                format!("sweep.values[{k}]"),
+                format!("at {} = {v}: {message}", axis.name),
+            )
+            .into()
+        };
+        let one: SimulateMatiRequest =
+            edited(base.clone(), &[(k, &axis)]).map_err(|(_, message)| at(message))?;
+        let sim = one
+            .to_simulation(&settings.limits, settings.sim_limits())
+            .map_err(|e| at(format!("{}: {}", e.field, e.message)))?;
+        runs.push((v, one, sim));
+    }
+    positive("lo_s", req.lo_s)?;
+    let probes = req.probes.unwrap_or(DEFAULT_PROBES);
+    runs[0]
+        .2
+        .check_work("sweep", req.lo_s, probes.saturating_mul(n))?;
+    let control = Control::new(cancel, Duration::MAX);
+    let mut points = Vec::with_capacity(n);
+    for (v, one, sim) in &runs {
+        let search =
+            sim.empirical_mati((one.lo_s, one.hi_s), one.tolerance, one.probes, &control)?;
+        points.push(MatiSweepPointDto::new(*v, sim, &search, one.zeta));
+    }
+    Ok(MatiSweepResponse {
+        parameter: axis.name.clone(),
+        points,
+    })
 }

@@ -90,6 +90,45 @@ impl From<LinearLoop> for PlantSummaryDto {
     }
 }
 
+/// Theorem 1's MATIs at `level`: with `L` and `zeta`, and for the linear plant (`zeta -> 0`),
+/// where the parameters have them and `level < 1`.
+fn theorem1_matis(params: &StabilityParams, level: f64) -> (Option<f64>, Option<f64>) {
+    let linear = params
+        .linear
+        .filter(|_| level < 1.0)
+        .map(|l| theorem1_linear_mati(level, l.growth_rate));
+    (params.mati_at(level), linear)
+}
+
+/// The box-quantizer certificates' MATIs, by name.
+pub fn box_matis(c: &BoxCertificates) -> [(&'static str, f64); 3] {
+    [
+        ("almost_sure", c.almost_sure_mati_s),
+        ("first_moment", c.first_moment_mati_s),
+        ("mean_square", c.mean_square_mati_s),
+    ]
+}
+
+/// Every applicable certificate's MATI for a policy that needs level `level`, by name, finite
+/// ones only: Theorem 1's two forms, and the box-quantizer certificates of its chain when
+/// `certificates` are known.
+pub fn certified_matis(
+    params: &StabilityParams,
+    level: f64,
+    certificates: Option<&BoxCertificates>,
+) -> IndexMap<String, f64> {
+    let (theorem1, linear) = theorem1_matis(params, level);
+    let named = [("theorem1", theorem1), ("theorem1_linear", linear)];
+    let boxed = certificates
+        .into_iter()
+        .flat_map(|c| box_matis(c).map(|(n, t)| (n, Some(t))));
+    named
+        .into_iter()
+        .chain(boxed)
+        .filter_map(|(name, t)| t.filter(|t| t.is_finite()).map(|t| (name.to_string(), t)))
+        .collect()
+}
+
 /// The certificates of a linear plant's box-quantizer loop for one policy.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct CertificatesDto {
@@ -119,13 +158,14 @@ impl CertificatesDto {
     ) -> Option<Self> {
         let linear = params.linear?;
         let l_b = linear.growth_rate;
+        let (theorem1, theorem1_linear) = theorem1_matis(params, required_lambda_bar);
+        let [almost_sure, first_moment, mean_square] = box_matis(certificates).map(|(_, t)| t);
         let mati_s = CertifiedMatiDto {
-            theorem1: params.mati_at(required_lambda_bar),
-            theorem1_linear: (required_lambda_bar < 1.0)
-                .then(|| theorem1_linear_mati(required_lambda_bar, l_b)),
-            almost_sure: certificates.almost_sure_mati_s,
-            first_moment: certificates.first_moment_mati_s,
-            mean_square: certificates.mean_square_mati_s,
+            theorem1,
+            theorem1_linear,
+            almost_sure,
+            first_moment,
+            mean_square,
         };
         let certified = params.interval_s.map(|t| CertifiedAtDto {
             theorem1: mati_s.theorem1.map(|m| certifies(m, t)),

@@ -5,6 +5,7 @@ use indexmap::IndexMap;
 use serde::Serialize;
 use utoipa::ToSchema;
 
+use super::certificates::box_matis;
 use super::simulate::SimulateMatiResponse;
 use super::sweep::axis_label;
 use crate::analysis::mati;
@@ -44,9 +45,7 @@ impl MatiSweepPointDto {
             sufficient.insert("theorem1".to_string(), mati(level, sim.l(), zeta));
         }
         if let Some(c) = sim.certificates() {
-            sufficient.insert("almost_sure".into(), c.almost_sure_mati_s);
-            sufficient.insert("first_moment".into(), c.first_moment_mati_s);
-            sufficient.insert("mean_square".into(), c.mean_square_mati_s);
+            sufficient.extend(box_matis(&c).map(|(name, t)| (name.to_string(), t)));
         }
         sufficient.retain(|_, t| t.is_finite());
         Self {

@@ -456,6 +456,39 @@ pub fn pick_series(series: &[SeriesDto], query: &PlotQuery) -> Result<usize, Api
     }
 }
 
+/// Every certificate's MATI of series `k`'s policies against a one-parameter study's values.
+pub fn mati_chart(
+    series: &[SeriesDto],
+    points: &[SweepPointDto],
+    k: usize,
+    x_label: String,
+) -> Chart {
+    let mut names: Vec<&String> = Vec::new();
+    for p in points {
+        for c in p.results[k].mati_s.keys() {
+            if !names.contains(&c) {
+                names.push(c);
+            }
+        }
+    }
+    Chart {
+        title: format!("Certified MATI of the {} policy", series[k].name),
+        x_label,
+        y_label: "MATI (s)".into(),
+        log_y: false,
+        series: names
+            .into_iter()
+            .map(|c| {
+                let pts = points
+                    .iter()
+                    .filter_map(|p| p.results[k].mati_s.get(c).map(|m| (p.values[0], *m)))
+                    .collect();
+                Series::new(c.clone(), pts)
+            })
+            .collect(),
+    }
+}
+
 /// `P(first | row)` lines for every row of a probability table but its last column, which is
 /// one minus the others: with two choices a row is one line.
 pub fn policy_lines(prefix: &str, x: &[f64], tables: &[Option<&Table2>]) -> Vec<Series> {
@@ -559,27 +592,12 @@ impl Tabular for SweepResponse {
                     series: lines,
                 })
             }
-            "mati" => {
-                let k = pick_series(&self.series, query)?;
-                let mut names: Vec<String> = Vec::new();
-                for p in &self.points {
-                    for c in p.results[k].mati_s.keys() {
-                        if !names.contains(c) {
-                            names.push(c.clone());
-                        }
-                    }
-                }
-                svg(Chart {
-                    title: format!("Certified MATI of the {} policy", self.series[k].name),
-                    x_label,
-                    y_label: "MATI (s)".into(),
-                    log_y: false,
-                    series: names
-                        .iter()
-                        .map(|c| Series::new(c.clone(), column(k, &|r| r.mati_s.get(c).copied())))
-                        .collect(),
-                })
-            }
+            "mati" => svg(mati_chart(
+                &self.series,
+                &self.points,
+                pick_series(&self.series, query)?,
+                x_label,
+            )),
             other => Err(bad_query(
                 "plot",
                 format!("unknown plot {other:?}; a sweep draws cost, policy or mati"),

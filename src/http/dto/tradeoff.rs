@@ -9,7 +9,7 @@ use utoipa::ToSchema;
 use super::codesign::{MethodDto, ModelDto, OptionsDto, StatusDto};
 use super::spec::{CertificateDto, spec_request};
 use super::sweep::{
-    SeriesDto, StudyResultDto, SweepPointDto, axis_label, pick_series, result_columns,
+    SeriesDto, StudyResultDto, SweepPointDto, axis_label, mati_chart, pick_series, result_columns,
 };
 use crate::http::study::{StudySeries, wire};
 use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
@@ -354,36 +354,12 @@ impl Tabular for TradeoffResponse {
                     ],
                 }
             }
-            "mati" => {
-                let k = pick_series(&self.series, query)?;
-                let mut names: Vec<String> = Vec::new();
-                for p in &self.points {
-                    for c in p.results[k].mati_s.keys() {
-                        if !names.contains(c) {
-                            names.push(c.clone());
-                        }
-                    }
-                }
-                Chart {
-                    title: format!("Certified MATI of the {} policy", self.series[k].name),
-                    x_label: axis_label(self.parameter()),
-                    y_label: "MATI (s)".into(),
-                    log_y: false,
-                    series: names
-                        .iter()
-                        .map(|c| {
-                            let pts = self
-                                .points
-                                .iter()
-                                .filter_map(|p| {
-                                    p.results[k].mati_s.get(c).map(|m| (p.values[0], *m))
-                                })
-                                .collect();
-                            Series::new(c.clone(), pts)
-                        })
-                        .collect(),
-                }
-            }
+            "mati" => mati_chart(
+                &self.series,
+                &self.points,
+                pick_series(&self.series, query)?,
+                axis_label(self.parameter()),
+            ),
             other => return Err(unknown_plot(other)),
         };
         chart.to_svg().map_err(ApiError::Internal)

@@ -5,16 +5,13 @@ use axum::extract::State;
 use crate::control::Control;
 use axum::response::Response;
 
-use crate::http::dto::mati_sweep::{MAX_MATI_POINTS, MatiSweepPointDto, MatiSweepResponse};
+use crate::http::dto::mati_sweep::MatiSweepResponse;
 use crate::http::dto::simulate::{
     SimulateMatiRequest, SimulateMatiResponse, SimulateMatiSweepRequest, SimulateRequest,
     SimulateResponse,
 };
-use crate::http::dto::sweep::study_axis;
-use crate::http::study::{base_document, error_text};
+use crate::http::study::mati_sweep;
 use crate::http::{ApiError, ApiJson, ApiJsonDocument, AppState, Negotiated, Problem, respond};
-use crate::model::{ValidationError, positive};
-use crate::sim::DEFAULT_PROBES;
 
 /// Monte Carlo runs of the loop closed over the channel: a linear plant with a model-based
 /// controller and a box quantizer whose packets carry each rate's `bits`.
@@ -120,60 +117,7 @@ pub async fn simulate_mati_sweep_handler(
 ) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
     let out = crate::http::run_cancellable(&state, move |cancel| {
-        let s = &req.sweep;
-        let base = base_document(&doc, "sweep");
-        let axis = study_axis(
-            "sweep",
-            &s.parameter,
-            s.complement.as_deref(),
-            (s.values.as_deref(), s.from, s.to, s.steps),
-            &base,
-        )?;
-        let n = axis.axis.len();
-        if n > MAX_MATI_POINTS {
-            return Err(ValidationError::new(
-                "sweep",
-                format!("too many points: {n}, at most {MAX_MATI_POINTS} searches per sweep"),
-            )
-            .into());
-        }
-        let mut runs = Vec::with_capacity(n);
-        for (k, &v) in axis.axis.values().iter().enumerate() {
-            let at = |message: String| -> ApiError {
-                ValidationError::new(
-                    format!("sweep.values[{k}]"),
-                    format!("at {} = {v}: {message}", axis.name),
-                )
-                .into()
-            };
-            let mut point = base.clone();
-            axis.edit
-                .apply(&mut point, v)
-                .map_err(|e| at(e.to_string()))?;
-            let bytes = serde_json::to_vec(&point).map_err(|e| at(e.to_string()))?;
-            let one: SimulateMatiRequest =
-                crate::http::parse(&bytes).map_err(|e| at(error_text(&e)))?;
-            let sim = one
-                .to_simulation(&settings.limits, settings.sim_limits())
-                .map_err(|e| at(format!("{}: {}", e.field, e.message)))?;
-            runs.push((v, one, sim));
-        }
-        positive("lo_s", req.lo_s)?;
-        let probes = req.probes.unwrap_or(DEFAULT_PROBES);
-        runs[0]
-            .2
-            .check_work("sweep", req.lo_s, probes.saturating_mul(n))?;
-        let control = Control::new(cancel, Duration::MAX);
-        let mut points = Vec::with_capacity(n);
-        for (v, one, sim) in &runs {
-            let search =
-                sim.empirical_mati((one.lo_s, one.hi_s), one.tolerance, one.probes, &control)?;
-            points.push(MatiSweepPointDto::new(*v, sim, &search, one.zeta));
-        }
-        Ok(MatiSweepResponse {
-            parameter: axis.name.clone(),
-            points,
-        })
+        mati_sweep(&req, &doc, &settings, cancel)
     })
     .await?;
     Ok(respond(&negotiated, &out))

@@ -3,17 +3,10 @@ use std::time::Instant;
 use axum::extract::State;
 use axum::response::Response;
 
-use crate::control::Control;
 use crate::http::dto::sweep::{study_axis, study_points};
-use crate::http::dto::tradeoff::{BreakpointsDto, ParetoDto, TradeoffRequest, TradeoffResponse};
-use crate::http::study::{
-    Solved, StudyAxis, StudyRequest, base_document, base_request, plan, run_study, solve_all,
-    study_series,
-};
+use crate::http::dto::tradeoff::{TradeoffRequest, TradeoffResponse};
+use crate::http::study::{Solved, StudyRequest, base_document, breakpoints, pareto, run_study};
 use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
-use crate::model::ValidationError;
-use crate::solve::{DefaultEngine, almost_sure_tradeoff};
-use crate::study::{Axis, Edit};
 
 /// The cost of every transmission interval (or level), per method and certificate; with a
 /// `plant`, the almost-sure LP's exact piecewise-linear curve (`breakpoints`); with
@@ -72,56 +65,12 @@ pub async fn tradeoff_handler(
             answers,
             deadline,
         } = run_study(&base, &axes, &study, &settings, &cancel)?;
-        let breakpoints = planned.inputs.first().and_then(|input| {
-            let linear = input.params.linear?;
-            let left = deadline.saturating_duration_since(Instant::now());
-            let curve = almost_sure_tradeoff(
-                &input.spec,
-                input.model,
-                linear.growth_rate,
-                &Control::new(cancel.clone(), left),
-                &DefaultEngine::default(),
-            );
-            Some(BreakpointsDto::from(&curve))
-        });
-        let pareto = match &t.pareto {
-            None => None,
-            Some(p) => {
-                if !(1..=1000).contains(&p.steps) {
-                    return Err(ValidationError::new(
-                        "tradeoff.pareto.steps",
-                        format!("must be between 1 and 1000, got {}", p.steps),
-                    )
-                    .into());
-                }
-                let weights: Vec<f64> = (1..=p.steps)
-                    .map(|k| k as f64 / (p.steps + 1) as f64)
-                    .collect();
-                let own = study_series("tradeoff", None, None, &base_request(&base)?)?;
-                let axis = StudyAxis {
-                    name: "weight".into(),
-                    field: "tradeoff.pareto".into(),
-                    edit: Edit::Weight,
-                    axis: Axis::parse("tradeoff.pareto", Some(&weights), None, None, None)?,
-                };
-                let planned = plan(&base, &[axis], &own[..1], &settings, "tradeoff").map_err(
-                    |e| match e {
-                        ApiError::InvalidField(v) => ValidationError::new(
-                            "tradeoff.pareto",
-                            format!(
-                                "the front is designed at the request's own stability \
-                                 parameters: {}",
-                                v.message
-                            ),
-                        )
-                        .into(),
-                        other => other,
-                    },
-                )?;
-                let weighted = solve_all(&planned, &cancel, deadline, "tradeoff")?;
-                Some(ParetoDto::new(&own[0], &weights, &weighted))
-            }
-        };
+        let breakpoints = breakpoints(&planned, &cancel, deadline);
+        let pareto = t
+            .pareto
+            .as_ref()
+            .map(|p| pareto(&base, p.steps, &settings, &cancel, deadline))
+            .transpose()?;
         Ok(TradeoffResponse {
             against: t.against,
             series: series.iter().map(Into::into).collect(),
