@@ -454,3 +454,25 @@ async fn one_client_cannot_take_every_slot() {
     assert_eq!(other.status, 200, "{}", other.body);
     assert_eq!(running.await.unwrap().status, 200);
 }
+
+/// The dashboard is one page served without a token (its calls carry the token), locked down to
+/// its own origin by its Content-Security-Policy.
+#[tokio::test]
+async fn the_dashboard_is_open_and_self_contained() {
+    use sdmc_codesign::http::access::Tokens;
+    let settings = Settings {
+        api_tokens: Tokens::parse("a:token-a", "test").unwrap(),
+        ..Settings::default()
+    };
+    let reply = send(app(AppState::new(settings)), "GET", "/", None, Vec::new()).await;
+    assert_eq!(reply.status, 200);
+    assert_eq!(reply.headers["content-type"], "text/html; charset=utf-8");
+    let csp = reply.headers["content-security-policy"].to_str().unwrap();
+    assert!(csp.starts_with("default-src 'none';"), "{csp}");
+    assert!(csp.contains("connect-src 'self'"), "{csp}");
+    assert!(reply.text.contains("<title>sdmc-codesign planner</title>"));
+    assert!(
+        !reply.text.contains("src=\"http"),
+        "no external script or image"
+    );
+}

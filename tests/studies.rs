@@ -397,3 +397,82 @@ async fn answers_come_in_the_form_asked_for() {
     let json = post_accept(default_app(), "/v1/sweep", &body, "*/*").await;
     assert_eq!(json.headers["content-type"], "application/json");
 }
+
+/// The other bad studies: a weight out of [0, 1], a grid of three, a Pareto front of no weights,
+/// a MATI sweep of too many searches or too much work, and charts or tables an answer does not
+/// have.
+#[tokio::test]
+async fn bad_tradeoffs_and_mati_sweeps_name_their_field() {
+    let weight = with_sweep(json!({"parameter": "weight", "values": [0.5, 1.5]}));
+    let three = with_sweep(json!({"parameters": [
+        {"parameter": "lambda_bar", "values": [0.9]},
+        {"parameter": "weight", "values": [0.5]},
+        {"parameter": "scale.control", "values": [1.0]},
+    ]}));
+    let mut pareto = example("tradeoff-interval.json");
+    pareto["tradeoff"]["pareto"] = json!({"steps": 0});
+    let mut many = example("simulate-mati-sweep-fig4.json");
+    many["sweep"] = json!({"parameter": "/channel/r1/s/p/r1", "complement": "r2",
+        "from": 0.1, "to": 0.7, "steps": 65});
+    let mut work = example("simulate-mati-sweep-fig4.json");
+    work["runs"] = json!(100000);
+    let cases = [
+        (
+            "/v1/sweep",
+            weight,
+            "sweep.values[1]",
+            "sweep.values[1]: at weight = 1.5 (series exact): a weight must be in [0, 1], got 1.5",
+        ),
+        (
+            "/v1/sweep",
+            three,
+            "sweep.parameters",
+            "sweep.parameters: a grid has exactly two parameters, got 3; use parameter for one",
+        ),
+        (
+            "/v1/tradeoff",
+            pareto,
+            "tradeoff.pareto.steps",
+            "tradeoff.pareto.steps: must be between 1 and 1000, got 0",
+        ),
+        (
+            "/v1/simulate/mati/sweep",
+            many,
+            "sweep",
+            "sweep: too many points: 65, at most 64 searches per sweep",
+        ),
+        (
+            "/v1/simulate/mati/sweep",
+            work,
+            "sweep",
+            "sweep: probes x runs x steps = 48 x 100000 x 250 exceeds this service's limit of \
+             50000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, \
+             shorten horizon_s or use fewer runs",
+        ),
+    ];
+    for (path, body, field, detail) in cases {
+        let (f, d) = problem(path, &body).await;
+        assert_eq!((f.as_str(), d.as_str()), (field, detail), "{path}");
+    }
+    // A trade-off without a plant has no breakpoints; one without `pareto` no front.
+    let mut plain = support::worked_instance();
+    plain["tradeoff"] = json!({"against": "lambda_bar", "values": [0.9]});
+    for (query, accept, detail) in [
+        (
+            "?plot=breakpoints",
+            "text/csv",
+            "plot: this answer has no breakpoints: they need a plant (the almost-sure certificate)",
+        ),
+        (
+            "?plot=pareto",
+            "image/svg+xml",
+            "plot: this answer has no Pareto front: ask for one with tradeoff.pareto",
+        ),
+    ] {
+        let path = format!("/v1/tradeoff{query}");
+        let reply = post_accept(default_app(), &path, &plain, accept).await;
+        assert_eq!(reply.status, 422, "{query}");
+        assert_eq!(reply.body["field"], "plot");
+        assert_eq!(reply.body["detail"], detail);
+    }
+}
