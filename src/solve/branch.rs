@@ -11,7 +11,7 @@ use super::one_norm::one_norm_lp;
 use super::options::SolveOptions;
 use super::outcome::{MethodResult, Solver, Status};
 use super::program::{OccupationProgram, eval};
-use super::relaxation::{BoxCertificate, SearchBox, Split, relaxation};
+use super::relaxation::{BoxCertificate, Relaxation, SearchBox, Split, relaxation};
 use super::sensitivity::Sensitivity;
 use crate::control::Progress;
 
@@ -21,6 +21,12 @@ const EXACT_ENVELOPE: f64 = 1e-12;
 /// Most transitions `t_ij` tightened at a node (with every marginal): all of them up to four
 /// rates; beyond, the tightening LPs (each larger with `M^2`) would crowd out the search.
 const MAX_TIGHTENED: usize = 16;
+
+/// Slack subtracted from a tightened bound, so that round-off in an LP's optimum never cuts off
+/// a point; also how close to a bound an LP's point must be for that bound to count as attained
+/// (then the LP that would tighten it is skipped: its optimum could only move the bound by less
+/// than this slack, which the bound does not take).
+const ATTAINED: f64 = 1e-9;
 
 /// Boxes narrower than this in every marginal are not split further.
 const MIN_WIDTH: f64 = 1e-10;
@@ -211,8 +217,11 @@ impl Search<'_, '_, '_> {
         for (_, j, i) in inexact {
             chosen[j][i] = true;
         }
-        let relaxed = relaxation(self.program, self.lambda_bar, &bx);
-        let mut lp = relaxed.lp.clone();
+        let Relaxation {
+            mut lp,
+            t: t_var,
+            marginal: marginal_var,
+        } = relaxation(self.program, self.lambda_bar, &bx);
         let mut basis = start.cloned();
         if cutoff.is_finite() {
             let terms = (0..lp.n_vars()).map(|v| (v, lp.cost[v])).collect();
@@ -224,39 +233,52 @@ impl Search<'_, '_, '_> {
                 b.at_upper.push(false);
             }
         }
+        // The LPs differ in their cost alone. The optima found so far: all are points of `lp`.
+        let mut run = self.solver.recost(&lp, basis.as_ref());
+        let mut points = Vec::new();
         for j in 0..m {
             let columns = (0..m)
                 .filter(|i| chosen[j][*i])
-                .map(|i| (relaxed.t[j][i], Some(i)));
-            for (var, i) in std::iter::once((relaxed.marginal[j], None)).chain(columns) {
+                .map(|i| (t_var[j][i], Some(i)));
+            for (var, i) in std::iter::once((marginal_var[j], None)).chain(columns) {
                 for sign in [1.0, -1.0] {
                     let control = self.solver.control;
                     if control.is_cancelled() || control.is_expired() {
                         // What is tightened so far holds; the search loop stops next.
                         return bx.tightened();
                     }
-                    lp.cost.iter_mut().for_each(|c| *c = 0.0);
-                    lp.cost[var] = sign;
-                    let solved = self.solver.solve_from(&lp, basis.as_ref());
-                    basis = solved.basis.or(basis);
-                    let value = match solved.outcome {
-                        LpOutcome::Optimal { objective, .. } => {
-                            let proven = solved.sensitivity.map_or(objective, |s| s.bound);
-                            sign * (proven.min(objective) - 1e-9)
-                        }
-                        LpOutcome::Infeasible => return None,
-                        LpOutcome::Failed(_) => continue,
-                    };
                     let (lower, upper) = match i {
                         None => (&mut bx.m_lower[j], &mut bx.m_upper[j]),
                         Some(i) => (&mut bx.t_lower[j][i], &mut bx.t_upper[j][i]),
+                    };
+                    // A point of this LP already at the bound: the LP cannot move it.
+                    let bound = if sign > 0.0 { *lower } else { *upper };
+                    if points
+                        .iter()
+                        .any(|x: &Vec<f64>| sign * (x[var] - bound) <= ATTAINED)
+                    {
+                        continue;
+                    }
+                    lp.cost.fill(0.0);
+                    lp.cost[var] = sign;
+                    let solved = self.solver.solve_recost(run.as_mut(), &lp);
+                    let value = match solved.outcome {
+                        LpOutcome::Optimal { objective, x } => {
+                            points.push(x);
+                            let proven = solved.sensitivity.map_or(objective, |s| s.bound);
+                            sign * (proven.min(objective) - ATTAINED)
+                        }
+                        LpOutcome::Infeasible => return None,
+                        LpOutcome::Failed(_) => continue,
                     };
                     if sign > 0.0 {
                         *lower = lower.max(value);
                     } else {
                         *upper = upper.min(value);
                     }
-                    if *lower > *upper {
+                    // The unit sums carry the new bound to the others at once, so that an LP
+                    // point at a bound they imply skips that LP.
+                    if *lower > *upper || !bx.shrink_to_unit_sum(i.map(|_| j)) {
                         return None;
                     }
                 }

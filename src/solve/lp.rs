@@ -221,8 +221,41 @@ pub trait LpEngine: Send + Sync {
     ) -> Solved {
         self.solve(lp, time_limit).into()
     }
+    /// LPs with the rows and bounds of `lp` under costs that change from one solve to the next
+    /// (the bound-tightening LPs of a node), the first started from `start`. An engine that
+    /// keeps its iterate between them skips rebuilding it; by default each solve starts from
+    /// the last one's basis.
+    fn recost<'e>(&'e self, _lp: &LinearProgram, start: Option<&Basis>) -> Box<dyn Recost + 'e> {
+        Box::new(Chained {
+            engine: self,
+            basis: start.cloned(),
+        })
+    }
     /// A short name for reports and benchmarks.
     fn name(&self) -> &'static str;
+}
+
+/// A run of LPs that differ in their cost alone; see [`LpEngine::recost`].
+pub trait Recost {
+    /// Solves `lp`, whose rows and bounds must be those the run began with (its cost is
+    /// whatever this solve asks for). The answer carries no basis.
+    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved;
+}
+
+/// The default run: each solve from the previous one's basis.
+struct Chained<'e, E: ?Sized> {
+    engine: &'e E,
+    basis: Option<Basis>,
+}
+
+impl<E: LpEngine + ?Sized> Recost for Chained<'_, E> {
+    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved {
+        let mut solved = self.engine.solve_from(lp, time_limit, self.basis.as_ref());
+        if let Some(basis) = solved.basis.take() {
+            self.basis = Some(basis);
+        }
+        solved
+    }
 }
 
 #[cfg(test)]
@@ -309,7 +342,41 @@ impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
         }
     }
 
+    fn recost<'e>(&'e self, lp: &LinearProgram, start: Option<&Basis>) -> Box<dyn Recost + 'e> {
+        Box::new(FallbackRun {
+            first: self.0.recost(lp, start),
+            second: &self.1,
+        })
+    }
+
     fn name(&self) -> &'static str {
         "fallback"
+    }
+}
+
+/// [`Fallback`]'s run: the first engine's, with the second answering where it fails.
+struct FallbackRun<'e, B> {
+    first: Box<dyn Recost + 'e>,
+    second: &'e B,
+}
+
+impl<B: LpEngine> Recost for FallbackRun<'_, B> {
+    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved {
+        let started = std::time::Instant::now();
+        let first = self.first.solve(lp, time_limit);
+        let left = time_limit.saturating_sub(started.elapsed());
+        match first.outcome {
+            LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_))
+                if !left.is_zero() =>
+            {
+                let mut second = self.second.solve_from(lp, left, None);
+                second.basis = None;
+                second
+            }
+            LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_)) => {
+                LpOutcome::Failed(LpFailure::TimeLimit).into()
+            }
+            _ => first,
+        }
     }
 }

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Solved};
+use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Recost, Solved};
 use crate::control::Control;
 
 /// How a solve ended.
@@ -116,7 +116,23 @@ impl<'a> Solver<'a> {
     /// Solves `lp` from `start`, the basis of an LP of the same shape, where the engine can.
     pub fn solve_from(&mut self, lp: &LinearProgram, start: Option<&Basis>) -> Solved {
         self.solves += 1;
-        let time = self.control.remaining().max(Duration::from_millis(1));
-        self.engine.solve_from(lp, time, start)
+        self.engine.solve_from(lp, self.time_left(), start)
+    }
+
+    /// A run of LPs with the rows and bounds of `lp` under changing costs, from `start`; each
+    /// goes through [`Self::solve_recost`].
+    pub fn recost(&self, lp: &LinearProgram, start: Option<&Basis>) -> Box<dyn Recost + 'a> {
+        self.engine.recost(lp, start)
+    }
+
+    /// Solves `lp` (another cost) in `run`.
+    pub fn solve_recost(&mut self, run: &mut dyn Recost, lp: &LinearProgram) -> Solved {
+        self.solves += 1;
+        run.solve(lp, self.time_left())
+    }
+
+    /// The time left, at least a millisecond, so that the engine answers.
+    fn time_left(&self) -> Duration {
+        self.control.remaining().max(Duration::from_millis(1))
     }
 }

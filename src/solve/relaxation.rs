@@ -67,6 +67,15 @@ impl SearchBox {
         Some(self)
     }
 
+    /// Shrinks the marginals' intervals with `sum_j m_j = 1` (`Some(j)`: the transitions of
+    /// rate `j` with `sum_i t_ij = 1`); false when empty.
+    pub fn shrink_to_unit_sum(&mut self, transitions_of: Option<usize>) -> bool {
+        match transitions_of {
+            None => shrink_to_unit_sum(&mut self.m_lower, &mut self.m_upper),
+            Some(j) => shrink_to_unit_sum(&mut self.t_lower[j], &mut self.t_upper[j]),
+        }
+    }
+
     /// Whether `m_j = 0` lies in the box: then rate `j` may never occur, and its column of `t`
     /// must be allowed to vanish.
     pub fn may_vanish(&self, j: usize) -> bool {

@@ -5,7 +5,18 @@ use super::Iterate;
 use std::sync::Arc;
 
 use super::{ACCEPT, MAX_REUSED_UPDATES, MAX_ROWS, REBUILD_PIVOT_TOL, Sparse};
-use crate::solve::lp::{Basis, Factor, LinearProgram, LpFailure, LpOutcome, Sense};
+use crate::solve::lp::{Basis, Factor, LinearProgram, LpFailure, LpOutcome, Sense, Solved};
+
+/// Where a solve starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Start {
+    /// The slack basis.
+    Slack,
+    /// Another LP's basis.
+    Warm,
+    /// The iterate of the last optimum, under a new cost: its values stand.
+    Live,
+}
 
 impl Iterate {
     /// The slack basis of `lp`, or the outcome where none is needed (or possible).
@@ -92,8 +103,33 @@ impl Iterate {
             d: vec![0.0; width],
             alpha_row: vec![0.0; width],
             alpha_col: vec![0.0; m],
+            row_weights: vec![0.0; m],
             certificate: None,
         })
+    }
+
+    /// The iterate of `lp` at `start`'s basis (its own inverse where it has a usable one), or
+    /// at the slack basis; which of the two.
+    pub(super) fn at(
+        lp: &LinearProgram,
+        start: Option<&Basis>,
+    ) -> Result<(Self, Start), LpOutcome> {
+        let mut it = Self::new(lp, start)?;
+        let start = start.filter(|b| b.head.len() == it.m);
+        match start {
+            Some(basis) if it.reuse(basis) => {}
+            Some(basis) => {
+                it.identity();
+                it.rebuild(basis);
+            }
+            None => it.identity(),
+        }
+        let start = if start.is_some() {
+            Start::Warm
+        } else {
+            Start::Slack
+        };
+        Ok((it, start))
     }
 
     /// Column `k` of `B^-1`.
@@ -134,16 +170,29 @@ impl Iterate {
 
     /// Row `r` of `B^-1`.
     pub(super) fn binv_row(&self, r: usize) -> Vec<f64> {
-        (0..self.m).map(|k| self.binv[k * self.m + r]).collect()
+        let mut row = vec![0.0; self.m];
+        self.binv_row_into(r, &mut row);
+        row
+    }
+
+    /// Row `r` of `B^-1`, into `out`.
+    fn binv_row_into(&self, r: usize, out: &mut [f64]) {
+        let m = self.m;
+        out.iter_mut()
+            .enumerate()
+            .for_each(|(k, v)| *v = self.binv[k * m + r]);
     }
 
     /// `alpha_row` = row `r` of `B^-1 [A | I]`.
     pub(super) fn load_row(&mut self, r: usize) {
-        let weights = self.binv_row(r);
+        let mut weights = std::mem::take(&mut self.row_weights);
+        weights.resize(self.m, 0.0);
+        self.binv_row_into(r, &mut weights);
         let mut row = std::mem::take(&mut self.alpha_row);
-        row.iter_mut().for_each(|v| *v = 0.0);
+        row.fill(0.0);
         self.add_combination(&weights, &mut row);
         self.alpha_row = row;
+        self.row_weights = weights;
     }
 
     /// Makes column `q` basic in row `r`; `alpha_col` must hold `B^-1 a_q`.
@@ -200,23 +249,30 @@ impl Iterate {
         }
     }
 
-    /// `y' = c_B' B^-1`, the duals of the scaled rows.
-    pub(super) fn duals(&self) -> Vec<f64> {
-        let basic_cost: Vec<f64> = self.head.iter().map(|j| self.cost[*j]).collect();
-        (0..self.m)
-            .map(|k| {
-                let column = self.binv_column(k);
-                column.iter().zip(&basic_cost).map(|(b, c)| b * c).sum()
-            })
-            .collect()
+    /// `-y' = -c_B' B^-1`, the negated duals of the scaled rows, into `out`. Only the rows with
+    /// a costed basic column count: a bound-tightening LP's cost is a single entry.
+    fn minus_duals_into(&self, out: &mut Vec<f64>) {
+        let m = self.m;
+        out.clear();
+        out.resize(m, 0.0);
+        for (r, j) in self.head.iter().enumerate() {
+            let c = self.cost[*j];
+            if c != 0.0 {
+                out.iter_mut()
+                    .enumerate()
+                    .for_each(|(k, y)| *y -= c * self.binv[k * m + r]);
+            }
+        }
     }
 
     /// `c - [A | I]' y` for the current duals, from the data.
-    pub(super) fn reduced_costs(&self) -> Vec<f64> {
-        let minus_y: Vec<f64> = self.duals().iter().map(|v| -v).collect();
+    pub(super) fn reduced_costs(&mut self) -> Vec<f64> {
+        let mut minus_y = std::mem::take(&mut self.row_weights);
+        self.minus_duals_into(&mut minus_y);
         let mut d = self.cost.clone();
-        d[self.n..].iter_mut().for_each(|c| *c = 0.0);
+        d[self.n..].fill(0.0);
         self.add_combination(&minus_y, &mut d);
+        self.row_weights = minus_y;
         d
     }
 
@@ -248,6 +304,64 @@ impl Iterate {
         }
         for (r, value) in basic.into_iter().enumerate() {
             self.x[self.head[r]] = value;
+        }
+    }
+
+    /// From the current basis: the primal simplex when the basis is primal feasible (a warm
+    /// start of an LP whose cost alone changed), else the dual simplex.
+    pub(super) fn run_from_basis(
+        &mut self,
+        lp: &LinearProgram,
+        deadline: std::time::Instant,
+        start: Start,
+    ) -> LpOutcome {
+        let feasible = match start {
+            Start::Slack => false,
+            Start::Warm => self.primal_start(false),
+            Start::Live => self.primal_start(true),
+        };
+        if feasible {
+            match self.run_primal(lp, deadline) {
+                LpOutcome::Failed(LpFailure::Numerical(_)) => self.certificate = None,
+                answer => return answer,
+            }
+        }
+        self.start();
+        self.run(lp, deadline)
+    }
+
+    /// The answer for `outcome`: with an optimum's reduced costs, and its basis where
+    /// `with_basis`.
+    pub(super) fn answer(&mut self, outcome: LpOutcome, with_basis: bool) -> Solved {
+        match self.certificate.take() {
+            Some((reduced, bound)) if matches!(outcome, LpOutcome::Optimal { .. }) => Solved {
+                outcome,
+                basis: with_basis.then(|| self.basis()),
+                sensitivity: Some(self.sensitivity(&reduced, bound)),
+            },
+            _ => outcome.into(),
+        }
+    }
+
+    /// Takes `lp`'s cost (the same rows and bounds), refactoring the inverse first when it has
+    /// had too many updates (then the values are recomputed too); where the next solve starts.
+    pub(super) fn recost(&mut self, lp: &LinearProgram) -> Start {
+        self.cost[..self.n].copy_from_slice(&lp.cost);
+        self.certificate = None;
+        if self.updates < MAX_REUSED_UPDATES {
+            Start::Live
+        } else {
+            let basis = Basis {
+                head: self.head.clone(),
+                at_upper: self.at_upper.clone(),
+                factor: None,
+            };
+            self.identity();
+            self.head = (self.n..self.width).collect();
+            self.is_basic.fill(false);
+            self.is_basic[self.n..].fill(true);
+            self.rebuild(&basis);
+            Start::Warm
         }
     }
 

@@ -18,7 +18,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use super::lp::{Basis, LinearProgram, LpEngine, LpFailure, LpOutcome, Solved};
+use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Recost, Solved};
 use crate::control::deadline_after;
 
 mod basis;
@@ -70,44 +70,54 @@ impl LpEngine for BoxedSimplex {
         start: Option<&Basis>,
     ) -> Solved {
         let deadline = deadline_after(Instant::now(), time_limit);
-        let mut it = match Iterate::new(lp, start) {
-            Ok(it) => it,
+        let (mut it, from) = match Iterate::at(lp, start) {
+            Ok(prepared) => prepared,
             Err(outcome) => return outcome.into(),
         };
-        let start = start.filter(|b| b.head.len() == it.m);
-        match start {
-            Some(basis) if it.reuse(basis) => {}
-            Some(basis) => {
-                it.identity();
-                it.rebuild(basis);
-            }
-            None => it.identity(),
-        }
-        // A start that is primal feasible (an LP whose cost alone changed) goes on with the
-        // primal simplex; any other becomes dual feasible for the dual simplex.
-        let mut outcome = None;
-        if start.is_some() && it.primal_start() {
-            match it.run_primal(lp, deadline) {
-                LpOutcome::Failed(LpFailure::Numerical(_)) => it.certificate = None,
-                answer => outcome = Some(answer),
-            }
-        }
-        let outcome = outcome.unwrap_or_else(|| {
-            it.start();
-            it.run(lp, deadline)
-        });
-        match it.certificate.take() {
-            Some((reduced, bound)) if matches!(outcome, LpOutcome::Optimal { .. }) => Solved {
-                outcome,
-                basis: Some(it.basis()),
-                sensitivity: Some(it.sensitivity(&reduced, bound)),
-            },
-            _ => outcome.into(),
-        }
+        let outcome = it.run_from_basis(lp, deadline, from);
+        it.answer(outcome, true)
+    }
+
+    fn recost<'e>(&'e self, _lp: &LinearProgram, start: Option<&Basis>) -> Box<dyn Recost + 'e> {
+        Box::new(BoxedRun {
+            live: None,
+            start: start.cloned(),
+        })
     }
 
     fn name(&self) -> &'static str {
         "boxed_simplex"
+    }
+}
+
+/// [`BoxedSimplex`]'s run of LPs under changing costs: the iterate of the last optimum stays,
+/// so the next LP (primal feasible at it) goes on from there with no new iterate, inverse or
+/// basis copy. Until the first optimum, and after a solve that ends otherwise, each LP is a
+/// plain warm start from `start`.
+struct BoxedRun {
+    live: Option<Iterate>,
+    start: Option<Basis>,
+}
+
+impl Recost for BoxedRun {
+    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved {
+        let deadline = deadline_after(Instant::now(), time_limit);
+        let (mut it, from) = match self.live.take() {
+            Some(mut it) => {
+                let from = it.recost(lp);
+                (it, from)
+            }
+            None => match Iterate::at(lp, self.start.as_ref()) {
+                Ok(prepared) => prepared,
+                Err(outcome) => return outcome.into(),
+            },
+        };
+        let outcome = it.run_from_basis(lp, deadline, from);
+        let solved = it.answer(outcome, false);
+        if matches!(solved.outcome, LpOutcome::Optimal { .. }) {
+            self.live = Some(it);
+        }
+        solved
     }
 }
 
@@ -145,6 +155,8 @@ struct Iterate {
     alpha_row: Vec<f64>,
     /// Scratch: a column of `B^-1 [A | I]`.
     alpha_col: Vec<f64>,
+    /// Scratch: weights on the rows (a row of `B^-1`, the duals).
+    row_weights: Vec<f64>,
     /// The reduced costs and dual bound that proved the optimum.
     certificate: Option<(Vec<f64>, f64)>,
 }
@@ -247,5 +259,48 @@ mod tests {
         }
         // Both verdicts are exercised.
         assert!(optimal > 200 && infeasible > 200, "{optimal} {infeasible}");
+    }
+
+    /// A run under changing costs (each a single entry, as in bound tightening, or dense) from
+    /// a solved LP's basis gives the reference simplex's optimum every time.
+    #[test]
+    fn a_recost_run_agrees_with_the_reference_simplex() {
+        let t = Duration::from_secs(5);
+        let mut live = 0;
+        for seed in 0..120 {
+            let (n, m) = (3 + (seed as usize % 12), 2 + (seed as usize % 9));
+            let mut lp = random_lp(seed, n, m, 0.0);
+            let first = BoxedSimplex.solve_from(&lp, t, None);
+            if !matches!(first.outcome, LpOutcome::Optimal { .. }) {
+                continue;
+            }
+            let mut run = BoxedSimplex.recost(&lp, first.basis.as_ref());
+            for k in 0..3 * n {
+                lp.cost.fill(0.0);
+                if k % 3 == 2 {
+                    lp.cost.iter_mut().enumerate().for_each(|(j, c)| {
+                        *c = ((j * 7 + k) % 5) as f64 - 2.0;
+                    });
+                } else {
+                    lp.cost[k % n] = if k % 2 == 0 { 1.0 } else { -1.0 };
+                }
+                let ours = run.solve(&lp, t);
+                assert!(ours.basis.is_none());
+                match (ours.outcome, Simplex.solve(&lp, t)) {
+                    (
+                        LpOutcome::Optimal { x, objective },
+                        LpOutcome::Optimal {
+                            objective: theirs, ..
+                        },
+                    ) => {
+                        assert!((objective - theirs).abs() < 1e-7, "seed {seed}, cost {k}");
+                        assert!(lp.max_violation(&x) <= ACCEPT, "seed {seed}");
+                        live += 1;
+                    }
+                    (ours, theirs) => panic!("seed {seed}, cost {k}: {ours:?} vs {theirs:?}"),
+                }
+            }
+        }
+        assert!(live > 500, "{live}");
     }
 }

@@ -9,15 +9,18 @@ use crate::solve::lp::{LinearProgram, LpFailure, LpOutcome};
 
 impl Iterate {
     /// Reduced costs at the current basis and the basic values implied by the nonbasic columns
-    /// at the bounds the start named; whether those basic values are within their bounds.
-    pub(super) fn primal_start(&mut self) -> bool {
+    /// at the bounds the start named (recomputed unless `values_current`: the values of the
+    /// last optimum, same rows and bounds); whether those basic values are within their bounds.
+    pub(super) fn primal_start(&mut self, values_current: bool) -> bool {
         self.d = self.reduced_costs();
         for j in 0..self.width {
             if self.is_basic[j] {
                 self.d[j] = 0.0;
             }
         }
-        self.refresh();
+        if !values_current {
+            self.refresh();
+        }
         self.leaving_row().is_none()
     }
 
