@@ -10,10 +10,14 @@ RUN cargo build --release --locked --bin sdmc-codesign
 FROM debian:bookworm-slim
 COPY scripts/install-deps.sh /usr/local/lib/sdmc-codesign/install-deps.sh
 RUN /usr/local/lib/sdmc-codesign/install-deps.sh runtime && rm -rf /var/lib/apt/lists/* \
-    && useradd --system --uid 10001 --no-create-home sdmc
+    && useradd --system --uid 10001 --no-create-home sdmc \
+    && mkdir /data && chown sdmc /data
 COPY --from=build /src/target/release/sdmc-codesign /usr/local/bin/sdmc-codesign
 USER sdmc
+# Jobs go to an SQLite file in /data unless SDMC_DATABASE_URL names PostgreSQL.
+VOLUME /data
 ENV SDMC_ADDR=0.0.0.0:8080 \
+    SDMC_DATA_DIR=/data \
     SDMC_LOG_JSON=1 \
     OPENBLAS_NUM_THREADS=1
 EXPOSE 8080

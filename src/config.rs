@@ -62,6 +62,30 @@ pub struct Settings {
     /// Log lines as JSON instead of text. Default false; `SDMC_LOG_JSON=1`. The level comes from
     /// `RUST_LOG` (default `info`).
     pub log_json: bool,
+    /// The job store: `sqlite://PATH` (the file is created when missing) or `postgres://...`
+    /// for a fleet of replicas. Default `sqlite://` + `SDMC_DATA_DIR/jobs.db`;
+    /// `SDMC_DATABASE_URL`.
+    pub database_url: Option<String>,
+    /// Folder of the default SQLite job store, created when missing. Default `data`;
+    /// `SDMC_DATA_DIR`.
+    pub data_dir: String,
+    /// How long an ended job's result is kept, seconds. Default 86400; `SDMC_JOB_TTL`.
+    pub job_ttl_s: u64,
+    /// Most jobs waiting or running at once; past it a submission gets a 503. Default 1000;
+    /// `SDMC_MAX_OPEN_JOBS`.
+    pub max_open_jobs: usize,
+    /// Job tasks this replica runs at once, beside the synchronous routes' slots. Default 1;
+    /// `SDMC_JOB_WORKERS`.
+    pub job_workers: usize,
+    /// How long a task's lease lasts unrenewed: a task whose replica died is taken up by another
+    /// this long after. Default 5000 ms; `SDMC_JOB_LEASE_MS`.
+    pub job_lease_ms: u64,
+    /// Claims of one task before it fails (a task whose replica keeps dying). Default 3;
+    /// `SDMC_JOB_MAX_ATTEMPTS`.
+    pub job_max_attempts: u32,
+    /// The name this replica holds leases under. Default the host name and process id;
+    /// `SDMC_REPLICA_ID`.
+    pub replica_id: String,
 }
 
 impl Default for Settings {
@@ -85,6 +109,14 @@ impl Default for Settings {
             rate_limit_per_s: 0,
             rate_burst: 0,
             log_json: false,
+            database_url: None,
+            data_dir: "data".into(),
+            job_ttl_s: 86_400,
+            max_open_jobs: 1000,
+            job_workers: 1,
+            job_lease_ms: 5_000,
+            job_max_attempts: 3,
+            replica_id: default_replica_id(),
         }
     }
 }
@@ -151,6 +183,22 @@ impl Settings {
                 .collect();
         }
         s.log_json = matches!(var("SDMC_LOG_JSON").as_deref(), Some("1" | "true"));
+        s.database_url = var("SDMC_DATABASE_URL").filter(|v| !v.trim().is_empty());
+        if let Some(dir) = var("SDMC_DATA_DIR") {
+            s.data_dir = dir;
+        }
+        s.job_ttl_s = number("SDMC_JOB_TTL", s.job_ttl_s as usize)? as u64;
+        s.max_open_jobs = number("SDMC_MAX_OPEN_JOBS", s.max_open_jobs)?;
+        s.job_workers = number("SDMC_JOB_WORKERS", s.job_workers)?;
+        s.job_lease_ms = number("SDMC_JOB_LEASE_MS", s.job_lease_ms as usize)? as u64;
+        s.job_max_attempts = u32::try_from(number(
+            "SDMC_JOB_MAX_ATTEMPTS",
+            s.job_max_attempts as usize,
+        )?)
+        .map_err(|_| "SDMC_JOB_MAX_ATTEMPTS is too large".to_string())?;
+        if let Some(id) = var("SDMC_REPLICA_ID") {
+            s.replica_id = id;
+        }
         s.validate()?;
         Ok(s)
     }
@@ -194,6 +242,21 @@ impl Settings {
         if self.max_concurrent == 0 {
             return Err("SDMC_MAX_CONCURRENT must be at least 1".into());
         }
+        for (value, name) in [
+            (self.job_workers as u64, "SDMC_JOB_WORKERS"),
+            (self.job_lease_ms, "SDMC_JOB_LEASE_MS"),
+            (u64::from(self.job_max_attempts), "SDMC_JOB_MAX_ATTEMPTS"),
+            (self.job_ttl_s, "SDMC_JOB_TTL"),
+        ] {
+            if value == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        if self.job_lease_ms < 200 {
+            return Err(
+                "SDMC_JOB_LEASE_MS must be at least 200 (leases are renewed every 40 ms)".into(),
+            );
+        }
         for origin in &self.cors_origins {
             if !origin.bytes().all(|b| b.is_ascii_graphic()) || !origin.contains("://") {
                 return Err(format!(
@@ -203,6 +266,35 @@ impl Settings {
         }
         self.limits.validate()
     }
+}
+
+impl Settings {
+    /// The job store's URL: `SDMC_DATABASE_URL`, else the SQLite file in `SDMC_DATA_DIR`
+    /// (the folder is created here).
+    pub fn job_store_url(&self) -> Result<String, String> {
+        if let Some(url) = &self.database_url {
+            return Ok(url.clone());
+        }
+        std::fs::create_dir_all(&self.data_dir)
+            .map_err(|e| format!("SDMC_DATA_DIR {}: {e}", self.data_dir))?;
+        Ok(format!(
+            "sqlite://{}/jobs.db",
+            self.data_dir.trim_end_matches('/')
+        ))
+    }
+}
+
+/// The host name and the process id.
+fn default_replica_id() -> String {
+    let host = std::fs::read_to_string("/etc/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default();
+    let host = if host.is_empty() {
+        "replica".into()
+    } else {
+        host
+    };
+    format!("{host}-{}", std::process::id())
 }
 
 /// Parses `HOST:PORT`, e.g. `0.0.0.0:8080` or `[::1]:8080`.

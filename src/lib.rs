@@ -12,6 +12,7 @@ pub mod channel;
 pub mod config;
 pub mod control;
 pub mod http;
+pub mod jobs;
 pub mod model;
 pub mod render;
 pub mod sim;

@@ -70,7 +70,9 @@ fn run_service(settings: Settings) -> anyhow::Result<()> {
             .await
             .with_context(|| format!("binding {}", settings.addr))?;
         tracing::info!(addr = %listener.local_addr()?, "listening");
-        http::serve(listener, AppState::new(settings), shutdown_signal())
+        let state = AppState::new(settings);
+        http::start_jobs(&state).map_err(anyhow::Error::msg)?;
+        http::serve(listener, state, shutdown_signal())
             .await
             .context("serving")
     });

@@ -90,7 +90,10 @@ async fn draining_service_is_not_ready() {
     state.set_draining();
     let reply = send(app(state), "GET", "/readyz", None, Vec::new()).await;
     assert_eq!(reply.status, 503);
-    assert_eq!(reply.body, json!({"status": "draining"}));
+    assert_eq!(
+        reply.body,
+        json!({"status": "draining", "database": "none"})
+    );
 }
 
 #[tokio::test]
@@ -276,7 +279,30 @@ async fn lenient_bodies_are_refused() {
     );
 }
 
-/// Every request example the OpenAPI document shows is a valid request: it answers 200.
+/// The service with its jobs on a fresh SQLite file, once the store is open.
+async fn with_a_job_store() -> axum::Router {
+    let dir = std::env::temp_dir().join(format!(
+        "sdmc-http-test-{}",
+        sdmc_codesign::jobs::new_id().unwrap()
+    ));
+    let state = AppState::new(Settings {
+        data_dir: dir.display().to_string(),
+        ..Settings::default()
+    });
+    sdmc_codesign::http::start_jobs(&state).unwrap();
+    let service = app(state);
+    for _ in 0..500 {
+        let ready = send(service.clone(), "GET", "/readyz", None, Vec::new()).await;
+        if ready.body["database"] == "ok" {
+            return service;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    panic!("the job store did not open");
+}
+
+/// Every request example the OpenAPI document shows is a valid request: it answers 200 (a
+/// job, 202).
 #[tokio::test]
 async fn documented_examples_are_valid_requests() {
     let doc = serde_json::to_value(openapi()).unwrap();
@@ -293,12 +319,18 @@ async fn documented_examples_are_valid_requests() {
             .as_array()
             .unwrap_or_else(|| panic!("{name} has no examples"));
         for example in examples {
-            let reply = post_json(default_app(), path, example).await;
-            assert_eq!(reply.status, 200, "{path}: {}", reply.body);
+            // A job is accepted by a service with a job store.
+            let (service, accepted) = if path == "/v1/jobs" {
+                (with_a_job_store().await, 202)
+            } else {
+                (default_app(), 200)
+            };
+            let reply = post_json(service, path, example).await;
+            assert_eq!(reply.status, accepted, "{path}: {}", reply.body);
             checked += 1;
         }
     }
-    assert_eq!(checked, 11);
+    assert_eq!(checked, 12);
 }
 
 /// A number where a name is expected is valid JSON of the wrong shape: a 422 naming the field,

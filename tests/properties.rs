@@ -190,6 +190,16 @@ fn check_answer(path: &str, body: &Value, status: u16, reply: &Value, allowed: &
 }
 
 /// POSTs `body` to `path` of a [`small_app`] and checks the answer against `allowed`.
+/// What a valid-looking request may get: a 200, or a 422; a job (this service has no job
+/// store) a 422 from its validation, or else the store's 503.
+fn answers(path: &str) -> &'static [u16] {
+    if path == "/v1/jobs" {
+        &[422, 503]
+    } else {
+        &[200, 422]
+    }
+}
+
 fn post_and_check(rt: &tokio::runtime::Runtime, path: &str, body: &Value, allowed: &[u16]) {
     let bytes = serde_json::to_vec(body).unwrap();
     let reply = rt.block_on(send(
@@ -238,7 +248,7 @@ fn mutated_valid_requests_get_a_documented_answer() {
         let strategy = (0..examples.len(), any::<usize>(), mutation.clone());
         run_property(64, strategy, |(which, pick, change)| {
             let body = mutated(&examples[which], pick, &change);
-            post_and_check(&rt, &path, &body, &[200, 422]);
+            post_and_check(&rt, &path, &body, answers(&path));
         });
     }
 }

@@ -48,6 +48,13 @@ pub enum ApiError {
     RateLimited(u64),
     /// No such route (404).
     NotFound(String),
+    /// No job with this id (404): it never existed, or it ended longer ago than
+    /// `SDMC_JOB_TTL`.
+    JobNotFound(String),
+    /// The job store does not answer (503, with `Retry-After`); the text says why.
+    StoreUnavailable(String),
+    /// As many jobs wait or run as `SDMC_MAX_OPEN_JOBS` allows (503, with `Retry-After`).
+    QueueFull(usize),
     /// The route exists but not with this method (405).
     MethodNotAllowed,
     /// A bug or a failed computation (500). The text is logged, never sent.
@@ -208,6 +215,39 @@ impl IntoResponse for ApiError {
                 format!("no route {path}; see /openapi.json or /docs"),
                 None,
                 None,
+            ),
+            ApiError::JobNotFound(id) => problem_response(
+                S::NOT_FOUND,
+                ProblemType::JobNotFound,
+                "Job not found",
+                format!(
+                    "no job {id}: it was never submitted here, or it ended longer ago than this \
+                     service keeps results (SDMC_JOB_TTL)"
+                ),
+                None,
+                None,
+            ),
+            ApiError::StoreUnavailable(why) => problem_response(
+                S::SERVICE_UNAVAILABLE,
+                ProblemType::JobStoreUnavailable,
+                "Job store unavailable",
+                format!(
+                    "{why}; the synchronous routes still answer; retry after the number of \
+                     seconds in Retry-After"
+                ),
+                None,
+                Some(2),
+            ),
+            ApiError::QueueFull(cap) => problem_response(
+                S::SERVICE_UNAVAILABLE,
+                ProblemType::JobQueueFull,
+                "Job queue full",
+                format!(
+                    "{cap} jobs are waiting or running, this service's cap (SDMC_MAX_OPEN_JOBS); \
+                     retry after the number of seconds in Retry-After"
+                ),
+                None,
+                Some(5),
             ),
             ApiError::MethodNotAllowed => problem_response(
                 S::METHOD_NOT_ALLOWED,

@@ -31,6 +31,11 @@ pub fn codesign() -> Value {
     parse(include_str!("../../tests/fixtures/worked-instance.json"))
 }
 
+/// `POST /v1/jobs`: the worked instance's co-design as a job.
+pub fn job() -> Value {
+    parse(include_str!("../../examples/requests/job-codesign.json"))
+}
+
 /// `/v1/codesign` under the almost-sure certificate of the batch reactor.
 pub fn codesign_almost_sure() -> Value {
     parse(include_str!(

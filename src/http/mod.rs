@@ -9,6 +9,8 @@ pub(crate) mod examples;
 mod extract;
 mod fairness;
 mod format;
+pub mod jobs;
+pub mod metrics;
 mod openapi;
 mod problem;
 pub mod routes;
@@ -35,7 +37,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
-pub use blocking::{run_blocking, run_cancellable};
+pub use blocking::{Stop, run_blocking, run_cancellable};
 pub use error::ApiError;
 pub use extract::{ApiJson, ApiJsonDocument, parse};
 pub use fairness::PeerAddr;
@@ -62,7 +64,43 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::simulate::simulate_mati_sweep_handler))
         .routes(routes!(routes::sweep::sweep_handler))
         .routes(routes!(routes::tradeoff::tradeoff_handler))
+        .routes(routes!(routes::jobs::submit_job, routes::jobs::list_jobs))
+        .routes(routes!(routes::jobs::get_job, routes::jobs::cancel_job))
+        .routes(routes!(routes::jobs::job_events))
+        .routes(routes!(routes::jobs::metrics))
         .split_for_parts()
+}
+
+/// The routes a job's tasks are run on: the service's own, without the access, fairness and
+/// body layers (the job passed them when it was submitted), in a lane of `workers`
+/// computation slots of its own so that jobs and synchronous requests do not starve each
+/// other.
+pub fn task_router(state: &AppState, workers: usize) -> Router {
+    let mut settings = (*state.settings).clone();
+    settings.max_concurrent = workers.max(1);
+    settings.queue_wait_ms = u64::MAX / 2;
+    settings.max_solves_per_client = 0;
+    routes().0.with_state(state.lane(settings))
+}
+
+/// Opens the job store (`SDMC_DATABASE_URL`, else the SQLite file in `SDMC_DATA_DIR`) and
+/// starts this replica's job workers, in the background: the service answers meanwhile, and
+/// the job routes say 503 until the store is open.
+pub fn start_jobs(state: &AppState) -> Result<(), String> {
+    let s = &state.settings;
+    let url = s.job_store_url()?;
+    let workers = crate::jobs::WorkerSettings {
+        owner: s.replica_id.clone(),
+        workers: s.job_workers,
+        lease: Duration::from_millis(s.job_lease_ms),
+        max_attempts: s.job_max_attempts,
+        poll: Duration::from_millis(250),
+        ttl: Duration::from_secs(s.job_ttl_s),
+    };
+    state
+        .jobs
+        .start(url, task_router(state, s.job_workers), workers);
+    Ok(())
 }
 
 /// The OpenAPI document of the service, as committed in `openapi/openapi.json`.
@@ -74,6 +112,10 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
 /// (request ids, tracing, body limit, CORS, panic guard, problem+json fallbacks).
 pub fn app(state: AppState) -> Router {
     let (router, api) = routes();
+    let router = router.route_layer(middleware::from_fn_with_state(
+        state.clone(),
+        metrics::track,
+    ));
     let settings = state.settings.clone();
     let request_id = HeaderName::from_static(REQUEST_ID);
     let trace = TraceLayer::new_for_http()
@@ -97,6 +139,10 @@ pub fn app(state: AppState) -> Router {
         .fallback(|uri: Uri| async move { ApiError::NotFound(uri.path().to_string()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(DefaultBodyLimit::max(settings.body_limit_bytes))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            routes::jobs::respond_async,
+        ))
         .layer(RequestBodyTimeoutLayer::new(Duration::from_millis(
             settings.body_timeout_ms,
         )))

@@ -32,6 +32,15 @@ pub enum ProblemType {
     /// 404: no such route.
     #[serde(rename = "urn:sdmc-codesign:problem:not-found")]
     NotFound,
+    /// 404: no job with this id (never submitted, or expired after `SDMC_JOB_TTL`).
+    #[serde(rename = "urn:sdmc-codesign:problem:job-not-found")]
+    JobNotFound,
+    /// 503: the job store does not answer; see `Retry-After`.
+    #[serde(rename = "urn:sdmc-codesign:problem:job-store-unavailable")]
+    JobStoreUnavailable,
+    /// 503: as many jobs wait or run as `SDMC_MAX_OPEN_JOBS` allows; see `Retry-After`.
+    #[serde(rename = "urn:sdmc-codesign:problem:job-queue-full")]
+    JobQueueFull,
     /// 405: the route does not accept that method.
     #[serde(rename = "urn:sdmc-codesign:problem:method-not-allowed")]
     MethodNotAllowed,

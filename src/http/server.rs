@@ -72,6 +72,9 @@ pub async fn serve(
         });
     }
     state.set_draining();
+    // Job tasks running here stop; their leases run out for another replica (or this one,
+    // restarted) to take them up.
+    state.jobs.stop();
     drop(listener);
     let open = settings.max_connections - connections.available_permits();
     tracing::info!(open, "shutting down: finishing requests in flight");

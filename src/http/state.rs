@@ -5,6 +5,8 @@ use tokio::sync::Semaphore;
 
 use super::access::{Limiter, limiter};
 use super::fairness::ClientSlots;
+use super::jobs::Jobs;
+use super::metrics::Metrics;
 use crate::config::Settings;
 
 /// Shared state of the service: its settings, the computation slots and the readiness flag.
@@ -18,6 +20,10 @@ pub struct AppState {
     pub limiter: Option<Arc<Limiter>>,
     /// Each client's computations in flight, for `SDMC_MAX_SOLVES_PER_CLIENT`.
     pub client_slots: Arc<ClientSlots>,
+    /// The job store and workers, once started.
+    pub jobs: Jobs,
+    /// What `/metrics` shows.
+    pub metrics: Arc<Metrics>,
     ready: Arc<AtomicBool>,
 }
 
@@ -37,6 +43,8 @@ impl AppState {
             slots: Arc::new(Semaphore::new(settings.max_concurrent)),
             limiter: limiter(settings.rate_limit_per_s, settings.rate_burst),
             client_slots: Arc::new(ClientSlots::default()),
+            jobs: Jobs::default(),
+            metrics: Arc::new(Metrics::new()),
             settings: Arc::new(settings),
             ready: Arc::new(AtomicBool::new(true)),
         }
@@ -45,6 +53,16 @@ impl AppState {
     /// False once shutdown has begun, so that load balancers stop sending work.
     pub fn is_ready(&self) -> bool {
         self.ready.load(Ordering::Relaxed)
+    }
+
+    /// The same service with another `settings` and computation slots of its own, sharing
+    /// the jobs and metrics: the lane job tasks run in.
+    pub fn lane(&self, settings: Settings) -> Self {
+        Self {
+            slots: Arc::new(Semaphore::new(settings.max_concurrent)),
+            settings: Arc::new(settings),
+            ..self.clone()
+        }
     }
 
     /// Marks the service as draining.

@@ -6,6 +6,7 @@
 
 pub mod certificates;
 pub mod codesign;
+pub mod jobs;
 pub mod mati;
 pub mod mati_sweep;
 pub mod policy;

@@ -3,7 +3,6 @@ use std::time::Duration;
 use axum::Json;
 use axum::extract::State;
 
-use crate::control::Control;
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 
@@ -30,11 +29,19 @@ pub async fn codesign_handler(
     ApiJson(req): ApiJson<CodesignRequest>,
 ) -> Result<Json<CodesignResponse>, ApiError> {
     let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |cancel| {
+    let metrics = state.metrics.clone();
+    let out = crate::http::run_cancellable(&state, move |stop| {
         let max_time = Duration::from_millis(settings.max_time_limit_ms);
         let input = req.to_input(&settings.limits, max_time)?;
-        let solved = input.solve(&Control::new(cancel, input.options.time_limit))?;
-        Ok(CodesignResponse::new(&input, &solved))
+        let started = std::time::Instant::now();
+        let solved = input.solve(&stop.control(input.options.time_limit))?;
+        let out = CodesignResponse::new(&input, &solved);
+        metrics.observe_solve(
+            &crate::http::study::wire(out.method),
+            &crate::http::study::wire(out.status),
+            started.elapsed(),
+        );
+        Ok(out)
     })
     .await?;
     Ok(Json(out))

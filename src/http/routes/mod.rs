@@ -4,6 +4,7 @@ pub mod channels;
 pub mod codesign;
 pub mod dashboard;
 pub mod health;
+pub mod jobs;
 pub mod mati;
 pub mod simulate;
 pub mod stability;

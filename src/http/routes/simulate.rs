@@ -2,7 +2,6 @@ use std::time::Duration;
 
 use axum::extract::State;
 
-use crate::control::Control;
 use axum::response::Response;
 
 use crate::http::dto::mati_sweep::MatiSweepResponse;
@@ -41,9 +40,9 @@ pub async fn simulate_handler(
     ApiJson(req): ApiJson<SimulateRequest>,
 ) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |cancel| {
+    let out = crate::http::run_cancellable(&state, move |stop| {
         let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
-        let (setup, report) = sim.run(req.interval_s, &Control::new(cancel, Duration::MAX))?;
+        let (setup, report) = sim.run(req.interval_s, &stop.control(Duration::MAX))?;
         Ok(SimulateResponse::new(&sim, &setup, &report))
     })
     .await?;
@@ -75,13 +74,13 @@ pub async fn simulate_mati_handler(
     ApiJson(req): ApiJson<SimulateMatiRequest>,
 ) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |cancel| {
+    let out = crate::http::run_cancellable(&state, move |stop| {
         let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
         let search = sim.empirical_mati(
             (req.lo_s, req.hi_s),
             req.tolerance,
             req.probes,
-            &Control::new(cancel, Duration::MAX),
+            &stop.control(Duration::MAX),
         )?;
         Ok(SimulateMatiResponse::new(&sim, &search))
     })
@@ -116,8 +115,8 @@ pub async fn simulate_mati_sweep_handler(
     ApiJsonDocument(req, doc): ApiJsonDocument<SimulateMatiSweepRequest>,
 ) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |cancel| {
-        mati_sweep(&req, &doc, &settings, cancel)
+    let out = crate::http::run_cancellable(&state, move |stop| {
+        mati_sweep(&req, &doc, &settings, stop.flag())
     })
     .await?;
     Ok(respond(&negotiated, &out))

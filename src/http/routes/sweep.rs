@@ -42,7 +42,8 @@ pub async fn sweep_handler(
     ApiJsonDocument(req, doc): ApiJsonDocument<SweepRequest>,
 ) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |cancel| {
+    let out = crate::http::run_cancellable(&state, move |stop| {
+        let cancel = stop.flag();
         let started = Instant::now();
         let base = base_document(&doc, "sweep");
         let axes = req.axes(&base)?;

@@ -42,7 +42,8 @@ pub async fn tradeoff_handler(
     ApiJsonDocument(req, doc): ApiJsonDocument<TradeoffRequest>,
 ) -> Result<Response, ApiError> {
     let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |cancel| {
+    let out = crate::http::run_cancellable(&state, move |stop| {
+        let cancel = stop.flag();
         let started = Instant::now();
         let t = &req.tradeoff;
         let base = base_document(&doc, "tradeoff");

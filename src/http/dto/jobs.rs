@@ -1,0 +1,225 @@
+//! Bodies of the job routes.
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use utoipa::{IntoParams, ToSchema};
+
+use crate::jobs::{JobRecord, JobState};
+
+/// The kinds of job: the synchronous route each one's request is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobKindDto {
+    /// `POST /v1/codesign`.
+    Codesign,
+    /// `POST /v1/simulate`.
+    Simulate,
+    /// `POST /v1/simulate/mati`.
+    SimulateMati,
+    /// `POST /v1/simulate/mati/sweep`.
+    SimulateMatiSweep,
+    /// `POST /v1/sweep`: one task per point, spread over the replicas.
+    Sweep,
+    /// `POST /v1/tradeoff`.
+    Tradeoff,
+}
+
+impl JobKindDto {
+    /// The stored name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobKindDto::Codesign => "codesign",
+            JobKindDto::Simulate => "simulate",
+            JobKindDto::SimulateMati => "simulate_mati",
+            JobKindDto::SimulateMatiSweep => "simulate_mati_sweep",
+            JobKindDto::Sweep => "sweep",
+            JobKindDto::Tradeoff => "tradeoff",
+        }
+    }
+}
+
+/// A job to run: the kind, and the body its synchronous route would take.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(examples(crate::http::examples::job))]
+pub struct SubmitJobRequest {
+    /// Which route's work.
+    pub kind: JobKindDto,
+    /// The request body that route takes; validated now, as that route would (a bad one is a
+    /// 422 naming `request.<field>`).
+    #[schema(value_type = Object)]
+    pub request: Value,
+}
+
+/// Where a job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStateDto {
+    /// Accepted; no task has started.
+    Queued,
+    /// Running.
+    Running,
+    /// Ended with an answer in `result`.
+    Succeeded,
+    /// Ended with the problem in `problem`.
+    Failed,
+    /// Cancelled; `result` holds what the tasks had found, where they had.
+    Cancelled,
+}
+
+impl From<JobState> for JobStateDto {
+    fn from(s: JobState) -> Self {
+        match s {
+            JobState::Queued => JobStateDto::Queued,
+            JobState::Running => JobStateDto::Running,
+            JobState::Succeeded => JobStateDto::Succeeded,
+            JobState::Failed => JobStateDto::Failed,
+            JobState::Cancelled => JobStateDto::Cancelled,
+        }
+    }
+}
+
+/// A job's tasks.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobTasksDto {
+    /// Tasks in all (a sweep's points).
+    pub total: i64,
+    /// Tasks ended.
+    pub done: i64,
+}
+
+/// Where to follow a job.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobLinksDto {
+    /// The job.
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// Its server-sent events.
+    pub events: String,
+}
+
+/// A job.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobDto {
+    /// 128 random bits, hexadecimal.
+    pub id: String,
+    /// The kind.
+    pub kind: String,
+    /// The state.
+    pub state: JobStateDto,
+    /// When it was accepted (RFC 3339, UTC).
+    pub created_at: String,
+    /// When its first task started.
+    pub started_at: Option<String>,
+    /// When it ended.
+    pub finished_at: Option<String>,
+    /// Claims of its tasks so far: one per task unless a replica died running it.
+    pub attempts: i64,
+    /// Its tasks.
+    pub tasks: JobTasksDto,
+    /// Progress: a co-design's `nodes`, `incumbent`, `bound`, `gap`; a simulation's `runs_done`
+    /// of `runs`; a sweep's `points_done` of `points`.
+    #[schema(value_type = Option<Object>)]
+    pub progress: Option<Value>,
+    /// The answer, as the synchronous route gives it (a sweep's points joined); for a
+    /// cancelled job, what was found.
+    #[schema(value_type = Option<Object>)]
+    pub result: Option<Value>,
+    /// The problem of a failed job (RFC 9457).
+    #[schema(value_type = Option<Object>)]
+    pub problem: Option<Value>,
+    /// Whether a cancellation was asked for.
+    pub cancel_requested: bool,
+    /// Links.
+    pub links: JobLinksDto,
+}
+
+/// A page of jobs.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobPageDto {
+    /// The jobs, oldest first.
+    pub jobs: Vec<JobDto>,
+    /// Pass as `cursor` for the next page; absent on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// Filters of `GET /v1/jobs`.
+#[derive(Debug, Clone, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct JobListQuery {
+    /// Only jobs in this state.
+    pub state: Option<String>,
+    /// Jobs per page, 1 to 100 (default 20).
+    pub limit: Option<String>,
+    /// Where to start: a previous page's `next_cursor`.
+    pub cursor: Option<String>,
+}
+
+/// A time in ms since the epoch as RFC 3339 (UTC, milliseconds).
+pub fn rfc3339(ms: i64) -> String {
+    let (secs, millis) = (ms.div_euclid(1000), ms.rem_euclid(1000));
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (the proleptic Gregorian calendar).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}.{millis:03}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+impl From<&JobRecord> for JobDto {
+    fn from(j: &JobRecord) -> Self {
+        let progress = if j.tasks_total > 1 {
+            Some(serde_json::json!({
+                "kind": "points",
+                "points_done": j.tasks_done,
+                "points": j.tasks_total,
+            }))
+        } else {
+            j.progress.clone()
+        };
+        Self {
+            id: j.id.clone(),
+            kind: j.kind.clone(),
+            state: j.state.into(),
+            created_at: rfc3339(j.created_ms),
+            started_at: j.started_ms.map(rfc3339),
+            finished_at: j.finished_ms.map(rfc3339),
+            attempts: j.attempts,
+            tasks: JobTasksDto {
+                total: j.tasks_total,
+                done: j.tasks_done,
+            },
+            progress,
+            result: j.result.clone(),
+            problem: j.problem.clone(),
+            cancel_requested: j.cancel_requested,
+            links: JobLinksDto {
+                self_: format!("/v1/jobs/{}", j.id),
+                events: format!("/v1/jobs/{}/events", j.id),
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rfc3339;
+
+    #[test]
+    fn formats_times_as_rfc3339() {
+        assert_eq!(rfc3339(0), "1970-01-01T00:00:00.000Z");
+        assert_eq!(rfc3339(951_782_400_123), "2000-02-29T00:00:00.123Z");
+        assert_eq!(rfc3339(1_797_379_200_000), "2026-12-16T00:00:00.000Z");
+    }
+}

@@ -1,0 +1,348 @@
+use std::convert::Infallible;
+use std::time::Duration;
+
+use axum::Json;
+use axum::extract::{Path, Query, Request, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::middleware::Next;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use serde_json::Value;
+use tokio_stream::Stream;
+use tokio_stream::wrappers::ReceiverStream;
+
+use crate::http::dto::jobs::{JobDto, JobListQuery, JobPageDto, SubmitJobRequest};
+use crate::http::jobs::{kind_of_path, new_job};
+use crate::http::{ApiError, ApiJson, AppState, Problem, parse};
+use crate::jobs::{JobRecord, JobState, StoreError, new_id};
+use crate::model::ValidationError;
+
+/// The header that makes a submission idempotent.
+const IDEMPOTENCY_KEY: &str = "idempotency-key";
+
+/// How often an event stream looks at its job.
+const EVENT_POLL: Duration = Duration::from_millis(100);
+
+/// Longest an event stream stays open.
+const EVENT_STREAM_MAX: Duration = Duration::from_secs(3600);
+
+fn store_error(e: StoreError) -> ApiError {
+    match e {
+        StoreError::Full(cap) => ApiError::QueueFull(cap),
+        StoreError::KeyReused => ApiError::InvalidField(ValidationError::new(
+            "Idempotency-Key",
+            "this key was used with another request body; use a new key for a new request",
+        )),
+        StoreError::Unavailable(why) | StoreError::BadUrl(why) => ApiError::StoreUnavailable(why),
+    }
+}
+
+fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
+    let Some(value) = headers.get(IDEMPOTENCY_KEY) else {
+        return Ok(None);
+    };
+    let key = value.to_str().unwrap_or_default().trim();
+    if key.is_empty() || key.len() > 255 || !key.bytes().all(|b| b.is_ascii_graphic()) {
+        return Err(ValidationError::new(
+            "Idempotency-Key",
+            "must be 1 to 255 visible ASCII characters",
+        )
+        .into());
+    }
+    Ok(Some(key.to_string()))
+}
+
+/// Validates and stores a job: 202 with its `Location`, or 200 with the job a repeated
+/// `Idempotency-Key` (and body) made before.
+async fn submit(
+    state: &AppState,
+    kind: &'static str,
+    request: Value,
+    key: Option<String>,
+    prefix: &'static str,
+) -> Result<Response, ApiError> {
+    let settings = state.settings.clone();
+    // Validating a large sweep means building every point: off the async threads. A bad
+    // request is refused as such even while the store is down.
+    let job = tokio::task::spawn_blocking(move || new_job(kind, request, key, &settings, prefix))
+        .await
+        .map_err(|e| ApiError::Internal(format!("validating a job: {e}")))??;
+    let worker = state.jobs.worker()?.clone();
+    let id = new_id().map_err(|e| ApiError::Internal(format!("drawing a job id: {e}")))?;
+    let (record, created) = worker
+        .store()
+        .submit(&id, &job, state.settings.max_open_jobs)
+        .await
+        .map_err(store_error)?;
+    worker.wake();
+    let status = if created {
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    let location = HeaderValue::from_str(&format!("/v1/jobs/{}", record.id))
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    let mut response = (status, Json(JobDto::from(&record))).into_response();
+    response.headers_mut().insert(header::LOCATION, location);
+    Ok(response)
+}
+
+/// Submits a job: `kind` names the synchronous route whose work it is and `request` is that
+/// route's body, validated now as the route would (a bad one is a 422 naming
+/// `request.<field>`). Answers 202 with `Location: /v1/jobs/{id}`; with an `Idempotency-Key`
+/// already used for the same body, 200 and that job. A sweep is split into one task per
+/// point, which any replica sharing the store may run.
+#[utoipa::path(post, path = "/v1/jobs", tag = "jobs", request_body = SubmitJobRequest,
+    params(("Idempotency-Key" = Option<String>, Header, description = "Submitting the same key and body again returns the same job")),
+    responses(
+        (status = 202, description = "Accepted; follow Location", body = JobDto),
+        (status = 200, description = "The job this Idempotency-Key and body made before", body = JobDto),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field of the request, an unknown kind, or an Idempotency-Key used with another body", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable or the queue is full; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn submit_job(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<SubmitJobRequest>,
+) -> Result<Response, ApiError> {
+    let key = idempotency_key(&headers)?;
+    submit(&state, req.kind.as_str(), req.request, key, "request").await
+}
+
+/// `Prefer: respond-async` (RFC 7240) on a synchronous route's `POST`: the request becomes a
+/// job, answered 202 as `POST /v1/jobs` answers, with `Preference-Applied`.
+pub async fn respond_async(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let wants_async = req
+        .headers()
+        .get_all(header::HeaderName::from_static("prefer"))
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|p| p.trim().eq_ignore_ascii_case("respond-async"));
+    let kind = (req.method() == axum::http::Method::POST)
+        .then(|| kind_of_path(req.uri().path()))
+        .flatten();
+    let (Some(kind), true) = (kind, wants_async) else {
+        return next.run(req).await;
+    };
+    let answer = async {
+        let key = idempotency_key(req.headers())?;
+        let content_type = req
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("")
+            .to_string();
+        if !content_type.starts_with("application/json") {
+            return Err(ApiError::UnsupportedMediaType(content_type));
+        }
+        let limit = state.settings.body_limit_bytes;
+        let bytes = axum::body::to_bytes(req.into_body(), limit)
+            .await
+            .map_err(|_| ApiError::PayloadTooLarge(limit))?;
+        let request: Value = parse(&bytes)?;
+        submit(&state, kind, request, key, "").await
+    };
+    match answer.await {
+        Ok(mut response) => {
+            response.headers_mut().insert(
+                header::HeaderName::from_static("preference-applied"),
+                HeaderValue::from_static("respond-async"),
+            );
+            response
+        }
+        Err(e) => e.into_response(),
+    }
+}
+
+fn checked_id(id: &str) -> Result<(), ApiError> {
+    if id.len() == 32 && id.bytes().all(|b| b.is_ascii_hexdigit()) {
+        Ok(())
+    } else {
+        Err(ApiError::JobNotFound(id.to_string()))
+    }
+}
+
+async fn find(state: &AppState, id: &str) -> Result<JobRecord, ApiError> {
+    checked_id(id)?;
+    state
+        .jobs
+        .worker()?
+        .store()
+        .get(id)
+        .await
+        .map_err(store_error)?
+        .ok_or_else(|| ApiError::JobNotFound(id.to_string()))
+}
+
+/// A job: its state, timestamps, attempts, progress, and its result or problem once ended.
+#[utoipa::path(get, path = "/v1/jobs/{id}", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The job", body = JobDto),
+        (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn get_job(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobDto>, ApiError> {
+    Ok(Json(JobDto::from(&find(&state, &id).await?)))
+}
+
+/// Cancels a job: its waiting tasks end at once and its running ones stop (within 100 ms on
+/// this replica, within a lease renewal on another) keeping what they found: a co-design its
+/// incumbent. Cancelling an ended job changes nothing. Answers the job as it then stands.
+#[utoipa::path(delete, path = "/v1/jobs/{id}", tag = "jobs",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The job, its cancellation asked for", body = JobDto),
+        (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn cancel_job(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobDto>, ApiError> {
+    checked_id(&id)?;
+    let worker = state.jobs.worker()?;
+    let job = worker.store().cancel(&id).await.map_err(store_error)?;
+    worker.cancel_local(&id);
+    let job = job.ok_or_else(|| ApiError::JobNotFound(id.clone()))?;
+    Ok(Json(JobDto::from(&job)))
+}
+
+/// The jobs, oldest first, a page at a time: `state` filters, `limit` (1 to 100, default 20)
+/// sizes the page, `cursor` (a page's `next_cursor`) starts the next.
+#[utoipa::path(get, path = "/v1/jobs", tag = "jobs", params(JobListQuery),
+    responses(
+        (status = 200, description = "A page of jobs", body = JobPageDto),
+        (status = 422, description = "A bad state, limit or cursor", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn list_jobs(
+    State(state): State<AppState>,
+    Query(q): Query<JobListQuery>,
+) -> Result<Json<JobPageDto>, ApiError> {
+    let job_state = match q.state.as_deref() {
+        None => None,
+        Some(s) => Some(JobState::parse(s).ok_or_else(|| {
+            ValidationError::new(
+                "state",
+                format!("{s:?} is not one of queued, running, succeeded, failed, cancelled"),
+            )
+        })?),
+    };
+    let limit = match q.limit.as_deref() {
+        None => 20,
+        Some(l) => l
+            .parse::<usize>()
+            .ok()
+            .filter(|n| (1..=100).contains(n))
+            .ok_or_else(|| ValidationError::new("limit", format!("must be 1 to 100, got {l:?}")))?,
+    };
+    let cursor = match q.cursor.as_deref() {
+        None => None,
+        Some(c) => Some(
+            c.split_once('.')
+                .and_then(|(ms, id)| Some((ms.parse::<i64>().ok()?, id.to_string())))
+                .filter(|(_, id)| checked_id(id).is_ok())
+                .ok_or_else(|| {
+                    ValidationError::new("cursor", format!("{c:?} is not a page's next_cursor"))
+                })?,
+        ),
+    };
+    let page = state
+        .jobs
+        .worker()?
+        .store()
+        .list(job_state, limit, cursor)
+        .await
+        .map_err(store_error)?;
+    Ok(Json(JobPageDto {
+        jobs: page.jobs.iter().map(JobDto::from).collect(),
+        next_cursor: page.next_cursor,
+    }))
+}
+
+/// The job's progress as server-sent events: one event (`id` the job's version, `event` its
+/// state, `data` the job) at every change, the last when it ends. A client that reconnects
+/// with `Last-Event-ID` gets only what changed since.
+#[utoipa::path(get, path = "/v1/jobs/{id}/events", tag = "jobs",
+    params(
+        ("id" = String, Path, description = "The job's id"),
+        ("Last-Event-ID" = Option<String>, Header, description = "The last event's id seen, to resume after"),
+    ),
+    responses(
+        (status = 200, description = "A stream of `text/event-stream` events, each with the job as `data`", body = String, content_type = "text/event-stream"),
+        (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn job_events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
+    let first = find(&state, &id).await?;
+    let seen: i64 = headers
+        .get("last-event-id")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(-1);
+    let store = state.jobs.worker()?.store().clone();
+    let (tx, rx) = tokio::sync::mpsc::channel(8);
+    tokio::spawn(async move {
+        let started = tokio::time::Instant::now();
+        let mut last = seen;
+        let mut job = Some(first);
+        while started.elapsed() < EVENT_STREAM_MAX {
+            if let Some(j) = job.take() {
+                if j.version > last {
+                    last = j.version;
+                    let event = Event::default()
+                        .id(j.version.to_string())
+                        .event(j.state.as_str())
+                        .json_data(JobDto::from(&j))
+                        .unwrap_or_default();
+                    if tx.send(Ok(event)).await.is_err() {
+                        return;
+                    }
+                }
+                if j.state.is_final() {
+                    return;
+                }
+            }
+            tokio::time::sleep(EVENT_POLL).await;
+            if tx.is_closed() {
+                return;
+            }
+            match store.get(&id).await {
+                Ok(Some(j)) => job = Some(j),
+                // Expired, or the store is down: end the stream; the client reconnects.
+                Ok(None) | Err(_) => return,
+            }
+        }
+    });
+    Ok(Sse::new(ReceiverStream::new(rx)).keep_alive(KeepAlive::default()))
+}
+
+/// Prometheus metrics: requests by route and status, latency, co-design solve time by method
+/// and status, computation slots in use, jobs by state, queued tasks and task attempts.
+#[utoipa::path(get, path = "/metrics", tag = "service",
+    responses((status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain")))]
+pub async fn metrics(State(state): State<AppState>) -> Response {
+    let body = state.metrics.render(&state).await;
+    (
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+        )],
+        body,
+    )
+        .into_response()
+}

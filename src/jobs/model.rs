@@ -1,0 +1,123 @@
+//! What the store keeps: jobs, their states, and what a task ends with.
+
+use serde::Serialize;
+use serde_json::Value;
+
+/// Where a job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobState {
+    /// Accepted; no task has started.
+    Queued,
+    /// Some task has started and some has not finished.
+    Running,
+    /// Every task answered; `result` holds the answer.
+    Succeeded,
+    /// A task's request was refused or its work failed; `problem` says why.
+    Failed,
+    /// Cancelled; `result` holds what the running tasks had found, where they had.
+    Cancelled,
+}
+
+impl JobState {
+    /// The name stored and shown.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+        }
+    }
+
+    /// The state of a stored name.
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "queued" => JobState::Queued,
+            "running" => JobState::Running,
+            "succeeded" => JobState::Succeeded,
+            "failed" => JobState::Failed,
+            "cancelled" => JobState::Cancelled,
+            _ => return None,
+        })
+    }
+
+    /// Whether the job has ended.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobState::Succeeded | JobState::Failed | JobState::Cancelled
+        )
+    }
+}
+
+/// Where a task is: the job states, a task being one job's part.
+pub type TaskState = JobState;
+
+/// How a task ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskOutcome {
+    /// The answer.
+    Succeeded(Value),
+    /// A problem document (RFC 9457).
+    Failed(Value),
+    /// Stopped by a cancellation, with what it had found where it answered.
+    Cancelled(Option<Value>),
+}
+
+/// A job to store: its kind, the request as given, its tasks' requests and, with an
+/// `Idempotency-Key`, the key and a hash of the body.
+#[derive(Debug, Clone)]
+pub struct NewJob {
+    /// The kind (`codesign`, `sweep`, ...).
+    pub kind: String,
+    /// The request as submitted.
+    pub request: Value,
+    /// Each task's request, in order.
+    pub tasks: Vec<Value>,
+    /// `(key, body hash)` of an `Idempotency-Key` submission.
+    pub idempotency: Option<(String, String)>,
+}
+
+/// A job as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRecord {
+    /// The id.
+    pub id: String,
+    /// The kind.
+    pub kind: String,
+    /// The state.
+    pub state: JobState,
+    /// When it was accepted, ms since the epoch.
+    pub created_ms: i64,
+    /// When its first task started.
+    pub started_ms: Option<i64>,
+    /// When it ended.
+    pub finished_ms: Option<i64>,
+    /// Its tasks.
+    pub tasks_total: i64,
+    /// Its tasks that have ended.
+    pub tasks_done: i64,
+    /// Claims of its tasks so far (a task claimed again after its replica died counts twice).
+    pub attempts: i64,
+    /// The last progress report, where there is one.
+    pub progress: Option<Value>,
+    /// The answer (or, cancelled, what was found).
+    pub result: Option<Value>,
+    /// The problem of a failed job.
+    pub problem: Option<Value>,
+    /// Whether a cancellation was asked for.
+    pub cancel_requested: bool,
+    /// Bumped at every change anyone can see: the id of the job's server-sent events.
+    pub version: i64,
+}
+
+/// One page of a listing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Page {
+    /// The jobs, oldest first.
+    pub jobs: Vec<JobRecord>,
+    /// Where the next page starts, when there may be one.
+    pub next_cursor: Option<String>,
+}

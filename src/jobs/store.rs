@@ -1,0 +1,664 @@
+//! The job store: jobs and tasks in SQLite (one file, the default) or PostgreSQL (a fleet),
+//! through `sqlx`'s `Any` driver, so one set of queries serves both.
+//!
+//! A task is claimed by an `UPDATE` of one row that is queued, or running under a lease that has
+//! run out; on PostgreSQL the row is picked `FOR UPDATE SKIP LOCKED`, so replicas claiming at
+//! once take different tasks, and on SQLite the database's single writer does the same. A
+//! task's answer is written only by the holder of its lease, once.
+
+use std::borrow::Cow;
+use std::future::Future;
+use std::pin::Pin;
+use std::sync::Arc;
+use std::time::Duration;
+
+use serde_json::Value;
+use sqlx::any::{AnyPoolOptions, AnyRow};
+use sqlx::migrate::{Migration, MigrationSource, MigrationType, Migrator};
+use sqlx::{AnyPool, Row};
+use thiserror::Error;
+
+use super::model::{JobRecord, JobState, NewJob, Page, TaskOutcome};
+use super::now_ms;
+
+/// Why the store could not do what was asked.
+#[derive(Debug, Error)]
+pub enum StoreError {
+    /// The database did not answer (or answered an error).
+    #[error("the job store is unavailable: {0}")]
+    Unavailable(String),
+    /// As many jobs are waiting or running as the service takes.
+    #[error("the job queue is full ({0} jobs waiting or running)")]
+    Full(usize),
+    /// The `Idempotency-Key` was used before with another body.
+    #[error("this Idempotency-Key was used with another request body")]
+    KeyReused,
+    /// The URL names no database this service can use.
+    #[error("SDMC_DATABASE_URL: {0}")]
+    BadUrl(String),
+}
+
+impl From<sqlx::Error> for StoreError {
+    fn from(e: sqlx::Error) -> Self {
+        StoreError::Unavailable(e.to_string())
+    }
+}
+
+/// Which database.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Backend {
+    Sqlite,
+    Postgres,
+}
+
+/// The migrations, embedded in the binary.
+#[derive(Debug)]
+struct Embedded;
+
+impl<'s> MigrationSource<'s> for Embedded {
+    fn resolve(
+        self,
+    ) -> Pin<Box<dyn Future<Output = Result<Vec<Migration>, sqlx::error::BoxDynError>> + Send + 's>>
+    {
+        Box::pin(async {
+            Ok(vec![Migration::new(
+                1,
+                Cow::Borrowed("jobs"),
+                MigrationType::Simple,
+                Cow::Borrowed(include_str!("../../migrations/0001_jobs.sql")),
+                false,
+            )])
+        })
+    }
+}
+
+/// A task claimed by a worker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Claimed {
+    /// Its job.
+    pub job_id: String,
+    /// Its index in the job.
+    pub idx: i64,
+    /// Its request.
+    pub request: Value,
+    /// Claims of it so far, this one included.
+    pub attempts: i64,
+}
+
+/// What a lease renewal found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Renewal {
+    /// The lease is extended; go on.
+    Held,
+    /// The job is to be cancelled.
+    Cancel,
+    /// The lease is someone else's now (it ran out and the task was claimed again): stop,
+    /// and write nothing.
+    Lost,
+}
+
+const JOB_COLUMNS: &str = "id, kind, state, created_ms, started_ms, finished_ms, tasks_total, \
+    tasks_done, progress, result, problem, cancel_requested, version, \
+    (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t WHERE t.job_id = jobs.id) \
+    AS attempts";
+
+/// How a job's answer is made from its tasks' outcomes, in order, by kind; `None` when there
+/// is none to make.
+pub type Merge = dyn Fn(&str, &[TaskOutcome]) -> Option<TaskOutcome> + Send + Sync;
+
+/// The job store.
+#[derive(Clone)]
+pub struct Store {
+    pool: AnyPool,
+    backend: Backend,
+    merge: Arc<Merge>,
+}
+
+impl std::fmt::Debug for Store {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Store")
+            .field("backend", &self.backend)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The answer of a job of one task: that task's outcome.
+fn single(_kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
+    match outcomes {
+        [one] => Some(one.clone()),
+        _ => None,
+    }
+}
+
+fn json(text: Option<String>) -> Option<Value> {
+    text.and_then(|t| serde_json::from_str(&t).ok())
+}
+
+fn job_from(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
+    let state: String = row.try_get("state")?;
+    Ok(JobRecord {
+        id: row.try_get("id")?,
+        kind: row.try_get("kind")?,
+        state: JobState::parse(&state).unwrap_or(JobState::Failed),
+        created_ms: row.try_get("created_ms")?,
+        started_ms: row.try_get("started_ms")?,
+        finished_ms: row.try_get("finished_ms")?,
+        tasks_total: row.try_get("tasks_total")?,
+        tasks_done: row.try_get("tasks_done")?,
+        attempts: row.try_get("attempts")?,
+        progress: json(row.try_get("progress")?),
+        result: json(row.try_get("result")?),
+        problem: json(row.try_get("problem")?),
+        cancel_requested: row.try_get::<i64, _>("cancel_requested")? != 0,
+        version: row.try_get("version")?,
+    })
+}
+
+impl Store {
+    /// Opens the store at `url` (`sqlite://PATH`, the file created when missing, or
+    /// `postgres://...`) and brings its schema up to date.
+    pub async fn open(url: &str) -> Result<Self, StoreError> {
+        sqlx::any::install_default_drivers();
+        let (backend, url) = if let Some(path) = url.strip_prefix("sqlite://") {
+            if path.is_empty() {
+                return Err(StoreError::BadUrl("a sqlite:// URL needs a path".into()));
+            }
+            let sep = if path.contains('?') { '&' } else { '?' };
+            let url = if path.contains("mode=") {
+                url.to_string()
+            } else {
+                format!("{url}{sep}mode=rwc")
+            };
+            (Backend::Sqlite, url)
+        } else if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            (Backend::Postgres, url.to_string())
+        } else {
+            return Err(StoreError::BadUrl(
+                "must start with sqlite:// or postgres://".into(),
+            ));
+        };
+        let pool = AnyPoolOptions::new()
+            .max_connections(if backend == Backend::Sqlite { 4 } else { 8 })
+            .acquire_timeout(Duration::from_secs(3))
+            .connect(&url)
+            .await?;
+        let migrator = Migrator::new(Embedded)
+            .await
+            .map_err(|e| StoreError::Unavailable(e.to_string()))?;
+        migrator
+            .run(&pool)
+            .await
+            .map_err(|e| StoreError::Unavailable(e.to_string()))?;
+        Ok(Self {
+            pool,
+            backend,
+            merge: Arc::new(single),
+        })
+    }
+
+    /// The store with `merge` making jobs' answers from their tasks' (by default a job of one
+    /// task answers with that task's outcome).
+    pub fn with_merge(mut self, merge: Arc<Merge>) -> Self {
+        self.merge = merge;
+        self
+    }
+
+    /// Whether the database answers.
+    pub async fn ping(&self) -> bool {
+        sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
+    }
+
+    /// Stores `job` with its tasks, queued, under the id `id`; the job stored before under
+    /// the same `Idempotency-Key` and body instead, if any (then `false`). At most `max_open`
+    /// jobs may be waiting or running.
+    pub async fn submit(
+        &self,
+        id: &str,
+        job: &NewJob,
+        max_open: usize,
+    ) -> Result<(JobRecord, bool), StoreError> {
+        if let Some((key, hash)) = &job.idempotency
+            && let Some(existing) = self.by_key(key, hash).await?
+        {
+            return Ok((existing, false));
+        }
+        let open: i64 =
+            sqlx::query("SELECT COUNT(*) AS n FROM jobs WHERE state IN ('queued', 'running')")
+                .fetch_one(&self.pool)
+                .await?
+                .try_get("n")?;
+        if open as usize >= max_open {
+            return Err(StoreError::Full(max_open));
+        }
+        let now = now_ms();
+        let (key, hash) = job
+            .idempotency
+            .clone()
+            .map_or((None, None), |(k, h)| (Some(k), Some(h)));
+        let mut tx = self.pool.begin().await?;
+        let inserted = sqlx::query(
+            "INSERT INTO jobs (id, kind, request, state, created_ms, tasks_total, \
+             idempotency_key, body_hash) VALUES ($1, $2, $3, 'queued', $4, $5, $6, $7)",
+        )
+        .bind(id)
+        .bind(&job.kind)
+        .bind(job.request.to_string())
+        .bind(now)
+        .bind(job.tasks.len() as i64)
+        .bind(key.clone())
+        .bind(hash.clone())
+        .execute(&mut *tx)
+        .await;
+        if let Err(e) = inserted {
+            drop(tx);
+            // Another submission with the same key got there first.
+            if let (Some(k), Some(h)) = (&key, &hash)
+                && let Some(existing) = self.by_key(k, h).await?
+            {
+                return Ok((existing, false));
+            }
+            return Err(e.into());
+        }
+        for (idx, task) in job.tasks.iter().enumerate() {
+            sqlx::query(
+                "INSERT INTO tasks (job_id, idx, created_ms, request, state) \
+                 VALUES ($1, $2, $3, $4, 'queued')",
+            )
+            .bind(id)
+            .bind(idx as i64)
+            .bind(now)
+            .bind(task.to_string())
+            .execute(&mut *tx)
+            .await?;
+        }
+        tx.commit().await?;
+        let stored = self
+            .get(id)
+            .await?
+            .ok_or_else(|| StoreError::Unavailable("the job just stored is missing".into()))?;
+        Ok((stored, true))
+    }
+
+    /// The job stored under `key`, when its body hash is `hash`; [`StoreError::KeyReused`]
+    /// when it is another.
+    async fn by_key(&self, key: &str, hash: &str) -> Result<Option<JobRecord>, StoreError> {
+        let row = sqlx::query("SELECT id, body_hash FROM jobs WHERE idempotency_key = $1")
+            .bind(key)
+            .fetch_optional(&self.pool)
+            .await?;
+        let Some(row) = row else { return Ok(None) };
+        let stored_hash: Option<String> = row.try_get("body_hash")?;
+        if stored_hash.as_deref() != Some(hash) {
+            return Err(StoreError::KeyReused);
+        }
+        let id: String = row.try_get("id")?;
+        self.get(&id).await
+    }
+
+    /// The job `id`, if stored.
+    pub async fn get(&self, id: &str) -> Result<Option<JobRecord>, StoreError> {
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1");
+        let row = sqlx::query(&sql)
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.map(|r| job_from(&r)).transpose()?)
+    }
+
+    /// Up to `limit` jobs (in `state`, when given), oldest first, from `cursor` on.
+    pub async fn list(
+        &self,
+        state: Option<JobState>,
+        limit: usize,
+        cursor: Option<(i64, String)>,
+    ) -> Result<Page, StoreError> {
+        let (after_ms, after_id) = cursor.unwrap_or((i64::MIN, String::new()));
+        let state_clause = if state.is_some() {
+            "AND state = $4"
+        } else {
+            ""
+        };
+        let sql = format!(
+            "SELECT {JOB_COLUMNS} FROM jobs WHERE (created_ms > $1 OR (created_ms = $1 AND id > $2)) \
+             {state_clause} ORDER BY created_ms, id LIMIT $3"
+        );
+        let mut query = sqlx::query(&sql)
+            .bind(after_ms)
+            .bind(after_id)
+            .bind(limit as i64 + 1);
+        if let Some(s) = state {
+            query = query.bind(s.as_str());
+        }
+        let rows = query.fetch_all(&self.pool).await?;
+        let mut jobs = rows.iter().map(job_from).collect::<Result<Vec<_>, _>>()?;
+        let next_cursor = if jobs.len() > limit {
+            jobs.truncate(limit);
+            jobs.last().map(|j| format!("{}.{}", j.created_ms, j.id))
+        } else {
+            None
+        };
+        Ok(Page { jobs, next_cursor })
+    }
+
+    /// Asks for the job's cancellation: its queued tasks end at once, its running ones at
+    /// their next lease renewal. The job as it then stands, if stored.
+    pub async fn cancel(&self, id: &str) -> Result<Option<JobRecord>, StoreError> {
+        let now = now_ms();
+        let changed = sqlx::query(
+            "UPDATE jobs SET cancel_requested = 1, version = version + 1 \
+             WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0",
+        )
+        .bind(id)
+        .execute(&self.pool)
+        .await?
+        .rows_affected();
+        if changed > 0 {
+            let ended = sqlx::query(
+                "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued'",
+            )
+            .bind(id)
+            .execute(&self.pool)
+            .await?
+            .rows_affected();
+            if ended > 0 {
+                sqlx::query(
+                    "UPDATE jobs SET tasks_done = tasks_done + $2, version = version + 1 \
+                     WHERE id = $1",
+                )
+                .bind(id)
+                .bind(ended as i64)
+                .execute(&self.pool)
+                .await?;
+            }
+            self.finish_if_done(id, now).await?;
+        }
+        self.get(id).await
+    }
+
+    /// Claims a task for `owner` under a lease of `lease`: a queued one, or one whose lease
+    /// ran out with fewer than `max_attempts` claims. Tasks whose lease ran out after
+    /// `max_attempts` claims fail first, ending their jobs where that was the last task;
+    /// those jobs' ids are returned for the caller to finish.
+    pub async fn claim(
+        &self,
+        owner: &str,
+        lease: Duration,
+        max_attempts: u32,
+    ) -> Result<(Option<Claimed>, Vec<String>), StoreError> {
+        let now = now_ms();
+        let abandoned: Vec<String> = sqlx::query(
+            "UPDATE tasks SET state = 'failed', problem = $3, lease_owner = NULL \
+             WHERE state = 'running' AND lease_until_ms < $1 AND attempts >= $2 \
+             RETURNING job_id",
+        )
+        .bind(now)
+        .bind(max_attempts as i64)
+        .bind(
+            serde_json::json!({
+                "type": "about:blank",
+                "title": "Task abandoned",
+                "status": 500,
+                "detail": format!(
+                    "the task's replica stopped renewing its lease {max_attempts} times"
+                ),
+            })
+            .to_string(),
+        )
+        .fetch_all(&self.pool)
+        .await?
+        .iter()
+        .map(|r| r.try_get("job_id"))
+        .collect::<Result<_, _>>()?;
+        for job in &abandoned {
+            sqlx::query(
+                "UPDATE jobs SET tasks_done = tasks_done + 1, version = version + 1 WHERE id = $1",
+            )
+            .bind(job)
+            .execute(&self.pool)
+            .await?;
+        }
+        let lock = if self.backend == Backend::Postgres {
+            "FOR UPDATE SKIP LOCKED"
+        } else {
+            ""
+        };
+        let sql = format!(
+            "UPDATE tasks SET state = 'running', lease_owner = $1, lease_until_ms = $2, \
+             attempts = attempts + 1 \
+             WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
+                 WHERE (state = 'queued' OR (state = 'running' AND lease_until_ms < $3)) \
+                 AND attempts < $4 ORDER BY created_ms, job_id, idx LIMIT 1 {lock}) \
+             RETURNING job_id, idx, request, attempts"
+        );
+        let row = sqlx::query(&sql)
+            .bind(owner)
+            .bind(now + lease.as_millis() as i64)
+            .bind(now)
+            .bind(max_attempts as i64)
+            .fetch_optional(&self.pool)
+            .await?;
+        let Some(row) = row else {
+            return Ok((None, abandoned));
+        };
+        let claimed = Claimed {
+            job_id: row.try_get("job_id")?,
+            idx: row.try_get("idx")?,
+            request: json(row.try_get("request")?).unwrap_or(Value::Null),
+            attempts: row.try_get("attempts")?,
+        };
+        sqlx::query(
+            "UPDATE jobs SET state = 'running', started_ms = COALESCE(started_ms, $2), \
+             version = version + 1 WHERE id = $1 AND state = 'queued'",
+        )
+        .bind(&claimed.job_id)
+        .bind(now)
+        .execute(&self.pool)
+        .await?;
+        Ok((Some(claimed), abandoned))
+    }
+
+    /// Renews `owner`'s lease on the task for `lease` more, with its latest `progress`
+    /// (also the job's, when the job is this one task).
+    pub async fn renew(
+        &self,
+        task: &Claimed,
+        owner: &str,
+        lease: Duration,
+        progress: Option<&Value>,
+    ) -> Result<Renewal, StoreError> {
+        let now = now_ms();
+        let progress = progress.map(Value::to_string);
+        let held = sqlx::query(
+            "UPDATE tasks SET lease_until_ms = $1, progress = COALESCE($2, progress) \
+             WHERE job_id = $3 AND idx = $4 AND lease_owner = $5 AND state = 'running'",
+        )
+        .bind(now + lease.as_millis() as i64)
+        .bind(progress.clone())
+        .bind(&task.job_id)
+        .bind(task.idx)
+        .bind(owner)
+        .execute(&self.pool)
+        .await?
+        .rows_affected();
+        if held == 0 {
+            return Ok(Renewal::Lost);
+        }
+        if let Some(p) = progress {
+            sqlx::query(
+                "UPDATE jobs SET progress = $1, version = version + 1 \
+                 WHERE id = $2 AND tasks_total = 1 AND (progress IS NULL OR progress <> $1)",
+            )
+            .bind(p)
+            .bind(&task.job_id)
+            .execute(&self.pool)
+            .await?;
+        }
+        let cancel: i64 = sqlx::query("SELECT cancel_requested FROM jobs WHERE id = $1")
+            .bind(&task.job_id)
+            .fetch_one(&self.pool)
+            .await?
+            .try_get("cancel_requested")?;
+        Ok(if cancel != 0 {
+            Renewal::Cancel
+        } else {
+            Renewal::Held
+        })
+    }
+
+    /// Records how `owner`'s task ended; false when the lease was no longer `owner`'s (the
+    /// answer is then dropped: the task's new holder writes its own). The job ends with its
+    /// last task.
+    pub async fn complete(
+        &self,
+        task: &Claimed,
+        owner: &str,
+        outcome: &TaskOutcome,
+        progress: Option<&Value>,
+    ) -> Result<bool, StoreError> {
+        let (state, result, problem) = match outcome {
+            TaskOutcome::Succeeded(v) => ("succeeded", Some(v.to_string()), None),
+            TaskOutcome::Failed(p) => ("failed", None, Some(p.to_string())),
+            TaskOutcome::Cancelled(v) => ("cancelled", v.as_ref().map(Value::to_string), None),
+        };
+        let progress = progress.map(Value::to_string);
+        let written = sqlx::query(
+            "UPDATE tasks SET state = $1, result = $2, problem = $3, lease_until_ms = NULL, \
+             progress = COALESCE($7, progress) \
+             WHERE job_id = $4 AND idx = $5 AND lease_owner = $6 AND state = 'running'",
+        )
+        .bind(state)
+        .bind(result)
+        .bind(problem)
+        .bind(&task.job_id)
+        .bind(task.idx)
+        .bind(owner)
+        .bind(progress.clone())
+        .execute(&self.pool)
+        .await?
+        .rows_affected();
+        if written == 0 {
+            return Ok(false);
+        }
+        sqlx::query(
+            "UPDATE jobs SET tasks_done = tasks_done + 1, version = version + 1, \
+             progress = CASE WHEN tasks_total = 1 THEN COALESCE($2, progress) ELSE progress END \
+             WHERE id = $1",
+        )
+        .bind(&task.job_id)
+        .bind(progress)
+        .execute(&self.pool)
+        .await?;
+        self.finish_if_done(&task.job_id, now_ms()).await?;
+        Ok(true)
+    }
+
+    /// Ends the job when none of its tasks is left to run: cancelled when a cancellation was
+    /// asked for (with what the tasks found), failed with the first failed task's problem,
+    /// else succeeded with the merged answer. Idempotent: only a job still open is ended.
+    pub async fn finish_if_done(&self, id: &str, now: i64) -> Result<(), StoreError> {
+        let merge = &self.merge;
+        let open: i64 = sqlx::query(
+            "SELECT COUNT(*) AS n FROM tasks WHERE job_id = $1 AND state IN ('queued', 'running')",
+        )
+        .bind(id)
+        .fetch_one(&self.pool)
+        .await?
+        .try_get("n")?;
+        if open > 0 {
+            return Ok(());
+        }
+        let Some(job) = self.get(id).await? else {
+            return Ok(());
+        };
+        if job.state.is_final() {
+            return Ok(());
+        }
+        let rows =
+            sqlx::query("SELECT state, result, problem FROM tasks WHERE job_id = $1 ORDER BY idx")
+                .bind(id)
+                .fetch_all(&self.pool)
+                .await?;
+        let mut outcomes = Vec::with_capacity(rows.len());
+        for row in &rows {
+            let state: String = row.try_get("state")?;
+            let result = json(row.try_get("result")?);
+            let problem = json(row.try_get("problem")?);
+            outcomes.push(match state.as_str() {
+                "succeeded" => TaskOutcome::Succeeded(result.unwrap_or(Value::Null)),
+                "failed" => TaskOutcome::Failed(problem.unwrap_or(Value::Null)),
+                _ => TaskOutcome::Cancelled(result),
+            });
+        }
+        let first_problem = outcomes.iter().find_map(|o| match o {
+            TaskOutcome::Failed(p) => Some(p.clone()),
+            _ => None,
+        });
+        let (state, result, problem) = if job.cancel_requested {
+            let found = merge(&job.kind, &outcomes).and_then(|o| match o {
+                TaskOutcome::Succeeded(v) | TaskOutcome::Cancelled(Some(v)) => Some(v),
+                _ => None,
+            });
+            (JobState::Cancelled, found, None)
+        } else if let Some(p) = first_problem {
+            (JobState::Failed, None, Some(p))
+        } else {
+            match merge(&job.kind, &outcomes) {
+                Some(TaskOutcome::Succeeded(v)) => (JobState::Succeeded, Some(v), None),
+                Some(TaskOutcome::Failed(p)) => (JobState::Failed, None, Some(p)),
+                Some(TaskOutcome::Cancelled(v)) => (JobState::Cancelled, v, None),
+                None => (JobState::Cancelled, None, None),
+            }
+        };
+        sqlx::query(
+            "UPDATE jobs SET state = $1, result = $2, problem = $3, finished_ms = $4, \
+             version = version + 1 WHERE id = $5 AND state IN ('queued', 'running')",
+        )
+        .bind(state.as_str())
+        .bind(result.map(|v| v.to_string()))
+        .bind(problem.map(|v| v.to_string()))
+        .bind(now)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Deletes the jobs that ended before `before_ms`, with their tasks; how many.
+    pub async fn expire(&self, before_ms: i64) -> Result<u64, StoreError> {
+        sqlx::query(
+            "DELETE FROM tasks WHERE job_id IN \
+             (SELECT id FROM jobs WHERE finished_ms IS NOT NULL AND finished_ms < $1)",
+        )
+        .bind(before_ms)
+        .execute(&self.pool)
+        .await?;
+        Ok(
+            sqlx::query("DELETE FROM jobs WHERE finished_ms IS NOT NULL AND finished_ms < $1")
+                .bind(before_ms)
+                .execute(&self.pool)
+                .await?
+                .rows_affected(),
+        )
+    }
+
+    /// Jobs by state, tasks waiting to be claimed, and claims of all tasks so far: for
+    /// `/metrics`.
+    pub async fn counts(&self) -> Result<(Vec<(String, i64)>, i64, i64), StoreError> {
+        let by_state = sqlx::query("SELECT state, COUNT(*) AS n FROM jobs GROUP BY state")
+            .fetch_all(&self.pool)
+            .await?
+            .iter()
+            .map(|r| Ok((r.try_get("state")?, r.try_get("n")?)))
+            .collect::<Result<Vec<_>, sqlx::Error>>()?;
+        let queued: i64 = sqlx::query("SELECT COUNT(*) AS n FROM tasks WHERE state = 'queued'")
+            .fetch_one(&self.pool)
+            .await?
+            .try_get("n")?;
+        let attempts: i64 =
+            sqlx::query("SELECT CAST(COALESCE(SUM(attempts), 0) AS BIGINT) AS n FROM tasks")
+                .fetch_one(&self.pool)
+                .await?
+                .try_get("n")?;
+        Ok((by_state, queued, attempts))
+    }
+}

@@ -1,0 +1,582 @@
+//! The job API against the real stores: each scenario runs on an SQLite file and on PostgreSQL
+//! (a database of its own on the server `SDMC_TEST_POSTGRES_URL` names, which `scripts/test`
+//! starts).
+
+mod support;
+
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use sdmc_codesign::config::Settings;
+use sdmc_codesign::http::{AppState, app, start_jobs};
+use serde_json::{Value, json};
+use support::{Reply, post_json, send_with};
+
+/// A fresh SQLite store.
+fn sqlite_url() -> String {
+    let dir = std::env::temp_dir().join(format!(
+        "sdmc-jobs-test-{}-{}",
+        std::process::id(),
+        sdmc_codesign::jobs::new_id().unwrap()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    format!("sqlite://{}/jobs.db", dir.display())
+}
+
+/// A fresh database on the test PostgreSQL server.
+async fn postgres_url() -> String {
+    let base = std::env::var("SDMC_TEST_POSTGRES_URL").expect(
+        "SDMC_TEST_POSTGRES_URL is not set: run scripts/test, which starts a throwaway \
+         PostgreSQL and sets it",
+    );
+    sqlx::any::install_default_drivers();
+    let name = format!("t{}", sdmc_codesign::jobs::new_id().unwrap());
+    let mut admin = <sqlx::AnyConnection as sqlx::Connection>::connect(&base)
+        .await
+        .unwrap();
+    sqlx::query(&format!("CREATE DATABASE {name}"))
+        .execute(&mut admin)
+        .await
+        .unwrap();
+    let (server, _) = base.rsplit_once('/').unwrap();
+    format!("{server}/{name}")
+}
+
+/// The service on `url` with its job workers started, once its store is open.
+async fn service(url: String, settings: Settings) -> Router {
+    let state = AppState::new(Settings {
+        database_url: Some(url),
+        ..settings
+    });
+    start_jobs(&state).unwrap();
+    let app = app(state);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let ready = get(&app, "/readyz").await;
+        if ready.body["database"] == "ok" {
+            return app;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the store did not open: {}",
+            ready.text
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+async fn get(app: &Router, path: &str) -> Reply {
+    send_with(app.clone(), "GET", path, &[], Vec::new()).await
+}
+
+async fn submit(app: &Router, kind: &str, request: &Value) -> Reply {
+    post_json(
+        app.clone(),
+        "/v1/jobs",
+        &json!({"kind": kind, "request": request}),
+    )
+    .await
+}
+
+/// Polls the job until it ends.
+async fn finished(app: &Router, id: &str) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let job = get(app, &format!("/v1/jobs/{id}")).await.body;
+        if ["succeeded", "failed", "cancelled"].contains(&job["state"].as_str().unwrap()) {
+            return job;
+        }
+        assert!(Instant::now() < deadline, "the job did not end: {job}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// `value` without its timings, which differ from run to run.
+fn untimed(value: &Value) -> Value {
+    match value {
+        Value::Object(map) => Value::Object(
+            map.iter()
+                .filter(|(k, _)| k.as_str() != "elapsed_ms")
+                .map(|(k, v)| (k.clone(), untimed(v)))
+                .collect(),
+        ),
+        Value::Array(items) => Value::Array(items.iter().map(untimed).collect()),
+        other => other.clone(),
+    }
+}
+
+/// A simulation that runs for minutes unless cancelled.
+fn long_simulation() -> Value {
+    let mut body = support::example("simulate-batch-reactor.json");
+    body["runs"] = json!(1000);
+    body["horizon_s"] = json!(500.0);
+    body
+}
+
+fn golden_request(name: &str) -> Value {
+    let text = std::fs::read_to_string(format!("tests/golden/{name}.json")).unwrap();
+    serde_json::from_str::<Value>(&text).unwrap()["request"]["body"].clone()
+}
+
+macro_rules! on_both_stores {
+    ($($scenario:ident),* $(,)?) => {
+        mod sqlite {
+            $(
+                #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+                async fn $scenario() {
+                    super::$scenario(super::sqlite_url()).await;
+                }
+            )*
+        }
+        mod postgres {
+            $(
+                #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+                async fn $scenario() {
+                    super::$scenario(super::postgres_url().await).await;
+                }
+            )*
+        }
+    };
+}
+
+on_both_stores!(
+    a_codesign_job_answers_as_its_route,
+    a_sweep_is_split_into_points_and_joined,
+    a_bad_request_is_refused_before_it_is_queued,
+    an_idempotency_key_returns_the_same_job,
+    a_cancelled_simulation_stops_and_keeps_its_runs,
+    a_full_queue_answers_503_and_a_large_body_413,
+    events_stream_every_change_and_resume_after_the_last_seen,
+    listing_pages_with_a_cursor_and_filters_by_state,
+    prefer_respond_async_makes_a_job,
+    ended_jobs_expire_after_their_ttl,
+);
+
+async fn a_codesign_job_answers_as_its_route(url: String) {
+    let app = service(url, Settings::default()).await;
+    let body = support::worked_instance();
+    let sync = post_json(app.clone(), "/v1/codesign", &body).await;
+    let accepted = submit(&app, "codesign", &body).await;
+    assert_eq!(accepted.status, 202, "{}", accepted.text);
+    let id = accepted.body["id"].as_str().unwrap().to_string();
+    assert_eq!(id.len(), 32);
+    assert_eq!(accepted.headers["location"], format!("/v1/jobs/{id}"));
+    assert_eq!(accepted.body["state"], "queued");
+    let job = finished(&app, &id).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["attempts"], 1);
+    assert_eq!(job["tasks"], json!({"total": 1, "done": 1}));
+    assert_eq!(untimed(&job["result"]), untimed(&sync.body));
+    // The search's last report: its nodes, and a gap within the request's.
+    assert_eq!(job["progress"]["kind"], "search");
+    assert!(job["progress"]["nodes"].as_u64().unwrap() >= 1, "{job}");
+    assert!(job["progress"]["gap"].as_f64().unwrap() <= 1e-6, "{job}");
+    assert!(job["finished_at"].as_str().unwrap() >= job["started_at"].as_str().unwrap());
+}
+
+async fn a_sweep_is_split_into_points_and_joined(url: String) {
+    let app = service(url, Settings::default()).await;
+    let body = golden_request("sweep-fading");
+    let sync = post_json(app.clone(), "/v1/sweep", &body).await;
+    assert_eq!(sync.status, 200);
+    let points = sync.body["points"].as_array().unwrap().len() as i64;
+    assert!(points > 1);
+    let accepted = submit(&app, "sweep", &body).await;
+    assert_eq!(accepted.body["tasks"]["total"], points);
+    let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(
+        job["progress"],
+        json!({"kind": "points", "points_done": points, "points": points})
+    );
+    assert_eq!(untimed(&job["result"]), untimed(&sync.body));
+}
+
+async fn a_bad_request_is_refused_before_it_is_queued(url: String) {
+    let app = service(url, Settings::default()).await;
+    let mut body = support::worked_instance();
+    body["stability"]["lambda_bar"] = json!(-1.0);
+    let refused = submit(&app, "codesign", &body).await;
+    assert_eq!(refused.status, 422);
+    assert_eq!(refused.body["field"], "request.stability.lambda_bar");
+    let unknown = submit(&app, "solve", &body).await;
+    assert_eq!(unknown.status, 422);
+    assert_eq!(unknown.body["field"], "kind");
+    let mut sweep = golden_request("sweep-fading");
+    sweep["sweep"]["values"] = json!([0.5, -3.0]);
+    let bad_point = submit(&app, "sweep", &sweep).await;
+    assert_eq!(bad_point.status, 422, "{}", bad_point.text);
+    assert!(
+        bad_point.body["field"]
+            .as_str()
+            .unwrap()
+            .starts_with("request.sweep"),
+        "{}",
+        bad_point.text
+    );
+    let page = get(&app, "/v1/jobs").await;
+    assert_eq!(page.body["jobs"], json!([]));
+}
+
+async fn an_idempotency_key_returns_the_same_job(url: String) {
+    let app = service(url, Settings::default()).await;
+    let body = json!({"kind": "codesign", "request": support::worked_instance()});
+    let send = |body: Value| {
+        let app = app.clone();
+        async move {
+            send_with(
+                app,
+                "POST",
+                "/v1/jobs",
+                &[
+                    ("content-type", "application/json"),
+                    ("idempotency-key", "plan-42"),
+                ],
+                serde_json::to_vec(&body).unwrap(),
+            )
+            .await
+        }
+    };
+    let first = send(body.clone()).await;
+    assert_eq!(first.status, 202);
+    let again = send(body.clone()).await;
+    assert_eq!(again.status, 200);
+    assert_eq!(again.body["id"], first.body["id"]);
+    let mut other = body.clone();
+    other["request"]["stability"]["lambda_bar"] = json!(0.7);
+    let reused = send(other).await;
+    assert_eq!(reused.status, 422);
+    assert_eq!(reused.body["field"], "Idempotency-Key");
+    assert_eq!(
+        get(&app, "/v1/jobs").await.body["jobs"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+}
+
+async fn a_cancelled_simulation_stops_and_keeps_its_runs(url: String) {
+    let app = service(url, Settings::default()).await;
+    let accepted = submit(&app, "simulate", &long_simulation()).await;
+    assert_eq!(accepted.status, 202, "{}", accepted.text);
+    let id = accepted.body["id"].as_str().unwrap().to_string();
+    // Progress arrives while it runs.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let running = loop {
+        let job = get(&app, &format!("/v1/jobs/{id}")).await.body;
+        if job["progress"]["kind"] == "runs" {
+            break job;
+        }
+        assert!(Instant::now() < deadline, "no progress: {job}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    };
+    assert_eq!(running["state"], "running");
+    assert_eq!(running["progress"]["runs"], 1000);
+    let asked = Instant::now();
+    let cancelled = send_with(
+        app.clone(),
+        "DELETE",
+        &format!("/v1/jobs/{id}"),
+        &[],
+        vec![],
+    )
+    .await;
+    assert_eq!(cancelled.status, 200);
+    assert_eq!(cancelled.body["cancel_requested"], true);
+    let job = finished(&app, &id).await;
+    let latency = asked.elapsed();
+    assert_eq!(job["state"], "cancelled", "{job}");
+    // What ran is kept: the simulation's answer over the runs done. (The 100 ms bound is
+    // checked on the release build by tests/jobs/fault.py; this debug build is slower.)
+    let result = &job["result"];
+    assert!(result.is_object(), "{job}");
+    assert!(latency < Duration::from_secs(2), "{latency:?}");
+    let again = send_with(
+        app.clone(),
+        "DELETE",
+        &format!("/v1/jobs/{id}"),
+        &[],
+        vec![],
+    )
+    .await;
+    assert_eq!(again.body["state"], "cancelled");
+    let missing = send_with(
+        app.clone(),
+        "DELETE",
+        "/v1/jobs/00000000000000000000000000000000",
+        &[],
+        vec![],
+    )
+    .await;
+    assert_eq!(missing.status, 404);
+    assert_eq!(
+        missing.body["type"],
+        "urn:sdmc-codesign:problem:job-not-found"
+    );
+}
+
+async fn a_full_queue_answers_503_and_a_large_body_413(url: String) {
+    let settings = Settings {
+        max_open_jobs: 1,
+        body_limit_bytes: 64 * 1024,
+        ..Settings::default()
+    };
+    let app = service(url, settings).await;
+    let first = submit(&app, "simulate", &long_simulation()).await;
+    assert_eq!(first.status, 202);
+    let second = submit(&app, "codesign", &support::worked_instance()).await;
+    assert_eq!(second.status, 503);
+    assert_eq!(second.headers["retry-after"], "5");
+    assert_eq!(
+        second.body["type"],
+        "urn:sdmc-codesign:problem:job-queue-full"
+    );
+    let id = first.body["id"].as_str().unwrap();
+    send_with(
+        app.clone(),
+        "DELETE",
+        &format!("/v1/jobs/{id}"),
+        &[],
+        vec![],
+    )
+    .await;
+    finished(&app, id).await;
+    let third = submit(&app, "codesign", &support::worked_instance()).await;
+    assert_eq!(third.status, 202);
+    let mut big = support::worked_instance();
+    big["pad"] = json!("x".repeat(70 * 1024));
+    let too_big = submit(&app, "codesign", &big).await;
+    assert_eq!(too_big.status, 413);
+}
+
+/// The events of a text/event-stream body: `(id, event, data)`.
+fn events(text: &str) -> Vec<(i64, String, Value)> {
+    text.split("\n\n")
+        .filter(|block| block.contains("data:"))
+        .map(|block| {
+            let field = |name: &str| {
+                block
+                    .lines()
+                    .find_map(|l| l.strip_prefix(name))
+                    .map(|v| v.trim().to_string())
+                    .unwrap_or_default()
+            };
+            (
+                field("id:").parse().unwrap(),
+                field("event:"),
+                serde_json::from_str(&field("data:")).unwrap(),
+            )
+        })
+        .collect()
+}
+
+async fn events_stream_every_change_and_resume_after_the_last_seen(url: String) {
+    let app = service(url, Settings::default()).await;
+    let accepted = submit(&app, "sweep", &golden_request("sweep-fading")).await;
+    let id = accepted.body["id"].as_str().unwrap().to_string();
+    let stream = get(&app, &format!("/v1/jobs/{id}/events")).await;
+    assert_eq!(stream.status, 200);
+    assert!(
+        stream.headers["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/event-stream")
+    );
+    let seen = events(&stream.text);
+    assert!(!seen.is_empty(), "{}", stream.text);
+    assert!(seen.windows(2).all(|w| w[0].0 < w[1].0), "{}", stream.text);
+    let (last_id, last_event, last_data) = seen.last().unwrap();
+    assert_eq!(last_event, "succeeded");
+    assert_eq!(last_data["state"], "succeeded");
+    assert!(last_data["result"]["points"].is_array());
+    // Resuming after the last event seen: nothing has changed since, and the job has ended.
+    let resumed = send_with(
+        app.clone(),
+        "GET",
+        &format!("/v1/jobs/{id}/events"),
+        &[("last-event-id", &last_id.to_string())],
+        vec![],
+    )
+    .await;
+    assert_eq!(events(&resumed.text), vec![]);
+    // Resuming from before it: the job as it stands.
+    let earlier = send_with(
+        app.clone(),
+        "GET",
+        &format!("/v1/jobs/{id}/events"),
+        &[("last-event-id", "0")],
+        vec![],
+    )
+    .await;
+    let replayed = events(&earlier.text);
+    assert_eq!(replayed.len(), 1);
+    assert_eq!(replayed[0].0, *last_id);
+}
+
+async fn listing_pages_with_a_cursor_and_filters_by_state(url: String) {
+    let app = service(url, Settings::default()).await;
+    let mut ids = Vec::new();
+    for lambda_bar in [0.6, 0.64, 0.7] {
+        let mut body = support::worked_instance();
+        body["stability"]["lambda_bar"] = json!(lambda_bar);
+        let id = submit(&app, "codesign", &body).await.body["id"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        finished(&app, &id).await;
+        ids.push(id);
+    }
+    let first = get(&app, "/v1/jobs?limit=2").await;
+    let listed: Vec<&str> = first.body["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(listed, [ids[0].as_str(), ids[1].as_str()]);
+    let cursor = first.body["next_cursor"].as_str().unwrap();
+    let second = get(&app, &format!("/v1/jobs?limit=2&cursor={cursor}")).await;
+    assert_eq!(second.body["jobs"][0]["id"], ids[2]);
+    assert_eq!(second.body["next_cursor"], Value::Null);
+    let succeeded = get(&app, "/v1/jobs?state=succeeded").await;
+    assert_eq!(succeeded.body["jobs"].as_array().unwrap().len(), 3);
+    let queued = get(&app, "/v1/jobs?state=queued").await;
+    assert_eq!(queued.body["jobs"], json!([]));
+    for (query, field) in [
+        ("state=done", "state"),
+        ("limit=101", "limit"),
+        ("cursor=x", "cursor"),
+    ] {
+        let bad = get(&app, &format!("/v1/jobs?{query}")).await;
+        assert_eq!(bad.status, 422, "{query}");
+        assert_eq!(bad.body["field"], field, "{query}");
+    }
+}
+
+async fn prefer_respond_async_makes_a_job(url: String) {
+    let app = service(url, Settings::default()).await;
+    let body = support::worked_instance();
+    let reply = send_with(
+        app.clone(),
+        "POST",
+        "/v1/codesign",
+        &[
+            ("content-type", "application/json"),
+            ("prefer", "respond-async, wait=0"),
+        ],
+        serde_json::to_vec(&body).unwrap(),
+    )
+    .await;
+    assert_eq!(reply.status, 202, "{}", reply.text);
+    assert_eq!(reply.headers["preference-applied"], "respond-async");
+    assert_eq!(reply.body["kind"], "codesign");
+    let job = finished(&app, reply.body["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "succeeded");
+    assert_eq!(job["result"]["status"], "optimal");
+    // A bad body is refused as the route refuses it, field names unprefixed.
+    let mut bad = body.clone();
+    bad["stability"]["lambda_bar"] = json!(-1.0);
+    let refused = send_with(
+        app.clone(),
+        "POST",
+        "/v1/codesign",
+        &[
+            ("content-type", "application/json"),
+            ("prefer", "respond-async"),
+        ],
+        serde_json::to_vec(&bad).unwrap(),
+    )
+    .await;
+    assert_eq!(refused.status, 422);
+    assert_eq!(refused.body["field"], "stability.lambda_bar");
+}
+
+async fn ended_jobs_expire_after_their_ttl(url: String) {
+    let settings = Settings {
+        job_ttl_s: 1,
+        ..Settings::default()
+    };
+    let app = service(url, settings).await;
+    let id = submit(&app, "codesign", &support::worked_instance())
+        .await
+        .body["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    finished(&app, &id).await;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let reply = get(&app, &format!("/v1/jobs/{id}")).await;
+        if reply.status == 404 {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the job was kept past its TTL");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+#[tokio::test]
+async fn with_the_database_down_the_synchronous_routes_still_answer() {
+    // Nothing listens on port 1.
+    let state = AppState::new(Settings {
+        database_url: Some("postgres://sdmc@127.0.0.1:1/sdmc".into()),
+        ..Settings::default()
+    });
+    start_jobs(&state).unwrap();
+    let app = app(state);
+    let ready = get(&app, "/readyz").await;
+    assert_eq!(ready.status, 200);
+    assert_eq!(ready.body["database"], "unavailable");
+    let job = submit(&app, "codesign", &support::worked_instance()).await;
+    assert_eq!(job.status, 503);
+    assert_eq!(job.headers["retry-after"], "2");
+    assert_eq!(
+        job.body["type"],
+        "urn:sdmc-codesign:problem:job-store-unavailable"
+    );
+    let sync = post_json(app.clone(), "/v1/codesign", &support::worked_instance()).await;
+    assert_eq!(sync.status, 200);
+    assert_eq!(sync.body["status"], "optimal");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metrics_count_requests_solves_and_jobs() {
+    let app = service(sqlite_url(), Settings::default()).await;
+    post_json(
+        app.clone(),
+        "/v1/mati",
+        &json!({"L": 17.887, "zeta": 26.5415, "lambda_bar": 0.64}),
+    )
+    .await;
+    let id = submit(&app, "codesign", &support::worked_instance())
+        .await
+        .body["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    finished(&app, &id).await;
+    let metrics = get(&app, "/metrics").await;
+    assert_eq!(metrics.status, 200);
+    let text = &metrics.text;
+    for line in [
+        "sdmc_http_requests_total{method=\"POST\",route=\"/v1/mati\",status=\"200\"} 1",
+        "sdmc_http_requests_total{method=\"POST\",route=\"/v1/jobs\",status=\"202\"} 1",
+        "sdmc_jobs{state=\"succeeded\"} 1",
+        "sdmc_jobs{state=\"queued\"} 0",
+        "sdmc_job_tasks_queued 0",
+        "sdmc_job_task_attempts 1",
+        "sdmc_job_store_up 1",
+        "sdmc_computation_slots_in_use 0",
+    ] {
+        assert!(
+            text.lines().any(|l| l == line),
+            "{line} missing from\n{text}"
+        );
+    }
+    // The job's solve ran in the jobs' lane and was timed.
+    assert!(
+        text.contains("sdmc_solve_duration_seconds_count{method=\"exact\",status=\"optimal\"} 1"),
+        "{text}"
+    );
+}

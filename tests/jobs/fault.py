@@ -1,0 +1,309 @@
+#!/usr/bin/env python3
+"""The jobs' fault test against release replicas on loopback (standard library only).
+
+  fault.py postgres BINARY URL   two replicas on one PostgreSQL; one is killed (SIGKILL) mid-job
+  fault.py sqlite BINARY DIR     one replica on an SQLite file, killed mid-job and restarted
+  fault.py cancel BINARY DIR     cancellation latency on the release build: a running exact
+                                 co-design (6 rates) and a simulation, each cancelled mid-run,
+                                 must end within 100 ms with what they had found
+
+Each submits a 40-task sweep (a random 4-rate instance at 40 values of lambda_bar), kills a
+replica while tasks run, and checks that the job then succeeds with every task's result exactly
+once, in order, equal to the synchronous /v1/sweep answer, and that the killed replica's tasks
+were claimed again within the lease time (plus one renewal and one poll). Everything is bounded
+in time; every server listens on 127.0.0.1.
+"""
+import json
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+
+LEASE_MS = 2000
+POINTS = 40
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def call(base, method, path, body=None, headers=None, timeout=60):
+    data = json.dumps(body).encode() if body is not None else None
+    req = urllib.request.Request(base + path, data=data, method=method,
+                                 headers={"content-type": "application/json", **(headers or {})})
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read() or b"null")
+
+
+def distribution(rng, n, floor):
+    w = [floor + rng.random() for _ in range(n)]
+    t = sum(w)
+    p = [round(x / t, 6) for x in w]
+    p[-1] = round(1.0 - sum(p[:-1]), 6)
+    return p
+
+
+def instance(seed):
+    rng = random.Random(seed)
+    m, ns, na, np_ = 4, 6, 3, 4
+    r = [f"r{i}" for i in range(m)]
+    s = [f"s{i}" for i in range(ns)]
+    a = [f"a{i}" for i in range(na)]
+    p = [f"p{i}" for i in range(np_)]
+    table = lambda names, probs: dict(zip(names, probs))
+    channel = {rn: {sn: {pn: table(r, distribution(rng, m, 0.1)) for pn in p} for sn in s} for rn in r}
+    transitions = {sn: {an: table(s, distribution(rng, ns, 0.1)) for an in a} for sn in s}
+    cost = {sn: {an: round(rng.random(), 6) for an in a} for sn in s}
+    return {
+        "rates": [{"name": n, "lambda": round(0.2 + rng.random(), 6), "cost": round(rng.random(), 6)} for n in r],
+        "powers": [{"name": n, "cost": round(rng.random(), 6)} for n in p],
+        "environment": {"states": s, "actions": a, "transitions": transitions, "cost": cost},
+        "channel": channel,
+        "method": "exact",
+        "options": {"gap": 1e-6},
+        "sweep": {"parameter": "lambda_bar", "from": 0.6, "to": 0.98, "steps": POINTS},
+    }
+
+
+class Replica:
+    def __init__(self, binary, env, name):
+        self.binary, self.env, self.name = binary, env, name
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.log = tempfile.NamedTemporaryFile(prefix=f"replica-{name}-", suffix=".log", delete=False)
+        self.proc = None
+
+    def start(self):
+        self.owner = f"{self.name}-{time.time_ns()}"
+        env = dict(os.environ, **self.env, SDMC_ADDR=f"127.0.0.1:{self.port}",
+                   SDMC_REPLICA_ID=self.owner, SDMC_JOB_LEASE_MS=str(LEASE_MS),
+                   SDMC_JOB_WORKERS="2", OPENBLAS_NUM_THREADS="1", RUST_LOG="warn,sdmc_codesign=info")
+        self.proc = subprocess.Popen([self.binary, "serve"], env=env, stdout=self.log, stderr=self.log)
+        deadline = time.time() + 30
+        while time.time() < deadline:
+            try:
+                status, body = call(self.base, "GET", "/readyz", timeout=2)
+                if status == 200 and body.get("database") == "ok":
+                    return
+            except OSError:
+                pass
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        self.fail("did not become ready with its job store")
+
+    def kill(self):
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(timeout=10)
+
+    def stop(self):
+        if self.proc and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+    def fail(self, why):
+        self.log.flush()
+        print(open(self.log.name).read()[-4000:], file=sys.stderr)
+        raise SystemExit(f"FAIL replica {self.name}: {why}")
+
+
+def strip(v):
+    if isinstance(v, dict):
+        return {k: strip(x) for k, x in v.items() if k != "elapsed_ms"}
+    if isinstance(v, list):
+        return [strip(x) for x in v]
+    return v
+
+
+def wait_running(base, job_id, done_at_least, timeout=120):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        _, job = call(base, "GET", f"/v1/jobs/{job_id}")
+        if job["tasks"]["done"] >= done_at_least:
+            return job
+        if job["state"] in ("succeeded", "failed", "cancelled"):
+            raise SystemExit(f"FAIL: the job ended before the kill: {job['state']}")
+        time.sleep(0.05)
+    raise SystemExit("FAIL: the job made no progress")
+
+
+def run(mode, binary, where):
+    body = instance(7)
+    if mode == "postgres":
+        env = {"SDMC_DATABASE_URL": where}
+        victim, survivor = Replica(binary, env, "a"), Replica(binary, env, "b")
+        replicas = [victim, survivor]
+    else:
+        env = {"SDMC_DATA_DIR": where}
+        victim = Replica(binary, env, "only")
+        survivor = None
+        replicas = [victim]
+    try:
+        for r in replicas:
+            r.start()
+        started = time.time()
+        status, sync = call(victim.base, "POST", "/v1/sweep", body, timeout=300)
+        if status != 200:
+            victim.fail(f"the synchronous sweep answered {status}: {sync}")
+        print(f"{mode}: synchronous sweep of {POINTS} points in {time.time() - started:.1f} s")
+        status, job = call(victim.base, "POST", "/v1/jobs", {"kind": "sweep", "request": body})
+        if status != 202 or job["tasks"]["total"] != POINTS:
+            victim.fail(f"submission answered {status}: {job}")
+        job_id = job["id"]
+        wait_running(victim.base, job_id, 2)
+        # Kill it while it holds tasks.
+        mine = f"SELECT COUNT(*) FROM tasks WHERE job_id = '{job_id}' AND state = 'running' " \
+               f"AND lease_owner = '{victim.owner}'"
+        deadline = time.time() + 60
+        while db_count(mode, where, mine) == 0:
+            if time.time() > deadline:
+                victim.fail("never held a task")
+            time.sleep(0.01)
+        victim.kill()
+        killed_at = time.time()
+        victim_owner = victim.owner
+        print(f"{mode}: replica {victim.name} killed with SIGKILL mid-job")
+        restart_s = 0.0
+        if survivor is None:
+            victim.start()
+            restart_s = time.time() - killed_at
+            survivor = victim
+        held = f"SELECT COUNT(*) FROM tasks WHERE job_id = '{job_id}' AND state = 'running' " \
+               f"AND lease_owner = '{victim_owner}'"
+        takeover = None
+        deadline = time.time() + 180
+        while time.time() < deadline:
+            if takeover is None and db_count(mode, where, held) == 0:
+                takeover = time.time() - killed_at
+            _, job = call(survivor.base, "GET", f"/v1/jobs/{job_id}")
+            if job["state"] in ("succeeded", "failed", "cancelled"):
+                break
+            time.sleep(0.05)
+        else:
+            survivor.fail("the job did not finish after the kill")
+        if job["state"] != "succeeded":
+            survivor.fail(f"the job ended {job['state']}: {job.get('problem')}")
+        points = job["result"]["points"]
+        if len(points) != POINTS:
+            survivor.fail(f"{len(points)} points, not {POINTS}")
+        if strip(job["result"]) != strip(sync):
+            survivor.fail("the job's points differ from the synchronous sweep's")
+        retried = job["attempts"] - POINTS
+        if retried < 1:
+            survivor.fail(f"no task was claimed again ({job['attempts']} claims of {POINTS} tasks)")
+        once = f"SELECT COUNT(*) FROM tasks WHERE job_id = '{job_id}' AND state = 'succeeded' " \
+               f"AND result IS NOT NULL"
+        if db_count(mode, where, once) != POINTS:
+            survivor.fail("not every task holds exactly one answer")
+        # The lease, one renewal period, one idle poll, and a restart for SQLite.
+        allowed = LEASE_MS / 1000 + 0.04 + 0.25 + (restart_s if mode == "sqlite" else 0.0) + 0.5
+        if takeover is None or takeover > allowed:
+            survivor.fail(f"the killed replica's tasks were taken over after {takeover} s, "
+                          f"more than {allowed:.2f} s")
+        print(f"{mode}: job succeeded, {POINTS} points once each and equal to the synchronous "
+              f"answer; {retried} task(s) claimed again; the killed replica's leases taken over "
+              f"{takeover:.2f} s after the kill (lease {LEASE_MS} ms)")
+    finally:
+        for r in replicas:
+            r.stop()
+
+
+def db_count(mode, where, sql):
+    """One number from the store, read beside the replicas."""
+    if mode == "postgres":
+        out = subprocess.run(["psql", where, "-tAc", sql], capture_output=True, text=True,
+                             timeout=20, check=True)
+        return int(out.stdout.strip())
+    import sqlite3
+    db = sqlite3.connect(f"file:{where}/jobs.db?mode=ro", uri=True, timeout=10)
+    try:
+        return db.execute(sql).fetchone()[0]
+    finally:
+        db.close()
+
+
+def many_rates(seed):
+    """A 6-rate instance whose exact co-design takes seconds."""
+    rng = random.Random(seed)
+    m, ns, na, np_ = 6, 5, 3, 3
+    r = [f"r{i}" for i in range(m)]
+    s = [f"s{i}" for i in range(ns)]
+    a = [f"a{i}" for i in range(na)]
+    p = [f"p{i}" for i in range(np_)]
+    table = lambda names, probs: dict(zip(names, probs))
+    return {
+        "rates": [{"name": n, "lambda": round(0.2 + rng.random(), 6), "cost": round(rng.random(), 6)} for n in r],
+        "powers": [{"name": n, "cost": round(rng.random(), 6)} for n in p],
+        "environment": {
+            "states": s, "actions": a,
+            "transitions": {sn: {an: table(s, distribution(rng, ns, 0.1)) for an in a} for sn in s},
+            "cost": {sn: {an: round(rng.random(), 6) for an in a} for sn in s},
+        },
+        "channel": {rn: {sn: {pn: table(r, distribution(rng, m, 0.1)) for pn in p} for sn in s} for rn in r},
+        "stability": {"lambda_bar": 0.9},
+        "options": {"time_limit_ms": 60000},
+    }
+
+
+def cancel(binary, where):
+    replica = Replica(binary, {"SDMC_DATA_DIR": where}, "cancel")
+    simulation = json.load(open("examples/requests/simulate-batch-reactor.json"))
+    simulation.update(runs=1000, horizon_s=500.0)
+    try:
+        replica.start()
+        for kind, body, ready in [
+            ("codesign", many_rates(3), lambda p: p.get("incumbent") is not None),
+            ("simulate", simulation, lambda p: p.get("runs_done", 0) > 0),
+        ]:
+            status, job = call(replica.base, "POST", "/v1/jobs", {"kind": kind, "request": body})
+            if status != 202:
+                replica.fail(f"{kind}: submission answered {status}: {job}")
+            path = f"/v1/jobs/{job['id']}"
+            deadline = time.time() + 60
+            while not (job["progress"] and ready(job["progress"])):
+                if time.time() > deadline or job["state"] != "running" and job["state"] != "queued":
+                    replica.fail(f"{kind}: no progress before the cancellation: {job}")
+                time.sleep(0.01)
+                _, job = call(replica.base, "GET", path)
+            asked = time.time()
+            call(replica.base, "DELETE", path)
+            while job["state"] not in ("succeeded", "failed", "cancelled"):
+                if time.time() - asked > 10:
+                    replica.fail(f"{kind}: still {job['state']} 10 s after the cancellation")
+                time.sleep(0.002)
+                _, job = call(replica.base, "GET", path)
+            latency = (time.time() - asked) * 1000
+            if job["state"] != "cancelled" or not job["result"]:
+                replica.fail(f"{kind}: ended {job['state']} without what it found: {job}")
+            if kind == "codesign" and (job["result"]["status"] != "cancelled"
+                                       or job["result"]["cost"] is None):
+                replica.fail(f"codesign: the incumbent was not kept: {job['result']['status']}")
+            if latency > 100:
+                replica.fail(f"{kind}: cancelled after {latency:.0f} ms, more than 100 ms")
+            print(f"cancel: the running {kind} job ended cancelled {latency:.0f} ms after DELETE, "
+                  f"keeping what it had found")
+    finally:
+        replica.stop()
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 4 or sys.argv[1] not in ("postgres", "sqlite", "cancel"):
+        raise SystemExit(__doc__)
+    if sys.argv[1] == "cancel":
+        cancel(sys.argv[2], sys.argv[3])
+    else:
+        run(sys.argv[1], sys.argv[2], sys.argv[3])
