@@ -447,6 +447,7 @@ async fn listing_pages_with_a_cursor_and_filters_by_state(url: String) {
         ("state=done", "state"),
         ("limit=101", "limit"),
         ("cursor=x", "cursor"),
+        ("state=queued&state=failed", "state"),
     ] {
         let bad = get(&app, &format!("/v1/jobs?{query}")).await;
         assert_eq!(bad.status, 422, "{query}");

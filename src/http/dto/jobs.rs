@@ -143,15 +143,30 @@ pub struct JobPageDto {
     pub next_cursor: Option<String>,
 }
 
-/// Filters of `GET /v1/jobs`.
+/// One server-sent event of `GET /v1/jobs/{id}/events`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobEventDto {
+    /// The job's version: pass the last one seen as `Last-Event-ID` to resume.
+    pub id: String,
+    /// The job's state.
+    pub event: String,
+    /// The job (a `JobDto`), as JSON.
+    pub data: String,
+}
+
+/// Filters of `GET /v1/jobs`. Read as text and checked by the handler, so that a bad value is a
+/// 422 naming it.
 #[derive(Debug, Clone, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 pub struct JobListQuery {
     /// Only jobs in this state.
+    #[param(value_type = Option<JobStateDto>)]
     pub state: Option<String>,
     /// Jobs per page, 1 to 100 (default 20).
+    #[param(value_type = Option<u32>, minimum = 1, maximum = 100)]
     pub limit: Option<String>,
     /// Where to start: a previous page's `next_cursor`.
+    #[param(pattern = "^-?[0-9]+\\.[0-9a-f]{32}$")]
     pub cursor: Option<String>,
 }
 

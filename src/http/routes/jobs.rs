@@ -11,7 +11,7 @@ use serde_json::Value;
 use tokio_stream::Stream;
 use tokio_stream::wrappers::ReceiverStream;
 
-use crate::http::dto::jobs::{JobDto, JobListQuery, JobPageDto, SubmitJobRequest};
+use crate::http::dto::jobs::{JobDto, JobEventDto, JobListQuery, JobPageDto, SubmitJobRequest};
 use crate::http::jobs::{kind_of_path, new_job};
 use crate::http::{ApiError, ApiJson, AppState, Problem, parse};
 use crate::jobs::{JobRecord, JobState, StoreError, new_id};
@@ -182,7 +182,7 @@ async fn find(state: &AppState, id: &str) -> Result<JobRecord, ApiError> {
 
 /// A job: its state, timestamps, attempts, progress, and its result or problem once ended.
 #[utoipa::path(get, path = "/v1/jobs/{id}", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id")),
+    params(("id" = String, Path, description = "The job's id", pattern = "^[0-9a-f]{32}$")),
     responses(
         (status = 200, description = "The job", body = JobDto),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
@@ -199,7 +199,7 @@ pub async fn get_job(
 /// this replica, within a lease renewal on another) keeping what they found: a co-design its
 /// incumbent. Cancelling an ended job changes nothing. Answers the job as it then stands.
 #[utoipa::path(delete, path = "/v1/jobs/{id}", tag = "jobs",
-    params(("id" = String, Path, description = "The job's id")),
+    params(("id" = String, Path, description = "The job's id", pattern = "^[0-9a-f]{32}$")),
     responses(
         (status = 200, description = "The job, its cancellation asked for", body = JobDto),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
@@ -227,8 +227,25 @@ pub async fn cancel_job(
     ))]
 pub async fn list_jobs(
     State(state): State<AppState>,
-    Query(q): Query<JobListQuery>,
+    Query(pairs): Query<Vec<(String, String)>>,
 ) -> Result<Json<JobPageDto>, ApiError> {
+    let mut q = JobListQuery {
+        state: None,
+        limit: None,
+        cursor: None,
+    };
+    for (key, value) in pairs {
+        let slot = match key.as_str() {
+            "state" => &mut q.state,
+            "limit" => &mut q.limit,
+            "cursor" => &mut q.cursor,
+            // Other parameters (a cache buster, say) are not this route's.
+            _ => continue,
+        };
+        if slot.replace(value).is_some() {
+            return Err(ValidationError::new(key, "is given more than once").into());
+        }
+    }
     let job_state = match q.state.as_deref() {
         None => None,
         Some(s) => Some(JobState::parse(s).ok_or_else(|| {
@@ -275,11 +292,11 @@ pub async fn list_jobs(
 /// with `Last-Event-ID` gets only what changed since.
 #[utoipa::path(get, path = "/v1/jobs/{id}/events", tag = "jobs",
     params(
-        ("id" = String, Path, description = "The job's id"),
+        ("id" = String, Path, description = "The job's id", pattern = "^[0-9a-f]{32}$"),
         ("Last-Event-ID" = Option<String>, Header, description = "The last event's id seen, to resume after"),
     ),
     responses(
-        (status = 200, description = "A stream of `text/event-stream` events, each with the job as `data`", body = String, content_type = "text/event-stream"),
+        (status = 200, description = "A stream of `text/event-stream` events, each with the job (a `JobDto`) as its `data`", body = JobEventDto, content_type = "text/event-stream"),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
