@@ -7,7 +7,7 @@
                                  co-design (6 rates) and a simulation, each cancelled mid-run,
                                  must end within 100 ms with what they had found
 
-Each submits a 40-task sweep (a random 4-rate instance at 40 values of lambda_bar), kills a
+Each submits a 40-task sweep (a random 6-rate instance at 40 weights of the control cost), kills a
 replica while tasks run, and checks that the job then succeeds with every task's result exactly
 once, in order, equal to the synchronous /v1/sweep answer, and that the killed replica's tasks
 were claimed again within the lease time (plus one renewal and one poll). Everything is bounded
@@ -54,9 +54,9 @@ def distribution(rng, n, floor):
     return p
 
 
-def instance(seed):
+def spec(seed, m, ns, na, np_):
+    """A random instance with every probability positive (as tests/support/instances.rs)."""
     rng = random.Random(seed)
-    m, ns, na, np_ = 4, 6, 3, 4
     r = [f"r{i}" for i in range(m)]
     s = [f"s{i}" for i in range(ns)]
     a = [f"a{i}" for i in range(na)]
@@ -70,9 +70,19 @@ def instance(seed):
         "powers": [{"name": n, "cost": round(rng.random(), 6)} for n in p],
         "environment": {"states": s, "actions": a, "transitions": transitions, "cost": cost},
         "channel": channel,
+    }
+
+
+def instance(seed):
+    """The fault tests' sweep: a 6-rate instance at POINTS weights of the control cost, each
+    point's exact search held to 100 nodes, so that every task runs for a few hundred
+    milliseconds (a replica is killed while it holds one) and ends the same way every time."""
+    return {
+        **spec(seed, 6, 5, 3, 3),
+        "stability": {"lambda_bar": 0.9},
         "method": "exact",
-        "options": {"gap": 1e-6},
-        "sweep": {"parameter": "lambda_bar", "from": 0.6, "to": 0.98, "steps": POINTS},
+        "options": {"max_nodes": 100},
+        "sweep": {"parameter": "scale.control", "from": 0.5, "to": 1.5, "steps": POINTS},
     }
 
 
@@ -142,7 +152,7 @@ def wait_running(base, job_id, done_at_least, timeout=120):
 
 
 def run(mode, binary, where):
-    body = instance(7)
+    body = instance(3)
     if mode == "postgres":
         env = {"SDMC_DATABASE_URL": where}
         victim, survivor = Replica(binary, env, "a"), Replica(binary, env, "b")
@@ -159,7 +169,8 @@ def run(mode, binary, where):
         status, sync = call(victim.base, "POST", "/v1/sweep", body, timeout=300)
         if status != 200:
             victim.fail(f"the synchronous sweep answered {status}: {sync}")
-        print(f"{mode}: synchronous sweep of {POINTS} points in {time.time() - started:.1f} s")
+        sync_s = time.time() - started
+        print(f"{mode}: synchronous sweep of {POINTS} points in {sync_s:.1f} s")
         status, job = call(victim.base, "POST", "/v1/jobs", {"kind": "sweep", "request": body})
         if status != 202 or job["tasks"]["total"] != POINTS:
             victim.fail(f"submission answered {status}: {job}")
@@ -209,8 +220,12 @@ def run(mode, binary, where):
                f"AND result IS NOT NULL"
         if db_count(mode, where, once) != POINTS:
             survivor.fail("not every task holds exactly one answer")
-        # The lease, one renewal period, one idle poll, and a restart for SQLite.
-        allowed = LEASE_MS / 1000 + 0.04 + 0.25 + (restart_s if mode == "sqlite" else 0.0) + 0.5
+        # The lease, one renewal period, one idle poll, one task's run (the survivor's workers
+        # are busy with tasks of their own and claim the expired ones when they finish), a
+        # restart for SQLite, and half a second of margin.
+        task_s = sync_s * 2 / POINTS
+        allowed = (LEASE_MS / 1000 + 0.04 + 0.25 + task_s
+                   + (restart_s if mode == "sqlite" else 0.0) + 0.5)
         if takeover is None or takeover > allowed:
             survivor.fail(f"the killed replica's tasks were taken over after {takeover} s, "
                           f"more than {allowed:.2f} s")
@@ -238,22 +253,8 @@ def db_count(mode, where, sql):
 
 def many_rates(seed):
     """A 6-rate instance whose exact co-design takes seconds."""
-    rng = random.Random(seed)
-    m, ns, na, np_ = 6, 5, 3, 3
-    r = [f"r{i}" for i in range(m)]
-    s = [f"s{i}" for i in range(ns)]
-    a = [f"a{i}" for i in range(na)]
-    p = [f"p{i}" for i in range(np_)]
-    table = lambda names, probs: dict(zip(names, probs))
     return {
-        "rates": [{"name": n, "lambda": round(0.2 + rng.random(), 6), "cost": round(rng.random(), 6)} for n in r],
-        "powers": [{"name": n, "cost": round(rng.random(), 6)} for n in p],
-        "environment": {
-            "states": s, "actions": a,
-            "transitions": {sn: {an: table(s, distribution(rng, ns, 0.1)) for an in a} for sn in s},
-            "cost": {sn: {an: round(rng.random(), 6) for an in a} for sn in s},
-        },
-        "channel": {rn: {sn: {pn: table(r, distribution(rng, m, 0.1)) for pn in p} for sn in s} for rn in r},
+        **spec(seed, 6, 5, 3, 3),
         "stability": {"lambda_bar": 0.9},
         "options": {"time_limit_ms": 60000},
     }
