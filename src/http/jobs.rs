@@ -28,7 +28,9 @@ use super::study::{base_document, plan, study_series};
 use super::{ApiError, parse};
 use crate::config::Settings;
 use crate::control::Progress;
-use crate::jobs::{NewJob, Runner, Store, TaskOutcome, TaskRun, Worker, WorkerSettings};
+use crate::jobs::{
+    NewJob, Runner, Store, TaskOutcome, TaskRun, Worker, WorkerSettings, single_task,
+};
 use crate::model::ValidationError;
 
 /// The kinds of job, with the route that answers each.
@@ -176,10 +178,7 @@ fn sweep_tasks(
 /// `elapsed_ms` the points' times summed), anything else its one task's answer.
 pub fn merge(kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
     if kind != "sweep" {
-        return match outcomes {
-            [one] => Some(one.clone()),
-            _ => None,
-        };
+        return single_task(kind, outcomes);
     }
     let answers: Vec<&Value> = outcomes
         .iter()

@@ -14,8 +14,8 @@ mod store;
 mod worker;
 
 pub use id::new_id;
-pub use model::{JobRecord, JobState, NewJob, Page, TaskOutcome, TaskState};
-pub use store::{Store, StoreError};
+pub use model::{JobRecord, JobState, NewJob, Page, TaskOutcome};
+pub use store::{Store, StoreError, single_task};
 pub use worker::{Runner, TaskRun, Worker, WorkerSettings};
 
 /// Milliseconds since the Unix epoch.

@@ -52,9 +52,6 @@ impl JobState {
     }
 }
 
-/// Where a task is: the job states, a task being one job's part.
-pub type TaskState = JobState;
-
 /// How a task ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TaskOutcome {

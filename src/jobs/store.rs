@@ -122,8 +122,8 @@ impl std::fmt::Debug for Store {
     }
 }
 
-/// The answer of a job of one task: that task's outcome.
-fn single(_kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
+/// The answer of a job of one task: that task's outcome (the default [`Merge`]).
+pub fn single_task(_kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
     match outcomes {
         [one] => Some(one.clone()),
         _ => None,
@@ -192,7 +192,7 @@ impl Store {
         Ok(Self {
             pool,
             backend,
-            merge: Arc::new(single),
+            merge: Arc::new(single_task),
         })
     }
 
