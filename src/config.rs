@@ -13,8 +13,8 @@ pub struct Settings {
     pub addr: SocketAddr,
     /// Largest accepted request body, in bytes. Default 1 MiB; `SDMC_BODY_LIMIT_BYTES`.
     pub body_limit_bytes: usize,
-    /// Computations run at once in the blocking pool; more are answered 503. Default: the number
-    /// of cores; `SDMC_MAX_CONCURRENT`.
+    /// Computations run at once, each on a thread of its own; more wait `queue_wait_ms`, then
+    /// are answered 503. Default: the number of cores; `SDMC_MAX_CONCURRENT`.
     pub max_concurrent: usize,
     /// Origins allowed by CORS, exact matches such as `https://dashboard.plant.example`. Default
     /// none; `SDMC_CORS_ORIGINS`, comma separated.

@@ -76,8 +76,8 @@ fn run_service(settings: Settings) -> anyhow::Result<()> {
             .await
             .context("serving")
     });
-    // Solves still running in the blocking pool have been cancelled with their requests; do not
-    // wait for them to notice.
+    // Solves still running on the computation threads have been cancelled with their requests;
+    // do not wait for them to notice (the process ends with them).
     runtime.shutdown_timeout(std::time::Duration::from_millis(100));
     served
 }

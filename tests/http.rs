@@ -45,7 +45,7 @@ async fn full_pool_answers_503_with_retry_after() {
         queue_wait_ms: 50,
         ..Settings::default()
     });
-    let _held = state.slots.clone().try_acquire_owned().unwrap();
+    let held = support::hold_slot(&state).await;
     let worked = support::worked_instance();
     let reply = post_json(app(state.clone()), "/v1/codesign", &worked).await;
     assert_eq!(reply.status, 503);
@@ -59,7 +59,7 @@ async fn full_pool_answers_503_with_retry_after() {
     let rayleigh: serde_json::Value = serde_json::from_str(text).unwrap();
     let reply = post_json(app(state.clone()), "/v1/channels/rayleigh", &rayleigh).await;
     assert_eq!(reply.status, 200);
-    drop(_held);
+    drop(held);
     let reply = post_json(app(state), "/v1/codesign", &worked).await;
     assert_eq!(reply.status, 200);
 }
@@ -73,7 +73,7 @@ async fn a_full_pool_queues_briefly_before_the_503() {
         queue_wait_ms: 10_000,
         ..Settings::default()
     });
-    let held = state.slots.clone().try_acquire_owned().unwrap();
+    let held = support::hold_slot(&state).await;
     // The slot frees 100 ms after the request arrives: shed at once it would be a 503; queued,
     // it is served.
     tokio::spawn(async move {

@@ -2,35 +2,26 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
+use super::compute::ComputeError;
 use super::{ApiError, AppState};
 use crate::control::{Control, ProgressFn};
 
-/// Runs CPU-bound `work` in the blocking pool, holding one computation slot. When every slot is
-/// taken the request waits for one, first come first served, for at most
-/// `SDMC_QUEUE_WAIT_MS`; then it is answered [`ApiError::Busy`], rather than queueing without
-/// bound.
+/// Runs CPU-bound `work` on a computation slot. When every slot is taken the request waits for
+/// one, first come first served, for at most `SDMC_QUEUE_WAIT_MS`; then it is answered
+/// [`ApiError::Busy`], rather than queueing without bound.
 pub async fn run_blocking<T, F>(state: &AppState, work: F) -> Result<T, ApiError>
 where
     T: Send + 'static,
     F: FnOnce() -> Result<T, ApiError> + Send + 'static,
 {
-    let slots = state.slots.clone();
-    let permit = match slots.clone().try_acquire_owned() {
-        Ok(permit) => permit,
-        Err(_) => {
-            let wait = Duration::from_millis(state.settings.queue_wait_ms);
-            tokio::time::timeout(wait, slots.acquire_owned())
-                .await
-                .map_err(|_| ApiError::Busy)?
-                .map_err(|_| ApiError::Busy)?
-        }
-    };
-    tokio::task::spawn_blocking(move || {
-        let _permit = permit;
-        work()
-    })
-    .await
-    .map_err(|e| ApiError::Internal(format!("computation task failed: {e}")))?
+    let wait = Duration::from_millis(state.settings.queue_wait_ms);
+    match state.slots.run(wait, work).await {
+        Ok(out) => out,
+        Err(ComputeError::Busy) => Err(ApiError::Busy),
+        Err(ComputeError::Panicked(message)) => Err(ApiError::Internal(format!(
+            "computation task failed: {message}"
+        ))),
+    }
 }
 
 /// [`run_blocking`] for work that can stop early: `work` gets a [`Stop`] whose flag is set when

@@ -128,7 +128,7 @@ impl Metrics {
 
     /// The text exposition, with the gauges read now.
     pub async fn render(&self, state: &AppState) -> String {
-        let slots = state.settings.max_concurrent - state.slots.available_permits();
+        let slots = state.slots.busy();
         self.slots_in_use.set(slots as i64);
         let counts = match state.jobs.worker() {
             Ok(w) => w.store().counts().await.ok(),

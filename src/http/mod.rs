@@ -3,6 +3,7 @@
 
 pub mod access;
 mod blocking;
+mod compute;
 pub mod dto;
 mod error;
 pub(crate) mod examples;
@@ -38,6 +39,7 @@ use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
 pub use blocking::{Stop, run_blocking, run_cancellable};
+pub use compute::{ComputeError, ComputePool};
 pub use error::ApiError;
 pub use extract::{ApiJson, ApiJsonDocument, parse};
 pub use fairness::PeerAddr;

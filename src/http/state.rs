@@ -1,21 +1,27 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use tokio::sync::Semaphore;
-
 use super::access::{Limiter, limiter};
+use super::compute::ComputePool;
 use super::fairness::ClientSlots;
 use super::jobs::Jobs;
 use super::metrics::Metrics;
 use crate::config::Settings;
 
 /// Shared state of the service: its settings, the computation slots and the readiness flag.
+///
+/// One `Arc` around them all: every request clones the state a few times (each middleware and
+/// the handler take it), and one reference count touched per clone, rather than one per
+/// field, keeps the cores from trading cache lines at tens of thousands of requests a second.
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+/// What [`AppState`] holds.
+pub struct Shared {
     /// The settings the service was started with.
     pub settings: Arc<Settings>,
-    /// One permit per computation that may run at once in the blocking pool.
-    pub slots: Arc<Semaphore>,
+    /// The threads computations run on, one per computation that may run at once.
+    pub slots: Arc<ComputePool>,
     /// Each token's request rate, when limited.
     pub limiter: Option<Arc<Limiter>>,
     /// Each client's computations in flight, for `SDMC_MAX_SOLVES_PER_CLIENT`.
@@ -25,6 +31,14 @@ pub struct AppState {
     /// What `/metrics` shows.
     pub metrics: Arc<Metrics>,
     ready: Arc<AtomicBool>,
+}
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
 }
 
 impl std::fmt::Debug for AppState {
@@ -39,15 +53,15 @@ impl std::fmt::Debug for AppState {
 impl AppState {
     /// State for a service with these settings, ready to serve.
     pub fn new(settings: Settings) -> Self {
-        Self {
-            slots: Arc::new(Semaphore::new(settings.max_concurrent)),
+        Self(Arc::new(Shared {
+            slots: Arc::new(ComputePool::new(settings.max_concurrent, "sdmc-compute")),
             limiter: limiter(settings.rate_limit_per_s, settings.rate_burst),
             client_slots: Arc::new(ClientSlots::default()),
             jobs: Jobs::default(),
             metrics: Arc::new(Metrics::new()),
             settings: Arc::new(settings),
             ready: Arc::new(AtomicBool::new(true)),
-        }
+        }))
     }
 
     /// False once shutdown has begun, so that load balancers stop sending work.
@@ -58,11 +72,15 @@ impl AppState {
     /// The same service with another `settings` and computation slots of its own, sharing
     /// the jobs and metrics: the lane job tasks run in.
     pub fn lane(&self, settings: Settings) -> Self {
-        Self {
-            slots: Arc::new(Semaphore::new(settings.max_concurrent)),
+        Self(Arc::new(Shared {
+            slots: Arc::new(ComputePool::new(settings.max_concurrent, "sdmc-job-task")),
             settings: Arc::new(settings),
-            ..self.clone()
-        }
+            limiter: self.limiter.clone(),
+            client_slots: self.client_slots.clone(),
+            jobs: self.jobs.clone(),
+            metrics: self.metrics.clone(),
+            ready: self.ready.clone(),
+        }))
     }
 
     /// Marks the service as draining.

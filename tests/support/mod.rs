@@ -15,6 +15,23 @@ use sdmc_codesign::http::{AppState, app};
 use serde_json::Value;
 use tower::ServiceExt;
 
+/// Takes one of `state`'s computation slots until the returned sender is dropped.
+pub async fn hold_slot(state: &AppState) -> std::sync::mpsc::Sender<()> {
+    let (release, hold) = std::sync::mpsc::channel::<()>();
+    let (started, is_started) = tokio::sync::oneshot::channel();
+    let slots = state.slots.clone();
+    tokio::spawn(async move {
+        slots
+            .run(std::time::Duration::ZERO, move || {
+                let _ = started.send(());
+                let _ = hold.recv();
+            })
+            .await
+    });
+    is_started.await.expect("a slot was free");
+    release
+}
+
 /// The app with default settings.
 pub fn default_app() -> Router {
     app(AppState::new(Settings::default()))
