@@ -38,14 +38,17 @@ fn run(body: &Value) -> (SimReport, f64) {
 
 #[test]
 fn same_seed_same_output_whatever_the_threads() {
-    let body = batch_reactor(0.01, 2.0, 64, [0, 2]);
+    // 61 runs: batches of 8 and a partial one, spread differently over 1, 3 and all threads.
+    let body = batch_reactor(0.01, 2.0, 61, [0, 2]);
     let (many, _) = run(&body);
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let (single, _) = one.install(|| run(&body));
-    assert_eq!(many, single);
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (other, _) = pool.install(|| run(&body));
+        assert_eq!(many, other, "{threads} threads");
+    }
     let mut other = body.clone();
     other["seed"] = json!(1);
     assert_ne!(run(&other).0.envelope, many.envelope);

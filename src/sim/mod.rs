@@ -5,6 +5,7 @@
 //! powers) at once, which iterators would only obscure.
 #![allow(clippy::needless_range_loop)]
 
+mod batch;
 mod quantizer;
 mod rng;
 mod run;

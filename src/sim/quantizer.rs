@@ -8,11 +8,11 @@ pub struct BoxQuantizer {
 }
 
 /// Smallest half-size kept: below it the box would underflow to a point and cells to zero width.
-const MIN_XI: f64 = f64::MIN_POSITIVE;
+pub(super) const MIN_XI: f64 = f64::MIN_POSITIVE;
 
 /// The box never shrinks below this many units of round-off of the estimate: an ideal quantizer
 /// finer than `f64` can represent would no longer contain `x` as computed.
-const ROUND_OFF_FLOOR: f64 = 16.0 * f64::EPSILON;
+pub(super) const ROUND_OFF_FLOOR: f64 = 16.0 * f64::EPSILON;
 
 impl BoxQuantizer {
     /// A transmission of `bits` per coordinate: each coordinate of the box is split into `2^bits`

@@ -1,5 +1,6 @@
 //! One Monte Carlo run of the loop (mathematics section 7).
 
+#[cfg(test)]
 use super::quantizer::BoxQuantizer;
 use super::rng::Xoshiro;
 use crate::model::{Policy, Spec};
@@ -85,11 +86,14 @@ pub struct RunResult {
     pub contained: bool,
 }
 
+#[cfg(test)]
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
-/// Runs the loop once with the random stream `rng`.
+/// Runs the loop once with the random stream `rng`: the plain statement of one run, which the
+/// batch kernel ([`run_batch`](super::batch::run_batch)) must equal bit for bit.
+#[cfg(test)]
 pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
     let n = setup.n;
     let n_states = match &setup.law {
@@ -181,9 +185,10 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
 /// subnormal numbers, which are some 30 times slower on common CPUs and lose precision, and the
 /// box's floor against underflow never acts on a state that is merely small; only the reported
 /// values, `actual`, can be that small.
-const RESCALE_BITS: i32 = 600;
+pub(super) const RESCALE_BITS: i32 = 600;
 
 /// The power of two `(x, xhat, xi)` are stored at.
+#[cfg(test)]
 struct Rescale {
     /// Actual values are the stored ones times `2^exponent` (never positive).
     exponent: i32,
@@ -191,6 +196,7 @@ struct Rescale {
     factor: f64,
 }
 
+#[cfg(test)]
 impl Rescale {
     fn new() -> Self {
         Self {
@@ -223,7 +229,7 @@ impl Rescale {
 
 /// The draws of transmission `k` at `(r, s)`: power and action from the policy (their cost added
 /// to `cost_sum`), then the next rate and state.
-fn next_rate_and_state(
+pub(super) fn next_rate_and_state(
     setup: &RunSetup,
     (r, s): (usize, usize),
     rng: &mut Xoshiro,

@@ -4,8 +4,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
 
+use super::batch::{LANES, run_batch};
 use super::rng::Xoshiro;
-use super::run::{RunResult, RunSetup, run};
+use super::run::{RunResult, RunSetup};
 use crate::control::{Control, Progress};
 
 /// Number of runs and the seed of their streams.
@@ -222,22 +223,28 @@ pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimRe
     for start in (0..config.runs).step_by(CHUNK) {
         let end = (start + CHUNK).min(config.runs);
         let (chunk_acc, mut scalars): (Acc, Vec<(usize, RunScalars)>) = (start..end)
+            .step_by(LANES)
+            .collect::<Vec<_>>()
             .into_par_iter()
-            .filter_map(|i| {
+            .flat_map_iter(|first| {
+                let last = (first + LANES).min(end);
                 if control.is_cancelled() {
-                    return None;
+                    return Vec::new();
                 }
-                let mut rng = Xoshiro::for_run(config.seed, i as u64);
-                let result = run(setup, &mut rng);
-                let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if finished.is_multiple_of(64) {
+                let mut rngs: Vec<Xoshiro> = (first..last)
+                    .map(|i| Xoshiro::for_run(config.seed, i as u64))
+                    .collect();
+                let results = run_batch(setup, &mut rngs);
+                let before = done.fetch_add(results.len() as u64, Ordering::Relaxed);
+                let finished = before + results.len() as u64;
+                if finished / 64 > before / 64 {
                     control.report(&Progress::Runs {
                         done: finished,
                         total: config.runs as u64,
                         elapsed: control.elapsed(),
                     });
                 }
-                Some((i, result))
+                (first..last).zip(results).collect()
             })
             .fold(
                 || (Acc::new(samples, n), Vec::new()),

@@ -1,0 +1,342 @@
+//! Runs of the loop advanced [`LANES`] at a time, structure of arrays: coordinate `j` of the
+//! state of every run in the batch sits in one array, so the interval map, the quantizer and
+//! the norms are loops over runs that the compiler turns into vector instructions.
+//!
+//! Each run does exactly the arithmetic of [`run`](super::run::run), in the same order, with its
+//! own random stream: a run's result does not depend on the batch it is in, and equals the
+//! one-run kernel's bit for bit (tested below). The interval map skips the exactly zero
+//! lower-left block of `expm([[A, BK], [0, A+BK]] T)`, whose products add nothing.
+
+use super::quantizer::{MIN_XI, ROUND_OFF_FLOOR};
+use super::rng::Xoshiro;
+use super::run::{RESCALE_BITS, RateLaw, RunResult, RunSetup, next_rate_and_state};
+
+/// Runs advanced together.
+pub const LANES: usize = 8;
+
+type Lanes = [f64; LANES];
+
+/// Runs the loop once for each stream of `rngs` (at most [`LANES`]), in lockstep.
+pub fn run_batch(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
+    assert!(rngs.len() <= LANES, "a batch holds at most {LANES} runs");
+    let m = rngs.len();
+    let n = setup.n;
+    let n_states = match &setup.law {
+        RateLaw::Channel { spec, .. } => spec.n_states(),
+        RateLaw::Iid(_) => 1,
+    };
+    let mut out: Vec<RunResult> = (0..m)
+        .map(|_| RunResult {
+            norms: vec![f64::NAN; setup.sample_steps.len()],
+            states: vec![f64::NAN; setup.sample_steps.len() * n],
+            diverged: false,
+            final_norm: f64::INFINITY,
+            rate_counts: vec![0; setup.bits.len()],
+            state_counts: vec![0; n_states],
+            cost_sum: 0.0,
+            transmissions: 0,
+            contained: true,
+        })
+        .collect();
+    // Lanes past `m` carry zeros, which stay zeros, and are never read.
+    let mut z: Vec<Lanes> = vec![[0.0; LANES]; 2 * n];
+    for l in 0..m {
+        for i in 0..n {
+            z[i][l] = setup.x0[i];
+            z[n + i][l] = setup.xhat0[i];
+        }
+    }
+    let mut next: Vec<Lanes> = vec![[0.0; LANES]; 2 * n];
+    let mut xi: Lanes = [setup.xi0; LANES];
+    let mut exponent = [0i32; LANES];
+    let mut factor: Lanes = [1.0; LANES];
+    let mut live = [false; LANES];
+    live[..m].fill(true);
+    let mut rate = [setup.initial_rate; LANES];
+    let mut state = [setup.initial_state; LANES];
+    let block = lower_left_is_zero(&setup.phi, n);
+    let actual = |l: usize, exponent: &[i32; LANES], factor: &Lanes, v: f64| {
+        if exponent[l] == 0 { v } else { v * factor[l] }
+    };
+    let mut sample = 0;
+    for k in 0..=setup.steps {
+        while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
+            let norm = plant_norms(&z, n);
+            for l in (0..m).filter(|l| live[*l]) {
+                out[l].norms[sample] = actual(l, &exponent, &factor, norm[l]);
+                for i in 0..n {
+                    out[l].states[sample * n + i] = actual(l, &exponent, &factor, z[i][l]);
+                }
+            }
+            sample += 1;
+        }
+        if k == setup.steps {
+            let norm = plant_norms(&z, n);
+            for l in (0..m).filter(|l| live[*l]) {
+                out[l].final_norm = actual(l, &exponent, &factor, norm[l]);
+            }
+            break;
+        }
+        // Transmission k: the packet at rate R_k updates the estimate, the cost accrues, and the
+        // channel and environment move on.
+        transmit(&mut z, &mut xi, &rate, &live, setup, &mut out);
+        for l in 0..m {
+            let o = &mut out[l];
+            o.rate_counts[rate[l]] += 1;
+            o.state_counts[state[l]] += 1;
+            o.transmissions += 1;
+            (rate[l], state[l]) =
+                next_rate_and_state(setup, (rate[l], state[l]), &mut rngs[l], &mut o.cost_sum);
+        }
+        // Between transmissions: (x, xhat) advance exactly, the box grows.
+        advance(&setup.phi, n, block, &z, &mut next);
+        std::mem::swap(&mut z, &mut next);
+        for x in xi.iter_mut() {
+            let grown = (*x * setup.growth).max(MIN_XI);
+            *x = if grown.is_finite() { grown } else { f64::MAX };
+        }
+        let tiny = 2f64.powi(-RESCALE_BITS);
+        for l in 0..m {
+            if live[l] && xi[l] < tiny {
+                keep_normal(&mut z, &mut xi, &mut exponent, &mut factor, l);
+            }
+        }
+        let norm = plant_norms(&z, n);
+        for l in 0..m {
+            if !live[l] {
+                continue;
+            }
+            let norm = actual(l, &exponent, &factor, norm[l]);
+            if norm.is_nan() || norm > setup.divergence_threshold {
+                out[l].diverged = true;
+                live[l] = false;
+                // The plant is lost; the rate and state chain runs on to the horizon. Zeros
+                // keep the lane's arithmetic cheap and finite.
+                for zj in z.iter_mut() {
+                    zj[l] = 0.0;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// `||x||_inf` of every lane, folded as `run` folds it.
+fn plant_norms(z: &[Lanes], n: usize) -> Lanes {
+    let mut norm = [0.0_f64; LANES];
+    for zi in &z[..n] {
+        for l in 0..LANES {
+            norm[l] = norm[l].max(zi[l].abs());
+        }
+    }
+    norm
+}
+
+/// Bits of `a` where `mask` is all ones, of `b` where it is zero: an exact select that the
+/// compiler keeps in vector registers.
+#[inline(always)]
+fn select(mask: u64, a: f64, b: f64) -> f64 {
+    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+}
+
+/// Whether the rows of the estimate (`n..2n`) have exact zeros in the plant's columns (`0..n`),
+/// as the exponential of a block upper-triangular matrix does.
+fn lower_left_is_zero(phi: &[f64], n: usize) -> bool {
+    (n..2 * n).all(|i| phi[i * 2 * n..i * 2 * n + n].iter().all(|a| *a == 0.0))
+}
+
+/// `next = phi z`, each row summed from its first term on as `run` sums it.
+fn advance(phi: &[f64], n: usize, block: bool, z: &[Lanes], next: &mut [Lanes]) {
+    let width = 2 * n;
+    for (i, out) in next.iter_mut().enumerate() {
+        let row = &phi[i * width..(i + 1) * width];
+        let start = if block && i >= n { n } else { 0 };
+        let mut acc = [0.0; LANES];
+        let (a, zs) = (row[start], &z[start]);
+        for l in 0..LANES {
+            acc[l] = a * zs[l];
+        }
+        for j in start + 1..width {
+            let (a, zs) = (row[j], &z[j]);
+            for l in 0..LANES {
+                acc[l] += a * zs[l];
+            }
+        }
+        *out = acc;
+    }
+}
+
+/// [`BoxQuantizer::transmit`](super::BoxQuantizer::transmit) for every live lane, and the
+/// containment check of `run`.
+fn transmit(
+    z: &mut [Lanes],
+    xi: &mut Lanes,
+    rate: &[usize; LANES],
+    live: &[bool; LANES],
+    setup: &RunSetup,
+    out: &mut [RunResult],
+) {
+    let n = setup.n;
+    let mut cells = [1.0; LANES];
+    let mut width = [0.0; LANES];
+    let mut update = [0u64; LANES];
+    for l in 0..LANES {
+        let bits = if live[l] { setup.bits[rate[l]] } else { 0 };
+        if bits > 0 {
+            cells[l] = (1u64 << bits) as f64;
+            width[l] = 2.0 * xi[l] / cells[l];
+            if width[l] > 0.0 && width[l].is_finite() {
+                update[l] = u64::MAX;
+            }
+        }
+    }
+    if update.iter().any(|u| *u != 0) {
+        let mut scale = [0.0_f64; LANES];
+        let (xs, hs) = z.split_at_mut(n);
+        for (x, h) in xs.iter().zip(hs.iter_mut()) {
+            for l in 0..LANES {
+                let low = h[l] - xi[l];
+                let cell = floor_within((x[l] - low) / width[l], cells[l] - 1.0);
+                h[l] = select(update[l], low + (cell + 0.5) * width[l], h[l]);
+                scale[l] = scale[l].max(h[l].abs());
+            }
+        }
+        for l in 0..LANES {
+            let shrunk = (xi[l] / cells[l])
+                .max(ROUND_OFF_FLOOR * scale[l])
+                .max(MIN_XI);
+            xi[l] = select(update[l], shrunk, xi[l]);
+        }
+    }
+    let (mut error, mut scale) = ([0.0_f64; LANES], [0.0_f64; LANES]);
+    for i in 0..n {
+        let (x, h) = (&z[i], &z[n + i]);
+        for l in 0..LANES {
+            error[l] = error[l].max((x[l] - h[l]).abs());
+            scale[l] = scale[l].max(x[l].abs());
+        }
+    }
+    for (l, o) in out.iter_mut().enumerate() {
+        if live[l]
+            && error[l] > xi[l] * (1.0 + 1e-9) + 4.0 * f64::EPSILON * scale[l]
+            && xi[l] < f64::MAX
+        {
+            o.contained = false;
+        }
+    }
+}
+
+/// `t.floor().clamp(0.0, top)` for `0 <= top < 2^52`, without a call to `floor`: below
+/// `top`, `t` rounded to an integer by adding and taking away `2^52`, less one where that
+/// rounded up. NaN gives 0 (a live lane's coordinates are finite).
+#[inline(always)]
+fn floor_within(t: f64, top: f64) -> f64 {
+    const SHIFT: f64 = 4_503_599_627_370_496.0; // 2^52
+    let rounded = (t + SHIFT) - SHIFT;
+    let floor = rounded - select(mask(rounded > t), 1.0, 0.0);
+    select(mask(t >= top), top, select(mask(t > 0.0), floor, 0.0))
+}
+
+/// All ones where `b`, else zero.
+#[inline(always)]
+fn mask(b: bool) -> u64 {
+    0u64.wrapping_sub(u64::from(b))
+}
+
+/// `run`'s rescaling of lane `l`, whose box has become tiny, by `2^RESCALE_BITS` when its state
+/// has too.
+fn keep_normal(
+    z: &mut [Lanes],
+    xi: &mut Lanes,
+    exponent: &mut [i32; LANES],
+    factor: &mut Lanes,
+    l: usize,
+) {
+    let tiny = 2f64.powi(-RESCALE_BITS);
+    if z.iter().all(|zj| zj[l].abs() < tiny) {
+        let up = 2f64.powi(RESCALE_BITS);
+        z.iter_mut().for_each(|zj| zj[l] *= up);
+        xi[l] *= up;
+        exponent[l] -= RESCALE_BITS;
+        factor[l] = 2f64.powi(exponent[l].max(-2000));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::run::run;
+
+    fn same(a: f64, b: f64) -> bool {
+        a == b || (a.is_nan() && b.is_nan())
+    }
+
+    fn assert_same(batch: &RunResult, one: &RunResult) {
+        assert_eq!(batch.diverged, one.diverged);
+        assert_eq!(batch.rate_counts, one.rate_counts);
+        assert_eq!(batch.state_counts, one.state_counts);
+        assert_eq!(batch.transmissions, one.transmissions);
+        assert_eq!(batch.contained, one.contained);
+        assert_eq!(batch.cost_sum.to_bits(), one.cost_sum.to_bits());
+        assert!(same(batch.final_norm, one.final_norm));
+        for (a, b) in batch.norms.iter().zip(&one.norms) {
+            assert!(same(*a, *b), "{a} != {b}");
+        }
+        for (a, b) in batch.states.iter().zip(&one.states) {
+            assert!(same(*a, *b), "{a} != {b}");
+        }
+    }
+
+    /// A 2-dimensional unstable plant with a stabilising gain, i.i.d. rates with 0 and 3 bits.
+    fn setup(interval_s: f64, steps: usize) -> RunSetup {
+        let plant = crate::model::Plant::parse(
+            &[vec![0.5, 1.0], vec![0.0, 0.3]],
+            &[vec![0.0], vec![1.0]],
+            &[vec![-1.0, -2.0]],
+        )
+        .unwrap();
+        RunSetup {
+            n: 2,
+            interval_s,
+            phi: plant.transition(interval_s).unwrap(),
+            growth: (plant.a_inf_norm() * interval_s).exp(),
+            bits: vec![0, 3],
+            law: RateLaw::Iid(vec![0.3, 0.7]),
+            x0: vec![1.0, -0.5],
+            xhat0: vec![0.0, 0.0],
+            xi0: 1.0,
+            steps,
+            sample_steps: vec![0, steps / 3, steps / 2, steps],
+            divergence_threshold: 1e6,
+            initial_rate: 0,
+            initial_state: 0,
+        }
+    }
+
+    fn check(setup: &RunSetup, runs: u64) -> Vec<RunResult> {
+        let mut rngs: Vec<Xoshiro> = (0..runs).map(|i| Xoshiro::for_run(9, i)).collect();
+        let batch = run_batch(setup, &mut rngs);
+        for (i, b) in batch.iter().enumerate() {
+            let one = run(setup, &mut Xoshiro::for_run(9, i as u64));
+            assert_same(b, &one);
+        }
+        batch
+    }
+
+    #[test]
+    fn lanes_equal_the_one_run_kernel_bit_for_bit() {
+        // Converging runs that meet the box's round-off floor, and so far (4000 s) that the
+        // state is rescaled by 2^600 on the way.
+        let batch = check(&setup(0.5, 8000), LANES as u64);
+        assert!(batch.iter().all(|r| !r.diverged && r.contained));
+        assert!(
+            batch.iter().all(|r| r.final_norm < 1e-200),
+            "{}",
+            batch[0].final_norm
+        );
+        // A partial batch, and a long interval at which some runs diverge and some do not.
+        let batch = check(&setup(1.0, 200), 5);
+        let diverged = batch.iter().filter(|r| r.diverged).count();
+        assert!(0 < diverged && diverged < 5, "{diverged} of 5 diverged");
+    }
+}
