@@ -109,5 +109,22 @@ fn random_288(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, worked_instance, random_288);
+/// `sdp` at 64, 128 and 256 occupation variables (two rates; above 32 the lift is projected on
+/// Lemma 1's forms), on random joint instances that are feasible at lambda_bar 0.9.
+fn sdp_sizes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("sdp_size");
+    group.sample_size(10);
+    for (seed, ns, na, np) in [(2, 4, 2, 4), (2, 4, 4, 4), (1, 8, 4, 4)] {
+        let mut rng = support::SplitMix(seed);
+        let (json, _) = support::instances::random_instance(&mut rng, 2, ns, na, np);
+        let spec = support::instances::parse(&json);
+        let engine = DefaultEngine::default();
+        group.bench_function(format!("sdp_joint_{}", 2 * ns * na * np), |b| {
+            b.iter(|| run(&spec, Model::Joint, Method::Sdp, 0.9, &engine))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, worked_instance, random_288, sdp_sizes);
 criterion_main!(benches);

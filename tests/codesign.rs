@@ -211,6 +211,65 @@ fn sdp_bounds_the_exact_optimum_and_reports_theorem_3() {
     }
 }
 
+/// Above 32 occupation variables `sdp` lifts only the forms Lemma 1 involves: still a lower
+/// bound on every size up to the cap of 256, and 288 is refused.
+#[test]
+fn the_projected_sdp_bounds_the_exact_optimum_up_to_256_variables() {
+    let mut certified = 0;
+    for (ns, na, np) in [(4, 3, 2), (4, 4, 4), (8, 4, 4)] {
+        for seed in 1..=2 {
+            let mut rng = SplitMix(seed);
+            let (json, _) = random_instance(&mut rng, 2, ns, na, np);
+            let spec = parse(&json);
+            for lambda_bar in [0.8, 0.9] {
+                let exact = solve(&spec, Model::Joint, Method::Exact, lambda_bar);
+                let sdp = solve(&spec, Model::Joint, Method::Sdp, lambda_bar);
+                let what = format!("{ns}x{na}x{np} seed {seed} at {lambda_bar}");
+                match exact.status {
+                    Status::Optimal => {
+                        let optimum = total(&exact);
+                        let bound = sdp.lower_bound.expect("a bound");
+                        // Interior-point accuracy: clarabel may stop at its reduced tolerances.
+                        assert!(
+                            bound <= optimum + 1e-4 * optimum,
+                            "{what}: {bound} > {optimum}"
+                        );
+                        assert!(bound > 0.5 * optimum, "{what}: a useful bound, got {bound}");
+                        if sdp.status == Status::Optimal {
+                            assert!((total(&sdp) - optimum).abs() <= 1e-4 * optimum, "{what}");
+                        }
+                        certified += 1;
+                    }
+                    Status::Infeasible => assert!(
+                        matches!(sdp.status, Status::BoundOnly | Status::Infeasible),
+                        "{what}: {:?}",
+                        sdp.status
+                    ),
+                    other => panic!("{what}: exact ended {other:?}"),
+                }
+            }
+        }
+    }
+    assert!(
+        certified >= 6,
+        "only {certified} instances had an optimum to compare with"
+    );
+    let mut rng = SplitMix(1);
+    let (json, _) = random_instance(&mut rng, 2, 9, 4, 4);
+    let control = Control::with_time_limit(Duration::from_secs(1));
+    let err = codesign(
+        &parse(&json),
+        Model::Joint,
+        Method::Sdp,
+        0.9,
+        &SolveOptions::default(),
+        &control,
+        &Simplex,
+    )
+    .unwrap_err();
+    assert_eq!(err, SolveError::SdpTooLarge(288));
+}
+
 #[test]
 fn sdp_needs_two_rates() {
     let mut rng = SplitMix(3);

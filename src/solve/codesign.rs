@@ -42,7 +42,7 @@ pub enum SolveError {
     /// `sdp` needs exactly two rates.
     #[error("the sdp method needs exactly two rates (Theorem 3), the instance has {0}")]
     SdpNeedsTwoRates(usize),
-    /// `sdp` lifts to an `(n + 1) x (n + 1)` moment matrix; `n` is capped.
+    /// `sdp` accepts at most [`MAX_SDP_VARS`] occupation variables.
     #[error(
         "the sdp method accepts at most {MAX_SDP_VARS} occupation variables, the instance has {0}"
     )]
