@@ -262,6 +262,11 @@ mod tests {
             Ok("next")
         );
         assert_eq!(ran.load(Ordering::Relaxed), 0);
+        // The thread counts itself free just after it hands over the answer.
+        let deadline = std::time::Instant::now() + Duration::from_secs(5);
+        while pool.busy() != 0 && std::time::Instant::now() < deadline {
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
         assert_eq!(pool.busy(), 0);
     }
 
