@@ -132,13 +132,6 @@ fn plant_norms(z: &[Lanes], n: usize) -> Lanes {
     norm
 }
 
-/// Bits of `a` where `mask` is all ones, of `b` where it is zero: an exact select that the
-/// compiler keeps in vector registers.
-#[inline(always)]
-fn select(mask: u64, a: f64, b: f64) -> f64 {
-    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
-}
-
 /// Whether the rows of the estimate (`n..2n`) have exact zeros in the plant's columns (`0..n`),
 /// as the exponential of a block upper-triangular matrix does.
 fn lower_left_is_zero(phi: &[f64], n: usize) -> bool {
@@ -179,33 +172,39 @@ fn transmit(
     let n = setup.n;
     let mut cells = [1.0; LANES];
     let mut width = [0.0; LANES];
-    let mut update = [0u64; LANES];
+    // 1.0 where the lane's box is refined, 0.0 where it is left as it is.
+    let mut update = [0.0; LANES];
     for l in 0..LANES {
         let bits = if live[l] { setup.bits[rate[l]] } else { 0 };
         if bits > 0 {
             cells[l] = (1u64 << bits) as f64;
             width[l] = 2.0 * xi[l] / cells[l];
             if width[l] > 0.0 && width[l].is_finite() {
-                update[l] = u64::MAX;
+                update[l] = 1.0;
             }
         }
     }
-    if update.iter().any(|u| *u != 0) {
+    if update.iter().any(|u| *u > 0.0) {
+        let top: Lanes = std::array::from_fn(|l| cells[l] - 1.0);
         let mut scale = [0.0_f64; LANES];
         let (xs, hs) = z.split_at_mut(n);
         for (x, h) in xs.iter().zip(hs.iter_mut()) {
             for l in 0..LANES {
                 let low = h[l] - xi[l];
-                let cell = floor_within((x[l] - low) / width[l], cells[l] - 1.0);
-                h[l] = select(update[l], low + (cell + 0.5) * width[l], h[l]);
-                scale[l] = scale[l].max(h[l].abs());
+                let cell = floor_within((x[l] - low) / width[l], top[l]);
+                let moved = low + (cell + 0.5) * width[l];
+                let kept = if update[l] > 0.5 { moved } else { h[l] };
+                h[l] = kept;
+                // `f64::max` for the finite values of a refined lane, as a plain select.
+                let a = kept.abs();
+                scale[l] = if a > scale[l] { a } else { scale[l] };
             }
         }
         for l in 0..LANES {
             let shrunk = (xi[l] / cells[l])
                 .max(ROUND_OFF_FLOOR * scale[l])
                 .max(MIN_XI);
-            xi[l] = select(update[l], shrunk, xi[l]);
+            xi[l] = if update[l] > 0.5 { shrunk } else { xi[l] };
         }
     }
     let (mut error, mut scale) = ([0.0_f64; LANES], [0.0_f64; LANES]);
@@ -233,14 +232,9 @@ fn transmit(
 fn floor_within(t: f64, top: f64) -> f64 {
     const SHIFT: f64 = 4_503_599_627_370_496.0; // 2^52
     let rounded = (t + SHIFT) - SHIFT;
-    let floor = rounded - select(mask(rounded > t), 1.0, 0.0);
-    select(mask(t >= top), top, select(mask(t > 0.0), floor, 0.0))
-}
-
-/// All ones where `b`, else zero.
-#[inline(always)]
-fn mask(b: bool) -> u64 {
-    0u64.wrapping_sub(u64::from(b))
+    let floor = if rounded > t { rounded - 1.0 } else { rounded };
+    let above_zero = if t > 0.0 { floor } else { 0.0 };
+    if t >= top { top } else { above_zero }
 }
 
 /// `run`'s rescaling of lane `l`, whose box has become tiny, by `2^RESCALE_BITS` when its state
