@@ -20,6 +20,7 @@ impl Xoshiro {
     }
 
     /// The next 64 random bits.
+    #[inline]
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.0;
         let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
@@ -34,11 +35,13 @@ impl Xoshiro {
     }
 
     /// Uniform in [0, 1).
+    #[inline]
     pub fn uniform(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
     /// An index drawn from `probs` (which sum to 1).
+    #[inline]
     pub fn pick(&mut self, probs: &[f64]) -> usize {
         let u = self.uniform();
         let mut acc = 0.0;

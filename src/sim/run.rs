@@ -229,6 +229,7 @@ impl Rescale {
 
 /// The draws of transmission `k` at `(r, s)`: power and action from the policy (their cost added
 /// to `cost_sum`), then the next rate and state.
+#[inline]
 pub(super) fn next_rate_and_state(
     setup: &RunSetup,
     (r, s): (usize, usize),
