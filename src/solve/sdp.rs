@@ -281,8 +281,8 @@ fn push_psd(rows: &mut ConicRows, dim: usize, offset: usize) {
 /// matrix is that of `(1, p)`, 6 x 6 whatever the size of the instance. `v = (x, Y, svec([1 p';
 /// p P]))`, where `Y[k][a]` stands for `x_k p_a`: `p` and `P` tied to `x` and `Y` through the
 /// forms, the base rows on `x` and their products with each form (RLT), the McCormick products
-/// of every `x_k` (in `[0, upper_k]`) with each of the six forms (in `[0, 1]`) and of every pair
-/// of forms, and the lifted Lemma 1 rows. Every point of the program, with `Y = x p'` and
+/// of every `x_k` (in `[0, upper_k]`) with each of the six forms (in `[0, 1]`; they imply those
+/// of pairs of forms), and the lifted Lemma 1 rows. Every point of the program, with `Y = x p'` and
 /// `P = p p'`, is feasible here, so the optimum is a lower bound; a rank-one moment matrix makes
 /// `x` itself meet Lemma 1.
 pub(super) fn projected_lift(program: &OccupationProgram, lambda_bar: f64) -> Lifted {
