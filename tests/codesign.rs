@@ -254,10 +254,15 @@ fn the_projected_sdp_bounds_the_exact_optimum_up_to_256_variables() {
         certified >= 6,
         "only {certified} instances had an optimum to compare with"
     );
-    let mut rng = SplitMix(1);
-    let (json, _) = random_instance(&mut rng, 2, 9, 4, 4);
+    assert_eq!(sdp_refusal(1, (2, 9, 4, 4)), SolveError::SdpTooLarge(288));
+}
+
+/// Why `sdp` refuses the random instance of `seed` with dimensions `(m, ns, na, np)`.
+fn sdp_refusal(seed: u64, (m, ns, na, np): (usize, usize, usize, usize)) -> SolveError {
+    let mut rng = SplitMix(seed);
+    let (json, _) = random_instance(&mut rng, m, ns, na, np);
     let control = Control::with_time_limit(Duration::from_secs(1));
-    let err = codesign(
+    codesign(
         &parse(&json),
         Model::Joint,
         Method::Sdp,
@@ -266,26 +271,15 @@ fn the_projected_sdp_bounds_the_exact_optimum_up_to_256_variables() {
         &control,
         &Simplex,
     )
-    .unwrap_err();
-    assert_eq!(err, SolveError::SdpTooLarge(288));
+    .unwrap_err()
 }
 
 #[test]
 fn sdp_needs_two_rates() {
-    let mut rng = SplitMix(3);
-    let (json, _) = random_instance(&mut rng, 3, 2, 2, 2);
-    let control = Control::with_time_limit(Duration::from_secs(1));
-    let err = codesign(
-        &parse(&json),
-        Model::Joint,
-        Method::Sdp,
-        0.9,
-        &SolveOptions::default(),
-        &control,
-        &Simplex,
-    )
-    .unwrap_err();
-    assert_eq!(err, SolveError::SdpNeedsTwoRates(3));
+    assert_eq!(
+        sdp_refusal(3, (3, 2, 2, 2)),
+        SolveError::SdpNeedsTwoRates(3)
+    );
 }
 
 #[test]

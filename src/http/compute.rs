@@ -210,6 +210,29 @@ mod tests {
     use std::sync::atomic::AtomicUsize;
     use std::sync::mpsc;
 
+    /// Starts a task that holds a slot of `pool` until the sender is sent to, and answers
+    /// "first"; returns once it runs.
+    async fn occupy(
+        pool: &Arc<ComputePool>,
+    ) -> (
+        mpsc::Sender<()>,
+        tokio::task::JoinHandle<Result<&'static str, ComputeError>>,
+    ) {
+        let (release, hold) = mpsc::channel::<()>();
+        let (started, is_started) = oneshot::channel::<()>();
+        let pool = pool.clone();
+        let running = tokio::spawn(async move {
+            pool.run(Duration::ZERO, move || {
+                started.send(()).unwrap();
+                hold.recv().unwrap();
+                "first"
+            })
+            .await
+        });
+        is_started.await.unwrap();
+        (release, running)
+    }
+
     #[tokio::test]
     async fn runs_work_and_reports_panics() {
         let pool = ComputePool::new(2, "test");
@@ -227,20 +250,7 @@ mod tests {
     #[tokio::test]
     async fn a_full_pool_answers_busy_after_the_wait_and_drops_the_task() {
         let pool = Arc::new(ComputePool::new(1, "test"));
-        let (release, hold) = mpsc::channel::<()>();
-        let (started, is_started) = oneshot::channel::<()>();
-        let running = {
-            let pool = pool.clone();
-            tokio::spawn(async move {
-                pool.run(Duration::ZERO, move || {
-                    started.send(()).unwrap();
-                    hold.recv().unwrap();
-                    "first"
-                })
-                .await
-            })
-        };
-        is_started.await.unwrap();
+        let (release, running) = occupy(&pool).await;
         assert_eq!(pool.busy(), 1);
         assert_eq!(
             pool.run(Duration::ZERO, || "no wait").await,
@@ -273,26 +283,14 @@ mod tests {
     #[tokio::test]
     async fn a_waiting_task_starts_when_a_slot_frees() {
         let pool = Arc::new(ComputePool::new(1, "test"));
-        let (release, hold) = mpsc::channel::<()>();
-        let (started, is_started) = oneshot::channel::<()>();
-        let first = {
-            let pool = pool.clone();
-            tokio::spawn(async move {
-                pool.run(Duration::ZERO, move || {
-                    started.send(()).unwrap();
-                    hold.recv().unwrap();
-                })
-                .await
-            })
-        };
-        is_started.await.unwrap();
+        let (release, first) = occupy(&pool).await;
         let second = {
             let pool = pool.clone();
             tokio::spawn(async move { pool.run(Duration::from_secs(5), || "second").await })
         };
         tokio::time::sleep(Duration::from_millis(20)).await;
         release.send(()).unwrap();
-        assert_eq!(first.await.unwrap(), Ok(()));
+        assert_eq!(first.await.unwrap(), Ok("first"));
         assert_eq!(second.await.unwrap(), Ok("second"));
     }
 }

@@ -9,7 +9,7 @@
 
 use super::quantizer::{MIN_XI, ROUND_OFF_FLOOR};
 use super::rng::Xoshiro;
-use super::run::{RESCALE_BITS, RateLaw, RunResult, RunSetup, next_rate_and_state};
+use super::run::{RESCALE_BITS, RunResult, RunSetup, next_rate_and_state};
 
 /// Runs advanced together.
 pub const LANES: usize = 8;
@@ -21,23 +21,7 @@ pub fn run_batch(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
     assert!(rngs.len() <= LANES, "a batch holds at most {LANES} runs");
     let m = rngs.len();
     let n = setup.n;
-    let n_states = match &setup.law {
-        RateLaw::Channel { spec, .. } => spec.n_states(),
-        RateLaw::Iid(_) => 1,
-    };
-    let mut out: Vec<RunResult> = (0..m)
-        .map(|_| RunResult {
-            norms: vec![f64::NAN; setup.sample_steps.len()],
-            states: vec![f64::NAN; setup.sample_steps.len() * n],
-            diverged: false,
-            final_norm: f64::INFINITY,
-            rate_counts: vec![0; setup.bits.len()],
-            state_counts: vec![0; n_states],
-            cost_sum: 0.0,
-            transmissions: 0,
-            contained: true,
-        })
-        .collect();
+    let mut out: Vec<RunResult> = (0..m).map(|_| RunResult::empty(setup)).collect();
     // Lanes past `m` carry zeros, which stay zeros, and are never read.
     let mut z: Vec<Lanes> = vec![[0.0; LANES]; 2 * n];
     for l in 0..m {
@@ -259,7 +243,7 @@ fn keep_normal(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::run::run;
+    use crate::sim::run::{RateLaw, run};
 
     fn same(a: f64, b: f64) -> bool {
         a == b || (a.is_nan() && b.is_nan())

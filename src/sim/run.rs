@@ -54,6 +54,14 @@ pub struct RunSetup {
 }
 
 impl RunSetup {
+    /// Environment states the runs count (1 under an i.i.d. rate law).
+    pub fn n_states(&self) -> usize {
+        match &self.law {
+            RateLaw::Channel { spec, .. } => spec.n_states(),
+            RateLaw::Iid(_) => 1,
+        }
+    }
+
     /// The sample times, seconds.
     pub fn sample_times(&self) -> Vec<f64> {
         self.sample_steps
@@ -86,6 +94,23 @@ pub struct RunResult {
     pub contained: bool,
 }
 
+impl RunResult {
+    /// A run of `setup` before its first transmission: nothing sampled, nothing counted.
+    pub fn empty(setup: &RunSetup) -> Self {
+        Self {
+            norms: vec![f64::NAN; setup.sample_steps.len()],
+            states: vec![f64::NAN; setup.sample_steps.len() * setup.n],
+            diverged: false,
+            final_norm: f64::INFINITY,
+            rate_counts: vec![0; setup.bits.len()],
+            state_counts: vec![0; setup.n_states()],
+            cost_sum: 0.0,
+            transmissions: 0,
+            contained: true,
+        }
+    }
+}
+
 #[cfg(test)]
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
@@ -96,21 +121,7 @@ fn inf_norm(v: &[f64]) -> f64 {
 #[cfg(test)]
 pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
     let n = setup.n;
-    let n_states = match &setup.law {
-        RateLaw::Channel { spec, .. } => spec.n_states(),
-        RateLaw::Iid(_) => 1,
-    };
-    let mut out = RunResult {
-        norms: vec![f64::NAN; setup.sample_steps.len()],
-        states: vec![f64::NAN; setup.sample_steps.len() * n],
-        diverged: false,
-        final_norm: f64::INFINITY,
-        rate_counts: vec![0; setup.bits.len()],
-        state_counts: vec![0; n_states],
-        cost_sum: 0.0,
-        transmissions: 0,
-        contained: true,
-    };
+    let mut out = RunResult::empty(setup);
     let mut z = [setup.x0.clone(), setup.xhat0.clone()].concat();
     let mut next = vec![0.0; 2 * n];
     let mut quantizer = BoxQuantizer { xi: setup.xi0 };

@@ -203,10 +203,7 @@ const CHUNK: usize = 4096;
 pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimReport {
     let n = setup.n;
     let samples = setup.sample_steps.len();
-    let n_states = match &setup.law {
-        super::run::RateLaw::Channel { spec, .. } => spec.n_states(),
-        super::run::RateLaw::Iid(_) => 1,
-    };
+    let n_states = setup.n_states();
     let done = AtomicU64::new(0);
     let mut acc = Acc::new(samples, n);
     let mut totals = Totals {

@@ -76,6 +76,40 @@ pub(super) struct Lifted {
     pub moment: (usize, usize),
 }
 
+impl Lifted {
+    /// The program of `rows` (equalities first, `n_eq` of them, then `A v <= b` rows) over `size`
+    /// variables, with the moment matrix PSD and the base cost on `x`.
+    fn new(
+        program: &OccupationProgram,
+        mut rows: ConicRows,
+        n_eq: usize,
+        size: usize,
+        x_at: Vec<usize>,
+        moment: (usize, usize),
+    ) -> Self {
+        let n_ineq = rows.len() - n_eq;
+        let (dim, offset) = moment;
+        push_psd(&mut rows, dim, offset);
+        let (a, b) = rows.into_parts(size);
+        let mut cost = vec![0.0; size];
+        for (at, c) in x_at.iter().zip(&program.base.cost) {
+            cost[*at] = *c;
+        }
+        Lifted {
+            a,
+            b,
+            cost,
+            cones: vec![
+                ZeroConeT(n_eq),
+                NonnegativeConeT(n_ineq),
+                PSDTriangleConeT(dim),
+            ],
+            x_at,
+            moment,
+        }
+    }
+}
+
 /// Solves the two-rate infinity-norm program's relaxation: up to [`MAX_FULL_LIFT`] occupation
 /// variables the full Shor + RLT lift, above it the lift projected on the forms of Lemma 1
 /// ([`projected_lift`]).
@@ -203,12 +237,7 @@ fn full_lift(program: &OccupationProgram, lambda_bar: f64) -> Lifted {
     let mut rows = ConicRows::default();
     // Equalities: the constant, the base rows, and their products with every x_k (RLT).
     rows.push(vec![(tri(0, 0), 1.0)], 1.0);
-    let equalities: Vec<_> = program
-        .base
-        .rows
-        .iter()
-        .filter(|r| r.sense == Sense::Eq)
-        .collect();
+    let equalities = equalities(program);
     for r in &equalities {
         rows.push(r.terms.iter().map(|(j, c)| (x_var(*j), *c)), r.rhs);
     }
@@ -241,25 +270,14 @@ fn full_lift(program: &OccupationProgram, lambda_bar: f64) -> Lifted {
         }
         rows.push(terms, 0.0);
     }
-    let n_ineq = rows.len() - n_eq;
-    push_psd(&mut rows, dim, 0);
-    let (a, b) = rows.into_parts(size);
-    let mut cost = vec![0.0; size];
-    for k in 0..n {
-        cost[x_var(k)] = program.base.cost[k];
-    }
-    Lifted {
-        a,
-        b,
-        cost,
-        cones: vec![
-            ZeroConeT(n_eq),
-            NonnegativeConeT(n_ineq),
-            PSDTriangleConeT(dim),
-        ],
-        x_at: (0..n).map(x_var).collect(),
-        moment: (dim, 0),
-    }
+    Lifted::new(
+        program,
+        rows,
+        n_eq,
+        size,
+        (0..n).map(x_var).collect(),
+        (dim, 0),
+    )
 }
 
 /// The moment matrix at `offset` PSD: `s = svec(M)`, off-diagonal entries scaled by sqrt(2).
@@ -335,12 +353,7 @@ pub(super) fn projected_lift(program: &OccupationProgram, lambda_bar: f64) -> Li
         terms.extend(form.iter().map(|(j, c)| (*j, -c)));
         rows.push(terms, 0.0);
     }
-    let equalities: Vec<_> = program
-        .base
-        .rows
-        .iter()
-        .filter(|r| r.sense == Sense::Eq)
-        .collect();
+    let equalities = equalities(program);
     for r in &equalities {
         rows.push(r.terms.clone(), r.rhs);
     }
@@ -425,23 +438,17 @@ pub(super) fn projected_lift(program: &OccupationProgram, lambda_bar: f64) -> Li
             .collect();
         le(&mut rows, constant, terms, -1.0);
     }
-    let n_ineq = rows.len() - n_eq;
-    push_psd(&mut rows, dim, offset);
-    let (a, b) = rows.into_parts(size);
-    let mut cost = vec![0.0; size];
-    cost[..n].copy_from_slice(&program.base.cost);
-    Lifted {
-        a,
-        b,
-        cost,
-        cones: vec![
-            ZeroConeT(n_eq),
-            NonnegativeConeT(n_ineq),
-            PSDTriangleConeT(dim),
-        ],
-        x_at: (0..n).collect(),
-        moment: (dim, offset),
-    }
+    Lifted::new(program, rows, n_eq, size, (0..n).collect(), (dim, offset))
+}
+
+/// The base program's equality rows.
+fn equalities(program: &OccupationProgram) -> Vec<&super::lp::Row> {
+    program
+        .base
+        .rows
+        .iter()
+        .filter(|r| r.sense == Sense::Eq)
+        .collect()
 }
 
 fn negate(terms: &[(usize, f64)]) -> Vec<(usize, f64)> {
