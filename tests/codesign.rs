@@ -303,6 +303,38 @@ fn separation_follows_the_fading_sweep() {
     assert!(control[0] > 0.99 || control[1] < 0.01, "{control:?}");
 }
 
+/// Where stability binds on a many-rate channel, the marginals of the root's relaxation admit no
+/// stable policy (the search used to find its first incumbent only after dozens of nodes); the
+/// local search at the root finds one, and here it is already the certified optimum: a solve
+/// stopped after the root answers with the optimum's cost.
+#[test]
+fn the_roots_local_search_finds_the_optimum_of_a_many_rate_instance() {
+    // Instance 2 of the `many_rates` bench: 6 rates, 216 variables.
+    let (json, _) = random_instance(&mut SplitMix(2), 6, 4, 3, 3);
+    let spec = parse(&json);
+    let free = solve(&spec, Model::Joint, Method::Exact, 1e12);
+    let needed = free.required_lambda_bar.unwrap();
+    let lambda_bar = 0.95 * needed;
+    let certified = solve(&spec, Model::Joint, Method::Exact, lambda_bar);
+    assert_eq!(certified.status, Status::Optimal);
+    assert!(
+        total(&certified) > total(&free) * (1.0 + 1e-3),
+        "stability binds"
+    );
+    let options = SolveOptions {
+        max_nodes: 1,
+        ..SolveOptions::default()
+    };
+    let root = solve_with(&spec, Model::Joint, Method::Exact, lambda_bar, &options);
+    assert_eq!(root.status, Status::NodeLimit);
+    assert!(root.required_lambda_bar.unwrap() <= lambda_bar * (1.0 + 1e-9));
+    let (optimum, found) = (total(&certified), total(&root));
+    assert!(
+        found <= optimum * (1.0 + 1e-6),
+        "the root's incumbent costs {found}, the optimum {optimum}"
+    );
+}
+
 #[test]
 fn limits_and_cancellation_are_outcomes() {
     let spec = worked();

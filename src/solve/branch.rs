@@ -6,6 +6,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use super::fixed::fixed_marginal_lp;
+use super::linearized::linearized_lp;
 use super::lp::{Basis, LinearProgram, LpFailure, LpOutcome, Sense, Solved};
 use super::one_norm::one_norm_lp;
 use super::options::SolveOptions;
@@ -31,6 +32,20 @@ const ATTAINED: f64 = 1e-9;
 /// Boxes narrower than this in every marginal are not split further.
 const MIN_WIDTH: f64 = 1e-10;
 
+/// Most steps (two LPs each) of the local search for an incumbent at the root
+/// (`Search::improve`). On the 20 instances of the `many_rates` bench it stops after 3 to 5
+/// steps on 18, after 12 on one, and one walks along the condition with ever smaller steps
+/// until this cap.
+const LOCAL_STEPS: usize = 20;
+
+/// How far (relative) a step of the local search may move each marginal. On the `many_rates`
+/// bench, 0.2 to 1000 give the same incumbents and node counts; 0.05 stalls before reaching
+/// the optimum on most 8-rate instances (up to 1,267 nodes instead of 69).
+const LOCAL_TRUST: f64 = 0.5;
+
+/// The local search stops when a step lowers the incumbent's cost by less than this (relative).
+const LOCAL_GAIN: f64 = 1e-9;
+
 /// An open node: its box, and the bound and solution of its relaxation.
 struct Node {
     bound: f64,
@@ -38,6 +53,8 @@ struct Node {
     marginals: Vec<f64>,
     /// `t` of the relaxation's solution, `[j][i]`.
     t: Vec<Vec<f64>>,
+    /// The occupation measure of the relaxation's solution.
+    point: Vec<f64>,
     /// `lambda_i^2 |w_ij / m_j - t_ij|` at the relaxation's solution, `[j][i]`.
     violation: Vec<Vec<f64>>,
     /// The relaxation's final basis, where the engine has one: its children start from it.
@@ -127,16 +144,72 @@ impl Search<'_, '_, '_> {
 
     /// Tries the fixed-marginal LP at `marginals` as a new incumbent. Its failure costs a
     /// candidate, not the validity of the bound, so it is not counted.
-    fn try_incumbent(&mut self, marginals: &[f64]) {
+    /// Returns that LP's optimum, its cost and its occupation measure, whether or not it is a
+    /// new incumbent.
+    fn try_incumbent(&mut self, marginals: &[f64]) -> Option<(f64, Vec<f64>)> {
         let lp = fixed_marginal_lp(self.program, self.lambda_bar, marginals);
         let solved = self.solver.solve_from(&lp, self.incumbent_basis.as_ref());
         if solved.basis.is_some() {
             self.incumbent_basis = solved.basis;
         }
-        if let LpOutcome::Optimal { x, objective: cost } = solved.outcome {
-            let n = self.program.n_vars();
-            if self.incumbent.as_ref().is_none_or(|(best, _)| cost < *best) {
-                self.incumbent = Some((cost, x[..n].to_vec()));
+        let LpOutcome::Optimal { x, objective: cost } = solved.outcome else {
+            return None;
+        };
+        let x = x[..self.program.n_vars()].to_vec();
+        if self.incumbent.as_ref().is_none_or(|(best, _)| cost < *best) {
+            self.incumbent = Some((cost, x.clone()));
+        }
+        Some((cost, x))
+    }
+
+    /// Local search for an incumbent from `start`, the root relaxation's solution: sequential
+    /// linear programming. Each step solves the program with the condition linearized at the
+    /// current point (`linearized_lp`), then polishes the step by the fixed-marginal LP at its
+    /// marginals, which meets the condition exactly. A polished step that gains is the next
+    /// point; one that does not halves the trust region, unless the step itself met the
+    /// condition: then the linearization was right and the point is a local optimum. The
+    /// relaxation's marginals alone seldom admit a stable policy where stability binds; the
+    /// first steps find one, the next ones walk downhill along the condition.
+    ///
+    /// Measured on the `many_rates` bench (20 instances with 6 and 8 rates), the search found
+    /// its first incumbent only after 60 to 130 nodes without this, and spent most of its time
+    /// before the incumbent came near the optimum; with it the root's incumbent is the optimum
+    /// to 1e-6 on most of them. Its failures cost candidates, not the bound, so they are not
+    /// counted.
+    fn improve(&mut self, start: &[f64]) {
+        let mut x = start.to_vec();
+        // Whether `x` is a polished point that meets the condition: then a step that violates
+        // it went too far, and the next one starts from `x` again with half the trust.
+        let mut anchored = false;
+        let mut trust = LOCAL_TRUST;
+        let mut basis = None;
+        let mut last = f64::INFINITY;
+        for _ in 0..LOCAL_STEPS {
+            let control = self.solver.control;
+            if control.is_cancelled() || control.is_expired() {
+                return;
+            }
+            let lp = linearized_lp(self.program, self.lambda_bar, &x, trust);
+            let solved = self.solver.solve_from(&lp, basis.as_ref());
+            if solved.basis.is_some() {
+                basis = solved.basis;
+            }
+            let LpOutcome::Optimal { x: step, .. } = solved.outcome else {
+                return;
+            };
+            let step = step[..self.program.n_vars()].to_vec();
+            // The best point with the step's marginals: it meets the condition when the step
+            // does, and often when the step violates it by the linearization's error.
+            let meets = self.program.required_lambda_bar(&step) <= self.lambda_bar * (1.0 + 1e-9);
+            match self.try_incumbent(&self.program.marginals(&step)) {
+                Some((cost, polished)) if cost + LOCAL_GAIN * cost.abs() < last => {
+                    (last, x, anchored) = (cost, polished, true);
+                }
+                // A step the linearization got right gains nothing: a local optimum.
+                _ if anchored && meets => return,
+                _ if anchored => trust *= 0.5,
+                // Not yet at a point that meets the condition: linearize at the step.
+                _ => x = step,
             }
         }
     }
@@ -180,6 +253,7 @@ impl Search<'_, '_, '_> {
             bound,
             bx,
             marginals,
+            point: x[..n].to_vec(),
             t,
             violation,
             basis,
@@ -410,6 +484,7 @@ pub fn branch_and_bound(
         return nothing_left(search);
     };
     search.try_incumbent(&first.marginals.clone());
+    search.improve(&first.point.clone());
     let (upper, start) = (search.upper(), first.basis.as_ref());
     let Some(root_box) = search.tighten(root_box, upper, start, &first.violation) else {
         return nothing_left(search);

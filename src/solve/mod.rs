@@ -13,6 +13,7 @@ mod conic;
 mod curve;
 mod fixed;
 mod interior;
+mod linearized;
 mod lp;
 mod one_norm;
 mod options;
