@@ -4,7 +4,8 @@
 //! optimum violates it; instances where that level cannot be met are passed over (seeds from 1
 //! on, in order, until ten of each are feasible). One solve each, with a 60 s limit, its status,
 //! nodes, gap and time, and a check that the stability engine confirms the answer. Runs under
-//! `cargo bench --bench many_rates`; does nothing under `cargo test`, which passes no `--bench`.
+//! `cargo bench --bench many_rates` (`SDMC_MR_RATES=6` or `8`: that size only); does nothing
+//! under `cargo test`, which passes no `--bench`.
 
 #[path = "../tests/support/mod.rs"]
 mod support;
@@ -41,7 +42,13 @@ fn main() {
     }
     let mut times = Vec::new();
     println!("rates seed variables lambda_bar status nodes gap seconds verified");
+    let only: Option<usize> = std::env::var("SDMC_MR_RATES")
+        .ok()
+        .and_then(|v| v.parse().ok());
     for rates in [6, 8] {
+        if only.is_some_and(|o| o != rates) {
+            continue;
+        }
         let mut found = 0;
         for seed in 1.. {
             if found == PER_RATE_COUNT {
