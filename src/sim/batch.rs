@@ -17,7 +17,29 @@ pub const LANES: usize = 8;
 type Lanes = [f64; LANES];
 
 /// Runs the loop once for each stream of `rngs` (at most [`LANES`]), in lockstep.
+///
+/// On x86-64 processors with AVX2 the same code runs compiled for it: twice as many lanes per
+/// vector instruction. Without fused multiply-adds (Rust never contracts `a * b + c`), each
+/// operation rounds as it does in the baseline build, so the answers are the same bits.
 pub fn run_batch(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { run_batch_avx2(setup, rngs) };
+    }
+    run_batch_in(setup, rngs)
+}
+
+/// [`run_batch_in`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_batch_avx2(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
+    run_batch_in(setup, rngs)
+}
+
+/// The kernel of [`run_batch`], inlined into each build of it.
+#[inline(always)]
+fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
     assert!(rngs.len() <= LANES, "a batch holds at most {LANES} runs");
     let m = rngs.len();
     let n = setup.n;
@@ -106,6 +128,7 @@ pub fn run_batch(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
 }
 
 /// `||x||_inf` of every lane, folded as `run` folds it.
+#[inline(always)]
 fn plant_norms(z: &[Lanes], n: usize) -> Lanes {
     let mut norm = [0.0_f64; LANES];
     for zi in &z[..n] {
@@ -123,6 +146,7 @@ fn lower_left_is_zero(phi: &[f64], n: usize) -> bool {
 }
 
 /// `next = phi z`, each row summed from its first term on as `run` sums it.
+#[inline(always)]
 fn advance(phi: &[f64], n: usize, block: bool, z: &[Lanes], next: &mut [Lanes]) {
     let width = 2 * n;
     for (i, out) in next.iter_mut().enumerate() {
@@ -145,6 +169,7 @@ fn advance(phi: &[f64], n: usize, block: bool, z: &[Lanes], next: &mut [Lanes]) 
 
 /// [`BoxQuantizer::transmit`](super::BoxQuantizer::transmit) for every live lane, and the
 /// containment check of `run`.
+#[inline(always)]
 fn transmit(
     z: &mut [Lanes],
     xi: &mut Lanes,
@@ -171,16 +196,22 @@ fn transmit(
     if update.iter().any(|u| *u > 0.0) {
         let top: Lanes = std::array::from_fn(|l| cells[l] - 1.0);
         let mut scale = [0.0_f64; LANES];
+        let half: Lanes = *xi;
         let (xs, hs) = z.split_at_mut(n);
         for (x, h) in xs.iter().zip(hs.iter_mut()) {
+            // Whole-lane steps on local arrays, which the compiler keeps in vector registers.
+            let (x, centre): (Lanes, Lanes) = (*x, *h);
+            let low: Lanes = std::array::from_fn(|l| centre[l] - half[l]);
+            let at: Lanes = std::array::from_fn(|l| (x[l] - low[l]) / width[l]);
+            let cell: Lanes = std::array::from_fn(|l| floor_within(at[l], top[l]));
+            let kept: Lanes = std::array::from_fn(|l| {
+                let moved = low[l] + (cell[l] + 0.5) * width[l];
+                if update[l] > 0.5 { moved } else { centre[l] }
+            });
+            *h = kept;
             for l in 0..LANES {
-                let low = h[l] - xi[l];
-                let cell = floor_within((x[l] - low) / width[l], top[l]);
-                let moved = low + (cell + 0.5) * width[l];
-                let kept = if update[l] > 0.5 { moved } else { h[l] };
-                h[l] = kept;
                 // `f64::max` for the finite values of a refined lane, as a plain select.
-                let a = kept.abs();
+                let a = kept[l].abs();
                 scale[l] = if a > scale[l] { a } else { scale[l] };
             }
         }
@@ -291,12 +322,16 @@ mod tests {
         }
     }
 
+    /// The batch kernel, in the build the processor picks and in the baseline build, against
+    /// the one-run kernel.
     fn check(setup: &RunSetup, runs: u64) -> Vec<RunResult> {
-        let mut rngs: Vec<Xoshiro> = (0..runs).map(|i| Xoshiro::for_run(9, i)).collect();
-        let batch = run_batch(setup, &mut rngs);
-        for (i, b) in batch.iter().enumerate() {
+        let rngs: Vec<Xoshiro> = (0..runs).map(|i| Xoshiro::for_run(9, i)).collect();
+        let batch = run_batch(setup, &mut rngs.clone());
+        let baseline = run_batch_in(setup, &mut rngs.clone());
+        for (i, (b, base)) in batch.iter().zip(&baseline).enumerate() {
             let one = run(setup, &mut Xoshiro::for_run(9, i as u64));
             assert_same(b, &one);
+            assert_same(base, &one);
         }
         batch
     }
