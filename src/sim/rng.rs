@@ -40,16 +40,21 @@ impl Xoshiro {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// An index drawn from `probs` (which sum to 1).
+    /// An index drawn from `probs` (non-negative, summing to 1): the first `i` with `u` below
+    /// `p_0 + ... + p_i`. The partial sums never decrease, so that index is the number of sums
+    /// at or below `u`, counted without a branch on `u` (which a processor mispredicts as often
+    /// as the outcome is uncertain).
     #[inline]
     pub fn pick(&mut self, probs: &[f64]) -> usize {
         let u = self.uniform();
         let mut acc = 0.0;
-        for (i, p) in probs.iter().enumerate() {
+        let mut below = 0;
+        for p in probs {
             acc += p;
-            if u < acc {
-                return i;
-            }
+            below += usize::from(u >= acc);
+        }
+        if below < probs.len() {
+            return below;
         }
         // Round-off left the sum just under 1: the last outcome with positive probability.
         probs.iter().rposition(|p| *p > 0.0).unwrap_or(0)
