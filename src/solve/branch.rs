@@ -53,8 +53,6 @@ struct Node {
     marginals: Vec<f64>,
     /// `t` of the relaxation's solution, `[j][i]`.
     t: Vec<Vec<f64>>,
-    /// The occupation measure of the relaxation's solution.
-    point: Vec<f64>,
     /// `lambda_i^2 |w_ij / m_j - t_ij|` at the relaxation's solution, `[j][i]`.
     violation: Vec<Vec<f64>>,
     /// The relaxation's final basis, where the engine has one: its children start from it.
@@ -221,6 +219,12 @@ impl Search<'_, '_, '_> {
     /// The relaxation over `bx`, solved from `start` (the parent's basis): its bound and
     /// solution, or `None` when it is infeasible.
     fn relax(&mut self, bx: SearchBox, start: Option<&Basis>) -> Option<Node> {
+        self.relax_at(bx, start).map(|(node, _)| node)
+    }
+
+    /// [`Self::relax`], and the occupation measure of the relaxation's solution (which an open
+    /// node does not keep).
+    fn relax_at(&mut self, bx: SearchBox, start: Option<&Basis>) -> Option<(Node, Vec<f64>)> {
         let relaxed = relaxation(self.program, self.lambda_bar, &bx);
         let Optimum {
             x,
@@ -249,16 +253,18 @@ impl Search<'_, '_, '_> {
                     .collect()
             })
             .collect();
-        Some(Node {
+        let node = Node {
             bound,
             bx,
             marginals,
-            point: x[..n].to_vec(),
             t,
             violation,
             basis,
             certificate,
-        })
+        };
+        let mut x = x;
+        x.truncate(n);
+        Some((node, x))
     }
 
     /// Optimality-based bound tightening: the least and greatest value of every marginal and
@@ -480,11 +486,11 @@ pub fn branch_and_bound(
         let bound = upper.is_finite().then_some(upper);
         finish(search, Ending::Closed, false, bound, 1)
     };
-    let Some(first) = search.relax(root_box.clone(), None) else {
+    let Some((first, point)) = search.relax_at(root_box.clone(), None) else {
         return nothing_left(search);
     };
     search.try_incumbent(&first.marginals.clone());
-    search.improve(&first.point.clone());
+    search.improve(&point);
     let (upper, start) = (search.upper(), first.basis.as_ref());
     let Some(root_box) = search.tighten(root_box, upper, start, &first.violation) else {
         return nothing_left(search);
