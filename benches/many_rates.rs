@@ -86,12 +86,5 @@ fn main() {
             );
         }
     }
-    times.sort_by(f64::total_cmp);
-    let under_10s = times.iter().filter(|t| **t < 10.0).count();
-    println!(
-        "median {:.3} s, slowest {:.3} s, {under_10s} of {} under 10 s",
-        times[times.len() / 2],
-        times[times.len() - 1],
-        times.len()
-    );
+    support::print_spread(&mut times, 10.0);
 }

@@ -45,12 +45,5 @@ fn main() {
             );
         }
     }
-    times.sort_by(f64::total_cmp);
-    let under_2s = times.iter().filter(|t| **t < 2.0).count();
-    println!(
-        "median {:.3} s, slowest {:.3} s, {under_2s} of {} under 2 s",
-        times[times.len() / 2],
-        times[times.len() - 1],
-        times.len()
-    );
+    support::print_spread(&mut times, 2.0);
 }

@@ -230,3 +230,20 @@ pub fn empirical_mati(
     sim.empirical_mati((lo_s, hi_s), Some(tolerance), Some(probes), &control)
         .unwrap()
 }
+
+/// The last line of a spread bench: median (the upper middle), slowest, and how many of the
+/// `times` (seconds) are under `limit_s`; says so when there are none.
+pub fn print_spread(times: &mut [f64], limit_s: f64) {
+    if times.is_empty() {
+        println!("no instances solved");
+        return;
+    }
+    times.sort_by(f64::total_cmp);
+    let under = times.iter().filter(|t| **t < limit_s).count();
+    println!(
+        "median {:.3} s, slowest {:.3} s, {under} of {} under {limit_s} s",
+        times[times.len() / 2],
+        times[times.len() - 1],
+        times.len()
+    );
+}
