@@ -28,6 +28,15 @@ pub struct Settings {
     /// Largest `runs x steps` one simulation (or one probe of the MATI search) may ask for.
     /// Default 50,000,000; `SDMC_MAX_SIM_STEPS`.
     pub max_sim_steps: u64,
+    /// What `max_time_limit_ms` is for a job: a job exists for long work. Default 100 times
+    /// `SDMC_MAX_TIME_LIMIT_MS` (6,000,000: 100 minutes); `SDMC_MAX_JOB_TIME_LIMIT_MS`.
+    pub max_job_time_limit_ms: u64,
+    /// What `max_sim_steps` is for a job. Default 100 times `SDMC_MAX_SIM_STEPS`
+    /// (5,000,000,000); `SDMC_MAX_JOB_SIM_STEPS`.
+    pub max_job_sim_steps: u64,
+    /// True in the settings of a job's work ([`Settings::for_jobs`]): `max_time_limit_ms` and
+    /// `max_sim_steps` are then the job caps, and errors name those.
+    pub job_caps: bool,
     /// Most runs of one simulation, whatever their length. Default 1,000,000; `SDMC_MAX_RUNS`.
     pub max_sim_runs: usize,
     /// How long a request waits for a computation slot before its 503. Default 2000 ms;
@@ -98,6 +107,9 @@ impl Default for Settings {
             limits: SizeLimits::default(),
             max_time_limit_ms: 60_000,
             max_sim_steps: 50_000_000,
+            max_job_time_limit_ms: 6_000_000,
+            max_job_sim_steps: 5_000_000_000,
+            job_caps: false,
             max_sim_runs: 1_000_000,
             queue_wait_ms: 2_000,
             max_solves_per_client: 0,
@@ -149,6 +161,14 @@ impl Settings {
         s.max_time_limit_ms =
             number("SDMC_MAX_TIME_LIMIT_MS", s.max_time_limit_ms as usize)? as u64;
         s.max_sim_steps = number("SDMC_MAX_SIM_STEPS", s.max_sim_steps as usize)? as u64;
+        s.max_job_time_limit_ms = number(
+            "SDMC_MAX_JOB_TIME_LIMIT_MS",
+            s.max_time_limit_ms.saturating_mul(100) as usize,
+        )? as u64;
+        s.max_job_sim_steps = number(
+            "SDMC_MAX_JOB_SIM_STEPS",
+            s.max_sim_steps.saturating_mul(100) as usize,
+        )? as u64;
         s.max_sim_runs = number("SDMC_MAX_RUNS", s.max_sim_runs)?;
         s.max_connections = number("SDMC_MAX_CONNECTIONS", s.max_connections)?;
         s.queue_wait_ms = number("SDMC_QUEUE_WAIT_MS", s.queue_wait_ms as usize)? as u64;
@@ -203,11 +223,36 @@ impl Settings {
         Ok(s)
     }
 
+    /// The settings a job's work runs under: the job caps in place of the synchronous ones.
+    /// A job is checked against them when it is submitted, so that its 202 is a promise.
+    pub fn for_jobs(&self) -> Settings {
+        Settings {
+            max_time_limit_ms: self.max_job_time_limit_ms,
+            max_sim_steps: self.max_job_sim_steps,
+            job_caps: true,
+            ..self.clone()
+        }
+    }
+
+    /// The setting that caps `options.time_limit_ms` here, for error messages.
+    pub fn time_limit_setting(&self) -> &'static str {
+        if self.job_caps {
+            "SDMC_MAX_JOB_TIME_LIMIT_MS"
+        } else {
+            "SDMC_MAX_TIME_LIMIT_MS"
+        }
+    }
+
     /// The caps on one simulation.
     pub fn sim_limits(&self) -> crate::sim::SimLimits {
         crate::sim::SimLimits {
             max_steps: self.max_sim_steps,
             max_runs: self.max_sim_runs,
+            steps_setting: if self.job_caps {
+                "SDMC_MAX_JOB_SIM_STEPS"
+            } else {
+                "SDMC_MAX_SIM_STEPS"
+            },
         }
     }
 
@@ -238,6 +283,14 @@ impl Settings {
         }
         if self.max_time_limit_ms == 0 {
             return Err("SDMC_MAX_TIME_LIMIT_MS must be at least 1".into());
+        }
+        if self.max_job_time_limit_ms < self.max_time_limit_ms {
+            return Err(
+                "SDMC_MAX_JOB_TIME_LIMIT_MS must be at least SDMC_MAX_TIME_LIMIT_MS".into(),
+            );
+        }
+        if self.max_job_sim_steps < self.max_sim_steps {
+            return Err("SDMC_MAX_JOB_SIM_STEPS must be at least SDMC_MAX_SIM_STEPS".into());
         }
         if self.max_concurrent == 0 {
             return Err("SDMC_MAX_CONCURRENT must be at least 1".into());

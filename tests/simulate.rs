@@ -214,6 +214,7 @@ fn the_step_cap_counts_probes_and_plant_size() {
     let limits = SimLimits {
         max_steps: 1_000_000,
         max_runs: usize::MAX,
+        steps_setting: "SDMC_MAX_SIM_STEPS",
     };
     // 100 runs x 500 steps = 50,000 a probe; 12 probes fit, 40 do not.
     let mut body = batch_reactor(0.01, 5.0, 100, [0, 2]);

@@ -76,9 +76,9 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
 /// The routes a job's tasks are run on: the service's own, without the access, fairness and
 /// body layers (the job passed them when it was submitted), in a lane of `workers`
 /// computation slots of its own so that jobs and synchronous requests do not starve each
-/// other.
+/// other, under the job caps (`SDMC_MAX_JOB_*`).
 pub fn task_router(state: &AppState, workers: usize) -> Router {
-    let mut settings = (*state.settings).clone();
+    let mut settings = state.settings.for_jobs();
     settings.max_concurrent = workers.max(1);
     settings.queue_wait_ms = u64::MAX / 2;
     settings.max_solves_per_client = 0;

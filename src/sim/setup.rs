@@ -38,6 +38,8 @@ pub struct SimLimits {
     /// Most runs, whatever their length: memory grows with runs (8 bytes each, for the median
     /// final norm), not with steps.
     pub max_runs: usize,
+    /// The setting `max_steps` comes from, named when a simulation exceeds it.
+    pub steps_setting: &'static str,
 }
 
 impl SimLimits {
@@ -45,6 +47,7 @@ impl SimLimits {
     pub const UNLIMITED: Self = Self {
         max_steps: u64::MAX,
         max_runs: usize::MAX,
+        steps_setting: "no cap",
     };
 }
 
@@ -125,6 +128,7 @@ pub struct Simulation {
     prediction: Option<Result<Prediction, EvaluationError>>,
     sufficient_mati_s: Option<f64>,
     max_steps: u64,
+    steps_setting: &'static str,
 }
 
 fn vector(
@@ -291,6 +295,7 @@ impl Simulation {
             growth: input.growth,
             sufficient_mati_s,
             max_steps: input.limits.max_steps,
+            steps_setting: input.limits.steps_setting,
         })
     }
 
@@ -348,7 +353,7 @@ impl Simulation {
         (self.plant.dim() as f64 / 4.0).powi(2).max(1.0)
     }
 
-    /// Checks that `repeats` simulations at `interval_s` stay within `SDMC_MAX_SIM_STEPS`
+    /// Checks that `repeats` simulations at `interval_s` stay within the cap (`SDMC_MAX_SIM_STEPS`)
     /// transmissions (weighted by the plant's size); `field` names the interval in errors.
     pub fn check_work(
         &self,
@@ -378,8 +383,8 @@ impl Simulation {
         Err(ValidationError::new(
             field,
             format!(
-                "{product} exceeds this service's limit of {} simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs",
-                self.max_steps
+                "{product} exceeds this service's limit of {} simulated transmissions ({}); lengthen the interval, shorten horizon_s or use fewer runs",
+                self.max_steps, self.steps_setting
             ),
         ))
     }
@@ -394,6 +399,26 @@ impl Simulation {
         probes: Option<usize>,
         control: &Control,
     ) -> Result<MatiSearch, ValidationError> {
+        let (tolerance, probes) = self.check_search((lo_s, hi_s), tolerance, probes)?;
+        empirical_mati(
+            |t| self.at("lo_s", t),
+            (lo_s, hi_s),
+            tolerance,
+            probes,
+            self.config,
+            control,
+        )
+    }
+
+    /// Checks an empirical MATI search as [`Simulation::empirical_mati`] does before it runs:
+    /// the bracket, the tolerance, the probes and the whole search's work; its tolerance and
+    /// probes with their defaults.
+    pub fn check_search(
+        &self,
+        (lo_s, hi_s): (f64, f64),
+        tolerance: Option<f64>,
+        probes: Option<usize>,
+    ) -> Result<(f64, usize), ValidationError> {
         let (tolerance, probes) = (tolerance.unwrap_or(0.0), probes.unwrap_or(DEFAULT_PROBES));
         positive("lo_s", lo_s)?;
         if !(hi_s.is_finite() && hi_s > lo_s) {
@@ -416,14 +441,7 @@ impl Simulation {
         }
         // The cap applies to the whole search, every probe counted at the shortest interval.
         self.check_work("lo_s", lo_s, probes)?;
-        empirical_mati(
-            |t| self.at("lo_s", t),
-            (lo_s, hi_s),
-            tolerance,
-            probes,
-            self.config,
-            control,
-        )
+        Ok((tolerance, probes))
     }
 
     /// The rates' names.

@@ -61,7 +61,7 @@ async fn submit(
     key: Option<String>,
     prefix: &'static str,
 ) -> Result<Response, ApiError> {
-    let settings = state.settings.clone();
+    let settings = state.settings.for_jobs();
     // Validating a large sweep means building every point: off the async threads. A bad
     // request is refused as such even while the store is down.
     let job = tokio::task::spawn_blocking(move || new_job(kind, request, key, &settings, prefix))
