@@ -1,6 +1,8 @@
 //! Replays every recorded request/response pair under `tests/golden/` against the in-process
 //! router. To re-record on purpose: `SDMC_RECORD_GOLDEN=1 cargo test --test golden`, review the
-//! diff, and say why in the commit message. Recording is refused when `CI` is set.
+//! diff, and say why in the commit message; `SDMC_RECORD_GOLDEN=new` records only the cases that
+//! have no response yet (a new case is written as its request alone). Recording is refused when
+//! `CI` is set.
 
 mod support;
 
@@ -12,9 +14,11 @@ use support::{default_app, send};
 
 #[tokio::test]
 async fn golden_cases_replay() {
-    let record = std::env::var("SDMC_RECORD_GOLDEN").is_ok_and(|v| v == "1");
+    let mode = std::env::var("SDMC_RECORD_GOLDEN").unwrap_or_default();
+    let record_all = mode == "1";
+    let record_new = mode == "new";
     assert!(
-        !(record && std::env::var_os("CI").is_some()),
+        !((record_all || record_new) && std::env::var_os("CI").is_some()),
         "refusing to record golden files in CI"
     );
     let cases = load_cases();
@@ -44,7 +48,7 @@ async fn golden_cases_replay() {
             body: reply.body,
         };
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if record {
+        if record_all || (record_new && case.response.is_none()) {
             let mut actual = actual;
             mask_volatile(&mut actual.body);
             case.response = Some(actual);

@@ -150,6 +150,8 @@ on_both_stores!(
     listing_pages_with_a_cursor_and_filters_by_state,
     prefer_respond_async_makes_a_job,
     ended_jobs_expire_after_their_ttl,
+    an_unmet_requirement_fails_the_job_and_keeps_the_answer,
+    a_sweep_job_is_judged_whole_by_its_requirement,
 );
 
 async fn a_codesign_job_answers_as_its_route(url: String) {
@@ -580,4 +582,103 @@ async fn metrics_count_requests_solves_and_jobs() {
         text.contains("sdmc_solve_duration_seconds_count{method=\"exact\",status=\"optimal\"} 1"),
         "{text}"
     );
+}
+
+async fn an_unmet_requirement_fails_the_job_and_keeps_the_answer(url: String) {
+    let app = service(url, Settings::default()).await;
+    let mut body = support::worked_instance();
+    body["require"] = json!({"status": ["optimal"], "max_cost": 1.50});
+    let sync = post_json(app.clone(), "/v1/codesign", &body).await;
+    assert_eq!(sync.status, 422, "{}", sync.text);
+    let accepted = submit(&app, "codesign", &body).await;
+    assert_eq!(accepted.status, 202, "{}", accepted.text);
+    let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "failed", "{job}");
+    let problem = &job["problem"];
+    assert_eq!(
+        problem["type"],
+        "urn:sdmc-codesign:problem:requirement-not-met"
+    );
+    assert_eq!(
+        problem["unmet"],
+        json!([{"requirement": "max_cost", "wanted": 1.5, "got": sync.body["unmet"][0]["got"]}])
+    );
+    assert!((problem["unmet"][0]["got"].as_f64().unwrap() - 1.502_328).abs() < 1e-6);
+    assert_eq!(untimed(&problem["answer"]), untimed(&sync.body["answer"]));
+    assert_eq!(untimed(&job["result"]), untimed(&sync.body["answer"]));
+    // Met: the job succeeds as before.
+    body["require"] = json!({"status": ["optimal"], "max_cost": 1.51});
+    let accepted = submit(&app, "codesign", &body).await;
+    let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+}
+
+/// A sweep job runs one task per point without the requirement, and holds the joined answer
+/// to it: `points: any` is met by one optimal point, the default (all) is not.
+async fn a_sweep_job_is_judged_whole_by_its_requirement(url: String) {
+    let app = service(url, Settings::default()).await;
+    let mut body = golden_request("sweep-require-unmet");
+    let accepted = submit(&app, "sweep", &body).await;
+    assert_eq!(accepted.body["tasks"]["total"], 2, "{}", accepted.text);
+    let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "failed", "{job}");
+    assert_eq!(
+        job["problem"]["unmet"],
+        json!([{"requirement": "points[0].results[0].status", "wanted": ["optimal"], "got": "infeasible"}])
+    );
+    let sync = post_json(app.clone(), "/v1/sweep", &body).await;
+    assert_eq!(
+        untimed(&job["problem"]["answer"]["points"]),
+        untimed(&sync.body["answer"]["points"])
+    );
+    body["require"]["points"] = json!("any");
+    let accepted = submit(&app, "sweep", &body).await;
+    let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["result"]["points"].as_array().unwrap().len(), 2);
+}
+
+/// A job is held to the job caps when it is submitted, so that its 202 is a promise: a
+/// simulation over the synchronous cap is accepted as a job, one over the job cap is refused
+/// at once, naming the cap.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_is_checked_against_the_job_caps_at_submit() {
+    let settings = Settings {
+        max_sim_steps: 100_000,
+        max_job_sim_steps: 10_000_000,
+        ..Settings::default()
+    };
+    let app = service(sqlite_url(), settings).await;
+    // 100 runs x 10,000 steps: over the synchronous cap, within the job cap.
+    let mut body = support::example("simulate-batch-reactor.json");
+    body["runs"] = json!(100);
+    body["horizon_s"] = json!(100.0);
+    let sync = post_json(app.clone(), "/v1/simulate", &body).await;
+    assert_eq!(sync.status, 422, "{}", sync.text);
+    assert!(
+        sync.body["detail"]
+            .as_str()
+            .unwrap()
+            .contains("(SDMC_MAX_SIM_STEPS)"),
+        "{}",
+        sync.text
+    );
+    let accepted = submit(&app, "simulate", &body).await;
+    assert_eq!(accepted.status, 202, "{}", accepted.text);
+    let id = accepted.body["id"].as_str().unwrap().to_string();
+    // 100 runs x 200,000 steps: over the job cap.
+    body["horizon_s"] = json!(2000.0);
+    let refused = submit(&app, "simulate", &body).await;
+    assert_eq!(refused.status, 422, "{}", refused.text);
+    assert_eq!(refused.body["field"], "request.interval_s");
+    assert_eq!(
+        refused.body["detail"],
+        "request.interval_s: runs x steps = 100 x 200000 exceeds this service's limit of \
+         10000000 simulated transmissions (SDMC_MAX_JOB_SIM_STEPS); lengthen the interval, \
+         shorten horizon_s or use fewer runs"
+    );
+    let job = finished(&app, &id).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["result"]["runs"], 100);
+    assert_eq!(job["result"]["diverged_runs"], 0);
 }

@@ -35,3 +35,54 @@ fn every_endpoint_documents_its_problem_responses() {
         assert_eq!(problem, "#/components/schemas/Problem");
     }
 }
+
+/// Every object a request body may hold, at every depth, refuses fields it does not name: the
+/// document says `additionalProperties: false` wherever the schema lists `properties` (serde's
+/// `deny_unknown_fields`), so that generated clients and the server agree that a typo is an error.
+#[test]
+fn every_request_object_refuses_unknown_fields() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    let schemas = &doc["components"]["schemas"];
+    let mut seen = std::collections::BTreeSet::new();
+    let mut todo: Vec<(String, serde_json::Value)> = Vec::new();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            if let Some(schema) = op.pointer("/requestBody/content/application~1json/schema") {
+                todo.push((format!("{method} {path}"), schema.clone()));
+            }
+        }
+    }
+    assert!(todo.len() >= 10, "request bodies found: {}", todo.len());
+    let mut strict = 0;
+    while let Some((at, schema)) = todo.pop() {
+        match &schema {
+            serde_json::Value::Object(map) => {
+                if let Some(r) = map.get("$ref").and_then(|r| r.as_str()) {
+                    let name = r.trim_start_matches("#/components/schemas/").to_string();
+                    if seen.insert(name.clone()) {
+                        todo.push((name.clone(), schemas[&name].clone()));
+                    }
+                    continue;
+                }
+                if map.contains_key("properties") {
+                    assert_eq!(
+                        map.get("additionalProperties"),
+                        Some(&serde_json::Value::Bool(false)),
+                        "{at} takes unknown fields"
+                    );
+                    strict += 1;
+                }
+                for (key, value) in map {
+                    todo.push((format!("{at}.{key}"), value.clone()));
+                }
+            }
+            serde_json::Value::Array(items) => {
+                for (i, value) in items.iter().enumerate() {
+                    todo.push((format!("{at}[{i}]"), value.clone()));
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(strict >= 20, "strict objects found: {strict}");
+}

@@ -3,7 +3,8 @@
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
-use super::problem::{ProblemType, problem_response};
+use super::dto::require::{UnmetDto, unmet_problem};
+use super::problem::{ProblemType, problem_response, send_problem};
 use crate::analysis::EvaluationError;
 use crate::model::ValidationError;
 use crate::solve::SolveError;
@@ -57,6 +58,13 @@ pub enum ApiError {
     QueueFull(usize),
     /// The route exists but not with this method (405).
     MethodNotAllowed,
+    /// The answer misses requirements of the request's `require` (422); the answer rides along.
+    RequirementNotMet {
+        /// What was missed.
+        unmet: Vec<UnmetDto>,
+        /// The whole answer, as a 200 would have sent it.
+        answer: Box<serde_json::Value>,
+    },
     /// A bug or a failed computation (500). The text is logged, never sent.
     Internal(String),
 }
@@ -255,6 +263,11 @@ impl IntoResponse for ApiError {
                 "Method not allowed",
                 "this route does not accept that method; see /openapi.json".into(),
                 None,
+                None,
+            ),
+            ApiError::RequirementNotMet { unmet, answer } => send_problem(
+                S::UNPROCESSABLE_ENTITY,
+                &unmet_problem(unmet, *answer),
                 None,
             ),
             ApiError::Internal(message) => {

@@ -21,10 +21,14 @@ use tower::ServiceExt;
 
 use super::blocking::{JOB, Stop};
 use super::dto::codesign::CodesignRequest;
+use super::dto::require::{Require, StudyRequireDto, unmet_problem};
 use super::dto::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest, SimulateRequest};
 use super::dto::sweep::SweepRequest;
 use super::dto::tradeoff::TradeoffRequest;
-use super::study::{base_document, plan, study_series};
+use super::study::{
+    base_document, plan_mati_sweep, plan_pareto, plan_study, sweep_study, tradeoff_axis,
+    tradeoff_study,
+};
 use super::{ApiError, parse};
 use crate::config::Settings;
 use crate::control::Progress;
@@ -110,21 +114,33 @@ pub fn plan_job(
             one()
         }
         "simulate" => {
-            parse::<SimulateRequest>(&bytes)?
-                .to_simulation(&settings.limits, settings.sim_limits())?;
+            let req = parse::<SimulateRequest>(&bytes)?;
+            req.to_simulation(&settings.limits, settings.sim_limits())?
+                .check_work("interval_s", req.interval_s, 1)?;
             one()
         }
         "simulate_mati" => {
-            parse::<SimulateMatiRequest>(&bytes)?
-                .to_simulation(&settings.limits, settings.sim_limits())?;
+            let req = parse::<SimulateMatiRequest>(&bytes)?;
+            req.to_simulation(&settings.limits, settings.sim_limits())?
+                .check_search((req.lo_s, req.hi_s), req.tolerance, req.probes)?;
             one()
         }
         "simulate_mati_sweep" => {
-            parse::<SimulateMatiSweepRequest>(&bytes)?;
+            plan_mati_sweep(
+                &parse::<SimulateMatiSweepRequest>(&bytes)?,
+                request,
+                settings,
+            )?;
             one()
         }
         "tradeoff" => {
-            parse::<TradeoffRequest>(&bytes)?;
+            let req = parse::<TradeoffRequest>(&bytes)?;
+            let base = base_document(request, "tradeoff");
+            let axes = [tradeoff_axis(&req, &base)?];
+            plan_study(&base, &axes, &tradeoff_study(&req), settings)?;
+            if let Some(p) = &req.tradeoff.pareto {
+                plan_pareto(&base, p.steps, settings)?;
+            }
             one()
         }
         _ => sweep_tasks(&parse::<SweepRequest>(&bytes)?, request, settings),
@@ -141,13 +157,7 @@ fn sweep_tasks(
 ) -> Result<Vec<Value>, ApiError> {
     let base = base_document(doc, "sweep");
     let axes = req.axes(&base)?;
-    let series = study_series(
-        "sweep",
-        req.sweep.methods.as_deref(),
-        req.sweep.certificates.as_deref(),
-        &super::study::base_request(&base)?,
-    )?;
-    let planned = plan(&base, &axes, &series, settings, "sweep")?;
+    let (_, _, planned) = plan_study(&base, &axes, &sweep_study(req), settings)?;
     let narrow = |axis: &mut Value, value: f64| {
         if let Value::Object(map) = axis {
             for key in ["from", "to", "steps"] {
@@ -161,6 +171,9 @@ fn sweep_tasks(
         .iter()
         .map(|point| {
             let mut body = doc.clone();
+            if let Value::Object(map) = &mut body {
+                map.shift_remove("require");
+            }
             let sweep = &mut body["sweep"];
             if sweep.get("parameters").is_some() {
                 for (k, &j) in point.iter().enumerate() {
@@ -176,9 +189,9 @@ fn sweep_tasks(
 
 /// The job's answer from its tasks' outcomes, in order: a sweep's points joined (its
 /// `elapsed_ms` the points' times summed), anything else its one task's answer.
-pub fn merge(kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
+pub fn merge(kind: &str, request: &Value, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
     if kind != "sweep" {
-        return single_task(kind, outcomes);
+        return single_task(kind, request, outcomes);
     }
     let answers: Vec<&Value> = outcomes
         .iter()
@@ -203,11 +216,21 @@ pub fn merge(kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
         && outcomes
             .iter()
             .all(|o| matches!(o, TaskOutcome::Succeeded(_)));
-    Some(if all {
-        TaskOutcome::Succeeded(joined)
-    } else {
-        TaskOutcome::Cancelled(Some(joined))
-    })
+    if !all {
+        return Some(TaskOutcome::Cancelled(Some(joined)));
+    }
+    // The points ran without the sweep's `require`: it judges the whole sweep.
+    let require = request
+        .get("require")
+        .and_then(|r| serde_json::from_value::<StudyRequireDto>(r.clone()).ok());
+    if let Some(require) = require {
+        let unmet = require.unmet(&joined);
+        if !unmet.is_empty() {
+            let problem = serde_json::to_value(unmet_problem(unmet, joined)).unwrap_or_default();
+            return Some(TaskOutcome::Failed(problem));
+        }
+    }
+    Some(TaskOutcome::Succeeded(joined))
 }
 
 /// A progress report as the job shows it.

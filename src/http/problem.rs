@@ -6,6 +6,8 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
 
+use super::dto::require::UnmetDto;
+
 /// The kind of a problem, as the URN in its `type`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
 pub enum ProblemType {
@@ -62,6 +64,10 @@ pub enum ProblemType {
     /// 503: every computation slot is in use; retry after `Retry-After` seconds.
     #[serde(rename = "urn:sdmc-codesign:problem:busy")]
     Busy,
+    /// 422: the answer was computed but misses a requirement of the request's `require`; the
+    /// problem lists them in `unmet` and carries the answer in `answer`.
+    #[serde(rename = "urn:sdmc-codesign:problem:requirement-not-met")]
+    RequirementNotMet,
     /// 500: a failure of the service, logged with the request id.
     #[serde(rename = "urn:sdmc-codesign:problem:internal")]
     Internal,
@@ -82,6 +88,13 @@ pub struct Problem {
     /// Path of the offending field in the request body (`channel.r1.s1.L`), when one is at fault.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field: Option<String>,
+    /// `requirement-not-met`: each requirement the answer misses.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unmet: Option<Vec<UnmetDto>>,
+    /// `requirement-not-met`: the whole answer, as a 200 would have sent it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Object)]
+    pub answer: Option<Box<serde_json::Value>>,
 }
 
 /// The media type of problem documents.
@@ -102,8 +115,19 @@ pub(crate) fn problem_response(
         status: status.as_u16(),
         detail,
         field,
+        unmet: None,
+        answer: None,
     };
-    let json = serde_json::to_vec(&body).unwrap_or_default();
+    send_problem(status, &body, retry_after_s)
+}
+
+/// `body` as a response with `status`.
+pub(crate) fn send_problem(
+    status: StatusCode,
+    body: &Problem,
+    retry_after_s: Option<u32>,
+) -> Response {
+    let json = serde_json::to_vec(body).unwrap_or_default();
     let mut response = (status, json).into_response();
     let headers = response.headers_mut();
     headers.insert(CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));

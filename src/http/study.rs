@@ -16,8 +16,8 @@ use super::dto::codesign::{CodesignInput, CodesignRequest, MethodDto};
 use super::dto::mati_sweep::{MAX_MATI_POINTS, MatiSweepPointDto, MatiSweepResponse};
 use super::dto::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest};
 use super::dto::spec::CertificateDto;
-use super::dto::sweep::study_axis;
-use super::dto::tradeoff::{BreakpointsDto, ParetoDto};
+use super::dto::sweep::{SweepRequest, study_axis};
+use super::dto::tradeoff::{BreakpointsDto, ParetoDto, TradeoffRequest};
 use crate::analysis::policy_certificates;
 use crate::config::Settings;
 use crate::control::Control;
@@ -155,11 +155,13 @@ pub struct Planned {
     pub inputs: Vec<CodesignInput>,
 }
 
-/// The study's request document without the study itself.
+/// The study's request document without the study itself and its `require` (a point is a
+/// co-design request, judged with the study).
 pub fn base_document(doc: &Value, study_key: &str) -> Value {
     let mut base = doc.clone();
     if let Value::Object(map) = &mut base {
         map.shift_remove(study_key);
+        map.shift_remove("require");
     }
     base
 }
@@ -345,14 +347,14 @@ pub struct Solved {
     pub deadline: Instant,
 }
 
-/// Plans and solves the co-design study `study` over `axes` on the request document `base`.
-pub fn run_study(
+/// Validates the co-design study `study` over `axes` on the request document `base`, as
+/// [`run_study`] does before it solves anything: its series, its time limit and every point.
+pub fn plan_study(
     base: &Value,
     axes: &[StudyAxis],
     study: &StudyRequest,
     settings: &Settings,
-    cancel: &Arc<AtomicBool>,
-) -> Result<Solved, ApiError> {
+) -> Result<(Vec<StudySeries>, Instant, Planned), ApiError> {
     let field = study.field;
     let series = study_series(
         field,
@@ -362,13 +364,59 @@ pub fn run_study(
     )?;
     let deadline = study_deadline(field, study.time_limit_ms, settings)?;
     let planned = plan(base, axes, &series, settings, field)?;
-    let answers = solve_all(&planned, cancel, deadline, field)?;
+    Ok((series, deadline, planned))
+}
+
+/// Plans and solves the co-design study `study` over `axes` on the request document `base`.
+pub fn run_study(
+    base: &Value,
+    axes: &[StudyAxis],
+    study: &StudyRequest,
+    settings: &Settings,
+    cancel: &Arc<AtomicBool>,
+) -> Result<Solved, ApiError> {
+    let (series, deadline, planned) = plan_study(base, axes, study, settings)?;
+    let answers = solve_all(&planned, cancel, deadline, study.field)?;
     Ok(Solved {
         series,
         planned,
         answers,
         deadline,
     })
+}
+
+/// The one axis of a trade-off (`interval_s` or `lambda_bar`), on its base document `base`.
+pub fn tradeoff_axis(req: &TradeoffRequest, base: &Value) -> Result<StudyAxis, ValidationError> {
+    let t = &req.tradeoff;
+    study_axis(
+        "tradeoff",
+        req.parameter(),
+        None,
+        (t.values.as_deref(), t.from, t.to, t.steps),
+        base,
+    )
+}
+
+/// What a sweep asks for besides its axes.
+pub fn sweep_study(req: &SweepRequest) -> StudyRequest<'_> {
+    let s = &req.sweep;
+    StudyRequest {
+        field: "sweep",
+        methods: s.methods.as_deref(),
+        certificates: s.certificates.as_deref(),
+        time_limit_ms: s.time_limit_ms,
+    }
+}
+
+/// What a trade-off asks for besides its axis.
+pub fn tradeoff_study(req: &TradeoffRequest) -> StudyRequest<'_> {
+    let t = &req.tradeoff;
+    StudyRequest {
+        field: "tradeoff",
+        methods: t.methods.as_deref(),
+        certificates: t.certificates.as_deref(),
+        time_limit_ms: t.time_limit_ms,
+    }
 }
 
 /// The deadline of a study given `time_limit_ms` under `field`: at most the service's
@@ -383,7 +431,10 @@ pub fn study_deadline(
     if ms == 0 || ms > max {
         return Err(ValidationError::new(
             format!("{field}.time_limit_ms"),
-            format!("must be between 1 and {max} (SDMC_MAX_TIME_LIMIT_MS), got {ms}"),
+            format!(
+                "must be between 1 and {max} ({}), got {ms}",
+                settings.time_limit_setting()
+            ),
         ));
     }
     Ok(crate::control::deadline_after(
@@ -437,6 +488,20 @@ pub fn pareto(
     cancel: &Arc<AtomicBool>,
     deadline: Instant,
 ) -> Result<ParetoDto, ApiError> {
+    let planned = plan_pareto(base, steps, settings)?;
+    let own = study_series("tradeoff", None, None, &base_request(base)?)?;
+    let weights: Vec<f64> = pareto_weights(steps);
+    let weighted = solve_all(&planned, cancel, deadline, "tradeoff")?;
+    Ok(ParetoDto::new(&own[0], &weights, &weighted))
+}
+
+fn pareto_weights(steps: usize) -> Vec<f64> {
+    (1..=steps).map(|k| k as f64 / (steps + 1) as f64).collect()
+}
+
+/// Validates the Pareto front of `steps` weights on the base document `base`, as [`pareto`]
+/// does before it solves anything.
+pub fn plan_pareto(base: &Value, steps: usize, settings: &Settings) -> Result<Planned, ApiError> {
     if !(1..=1000).contains(&steps) {
         return Err(ValidationError::new(
             "tradeoff.pareto.steps",
@@ -444,7 +509,7 @@ pub fn pareto(
         )
         .into());
     }
-    let weights: Vec<f64> = (1..=steps).map(|k| k as f64 / (steps + 1) as f64).collect();
+    let weights = pareto_weights(steps);
     let own = study_series("tradeoff", None, None, &base_request(base)?)?;
     let axis = StudyAxis {
         name: "weight".into(),
@@ -463,19 +528,25 @@ pub fn pareto(
         .into(),
         other => other,
     })?;
-    let weighted = solve_all(&planned, cancel, deadline, "tradeoff")?;
-    Ok(ParetoDto::new(&own[0], &weights, &weighted))
+    Ok(planned)
 }
 
-/// The empirical MATI search of `req` (read from the document `doc`) at every value of its
-/// `sweep`, each point validated before any runs, the whole sweep held to
-/// `SDMC_MAX_SIM_STEPS`.
-pub fn mati_sweep(
+/// The validated points of an empirical MATI sweep: each value with its request and its
+/// simulation.
+pub struct MatiSweepPlan {
+    /// The swept parameter.
+    pub axis: StudyAxis,
+    /// Each value, its `/v1/simulate/mati` request and the simulation it runs.
+    pub runs: Vec<(f64, SimulateMatiRequest, crate::sim::Simulation)>,
+}
+
+/// Validates the empirical MATI search of `req` (read from the document `doc`) at every value of
+/// its `sweep`, the whole sweep held to the step cap (`SDMC_MAX_SIM_STEPS`), without running it.
+pub fn plan_mati_sweep(
     req: &SimulateMatiSweepRequest,
     doc: &Value,
     settings: &Settings,
-    cancel: Arc<AtomicBool>,
-) -> Result<MatiSweepResponse, ApiError> {
+) -> Result<MatiSweepPlan, ApiError> {
     let s = &req.sweep;
     let base = base_document(doc, "sweep");
     let axis = study_axis(
@@ -514,8 +585,20 @@ pub fn mati_sweep(
     runs[0]
         .2
         .check_work("sweep", req.lo_s, probes.saturating_mul(n))?;
+    Ok(MatiSweepPlan { axis, runs })
+}
+
+/// The empirical MATI search of `req` (read from the document `doc`) at every value of its
+/// `sweep`, each point validated before any runs ([`plan_mati_sweep`]).
+pub fn mati_sweep(
+    req: &SimulateMatiSweepRequest,
+    doc: &Value,
+    settings: &Settings,
+    cancel: Arc<AtomicBool>,
+) -> Result<MatiSweepResponse, ApiError> {
+    let MatiSweepPlan { axis, runs } = plan_mati_sweep(req, doc, settings)?;
     let control = Control::new(cancel, Duration::MAX);
-    let mut points = Vec::with_capacity(n);
+    let mut points = Vec::with_capacity(runs.len());
     for (v, one, sim) in &runs {
         let search =
             sim.empirical_mati((one.lo_s, one.hi_s), one.tolerance, one.probes, &control)?;

@@ -102,9 +102,9 @@ const JOB_COLUMNS: &str = "id, kind, state, created_ms, started_ms, finished_ms,
     (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t WHERE t.job_id = jobs.id) \
     AS attempts";
 
-/// How a job's answer is made from its tasks' outcomes, in order, by kind; `None` when there
-/// is none to make.
-pub type Merge = dyn Fn(&str, &[TaskOutcome]) -> Option<TaskOutcome> + Send + Sync;
+/// How a job's answer is made from its kind, its request and its tasks' outcomes, in order;
+/// `None` when there is none to make.
+pub type Merge = dyn Fn(&str, &Value, &[TaskOutcome]) -> Option<TaskOutcome> + Send + Sync;
 
 /// The job store.
 #[derive(Clone)]
@@ -123,11 +123,16 @@ impl std::fmt::Debug for Store {
 }
 
 /// The answer of a job of one task: that task's outcome (the default [`Merge`]).
-pub fn single_task(_kind: &str, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
+pub fn single_task(_kind: &str, _request: &Value, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
     match outcomes {
         [one] => Some(one.clone()),
         _ => None,
     }
+}
+
+/// The answer a failed job keeps: the one its problem carries (an unmet `require`), if any.
+fn kept_answer(problem: &Value) -> Option<Value> {
+    problem.get("answer").cloned()
 }
 
 fn json(text: Option<String>) -> Option<Value> {
@@ -573,6 +578,12 @@ impl Store {
         if job.state.is_final() {
             return Ok(());
         }
+        let request: Option<String> = sqlx::query("SELECT request FROM jobs WHERE id = $1")
+            .bind(id)
+            .fetch_one(&self.pool)
+            .await?
+            .try_get("request")?;
+        let request = json(request).unwrap_or(Value::Null);
         let rows =
             sqlx::query("SELECT state, result, problem FROM tasks WHERE job_id = $1 ORDER BY idx")
                 .bind(id)
@@ -594,17 +605,17 @@ impl Store {
             _ => None,
         });
         let (state, result, problem) = if job.cancel_requested {
-            let found = merge(&job.kind, &outcomes).and_then(|o| match o {
+            let found = merge(&job.kind, &request, &outcomes).and_then(|o| match o {
                 TaskOutcome::Succeeded(v) | TaskOutcome::Cancelled(Some(v)) => Some(v),
                 _ => None,
             });
             (JobState::Cancelled, found, None)
         } else if let Some(p) = first_problem {
-            (JobState::Failed, None, Some(p))
+            (JobState::Failed, kept_answer(&p), Some(p))
         } else {
-            match merge(&job.kind, &outcomes) {
+            match merge(&job.kind, &request, &outcomes) {
                 Some(TaskOutcome::Succeeded(v)) => (JobState::Succeeded, Some(v), None),
-                Some(TaskOutcome::Failed(p)) => (JobState::Failed, None, Some(p)),
+                Some(TaskOutcome::Failed(p)) => (JobState::Failed, kept_answer(&p), Some(p)),
                 Some(TaskOutcome::Cancelled(v)) => (JobState::Cancelled, v, None),
                 None => (JobState::Cancelled, None, None),
             }

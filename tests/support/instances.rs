@@ -1,6 +1,6 @@
 //! Random co-design instances for invariant tests.
 
-use sdmc_codesign::http::dto::spec::SpecDto;
+use sdmc_codesign::http::dto::codesign::CodesignRequest;
 use sdmc_codesign::model::{SizeLimits, Spec};
 use serde_json::{Map, Value, json};
 
@@ -84,7 +84,8 @@ pub fn random_instance(
     )
 }
 
+/// The instance of a co-design request body (its `model`, `method` and `options` aside).
 pub fn parse(spec: &Value) -> Spec {
-    let dto: SpecDto = serde_json::from_value(spec.clone()).unwrap();
+    let dto: CodesignRequest = serde_json::from_value(spec.clone()).unwrap();
     dto.to_spec(&SizeLimits::default()).unwrap()
 }

@@ -6,10 +6,10 @@ use utoipa::ToSchema;
 
 use super::certificates::PlantSummaryDto;
 use super::policy::PolicyDto;
-use super::spec::{CertificateDto, spec_request};
+use super::spec::{CertificateDto, check_box_rate_dtos, spec_request};
 use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
-use crate::analysis::{BoxCertificates, Certificate, StabilityParams, check_box_rates};
+use crate::analysis::{BoxCertificates, Certificate, StabilityParams};
 use crate::control::Control;
 use crate::model::{Spec, ValidationError};
 use crate::solve::{
@@ -44,7 +44,7 @@ pub enum MethodDto {
 }
 
 /// How a solve ended. Every status is a 200 answer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StatusDto {
     /// Optimal within the requested gap.
@@ -117,6 +117,10 @@ spec_request! {
         /// Limits of the solve.
         #[serde(default)]
         pub options: Option<OptionsDto>,
+        /// What the answer must meet; when it does not, a 422 `requirement-not-met` with the
+        /// answer inside.
+        #[serde(default)]
+        pub require: Option<super::require::CodesignRequireDto>,
     }
 }
 
@@ -163,7 +167,7 @@ impl CodesignRequest {
         let spec = self.to_spec(limits)?;
         let params = self.stability_params()?;
         if params.linear.is_some() && params.certificate != Certificate::Theorem1 {
-            check_box_rates(spec.rates())?;
+            check_box_rate_dtos(&self.rates, spec.rates())?;
         }
         let initial = self.initial(&spec)?;
         let requirement = Requirement::from_params(&params, initial)?;

@@ -6,26 +6,26 @@ use utoipa::ToSchema;
 
 use super::certificates::CertificatesDto;
 use super::simulate::RateLawDto;
-use super::spec::{GrowthDto, PlantDto, RateDto};
+use super::spec::{GrowthDto, PlantDto, RateDto, check_box_rate_dtos};
 use super::tables::{Table2, by_name, distribution};
 use nalgebra::DMatrix;
 
 use crate::analysis::{
-    LinearLoop, RateTransitions, Regime, StabilityParams, box_certificates, check_box_rates,
-    check_lambda_bar, lambda_bar_for_interval, mati, regime, required_lambda_bar,
-    required_lambda_bar_one_norm,
+    LinearLoop, RateTransitions, Regime, StabilityParams, box_certificates, check_lambda_bar,
+    lambda_bar_for_interval, mati, regime, required_lambda_bar, required_lambda_bar_one_norm,
 };
 use crate::model::{Names, Rate, SizeLimits, ValidationError, positive};
 
-/// `L` and `zeta`, plus exactly one question: `lambda_bar`, `interval_s`, or `rates` with `pbar`.
+/// `L` (or a `plant`, whose `||A||_inf` it is) and `zeta`, plus exactly one question:
+/// `lambda_bar`, `interval_s`, or `rates` with `pbar`.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(examples(crate::http::examples::mati, crate::http::examples::mati_certificates))]
 pub struct MatiRequest {
-    /// Assumption 1 constant `L > 0`.
-    #[serde(rename = "L")]
+    /// Assumption 1 constant `L > 0`; with a `plant` and no `L`, the plant's `||A||_inf`.
+    #[serde(default, rename = "L")]
     #[schema(exclusive_minimum = 0)]
-    pub l: f64,
+    pub l: Option<f64>,
     /// Assumption 1 constant `zeta > 0`.
     #[schema(exclusive_minimum = 0)]
     pub zeta: f64,
@@ -115,7 +115,22 @@ pub struct MatiResponse {
 impl MatiRequest {
     /// Answers the question the request asks.
     pub fn answer(&self, limits: &SizeLimits) -> Result<MatiResponse, ValidationError> {
-        let l = positive("L", self.l)?;
+        let growth = self.growth.unwrap_or_default().into();
+        let linear = self
+            .plant
+            .as_ref()
+            .map(|p| LinearLoop::new(&p.to_plant()?, growth, "growth"))
+            .transpose()?;
+        let l = match (self.l, linear) {
+            (Some(l), _) => positive("L", l)?,
+            (None, Some(linear)) => linear.l_inf,
+            (None, None) => {
+                return Err(ValidationError::new(
+                    "L",
+                    "is missing: give L, or a plant whose ||A||_inf is L",
+                ));
+            }
+        };
         let zeta = positive("zeta", self.zeta)?;
         let mut out = MatiResponse {
             mati_s: None,
@@ -168,10 +183,8 @@ impl MatiRequest {
                 out.required_lambda_bar_one_norm =
                     Some(required_lambda_bar_one_norm(&lambdas, &pbar));
                 out.mati_s = (inf < 1.0).then(|| mati(inf, l, zeta));
-                if let Some(plant) = &self.plant {
-                    let growth = self.growth.unwrap_or_default().into();
-                    let linear = LinearLoop::new(&plant.to_plant()?, growth, "growth")?;
-                    check_box_rates(&parsed)?;
+                if let Some(linear) = linear {
+                    check_box_rate_dtos(rates, &parsed)?;
                     let initial = match &self.initial_rate {
                         None => 0,
                         Some(name) => names.index_of(name).ok_or_else(|| {
@@ -236,11 +249,7 @@ fn rates_and_pbar(
     chain: Chain<'_>,
 ) -> Result<(Vec<Rate>, Names, RateTransitions), ValidationError> {
     let names = Names::parse("rates", rates.iter().map(|r| r.name.clone()).collect())?;
-    let parsed = rates
-        .iter()
-        .enumerate()
-        .map(|(i, r)| Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost))
-        .collect::<Result<Vec<_>, _>>()?;
+    let parsed = RateDto::parse_all(rates)?;
     let rows = match chain {
         Chain::Pbar(pbar) => by_name("pbar", pbar, &names, "rate")?
             .into_iter()

@@ -11,6 +11,7 @@ pub mod mati;
 pub mod mati_sweep;
 pub mod policy;
 pub mod rayleigh;
+pub mod require;
 pub mod simulate;
 pub mod simulate_views;
 pub mod spec;

@@ -11,6 +11,7 @@ use crate::model::{Distribution, Policy, PowerRule, Spec, ValidationError};
 /// When several are present (as in a `/v1/codesign` response, pasted as-is) the most detailed one
 /// is used: `joint`, then `control` with `power_by_state`, then `control` with `power`.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct PolicyDto {
     /// `joint[r][s][a][p]` = `P(a, p | r, s)`; each `(r, s)` table sums to 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -157,6 +157,10 @@ simulation_request! {
         /// Transmission interval `T` in seconds.
         #[schema(exclusive_minimum = 0)]
         pub interval_s: f64,
+        /// What the simulation must show; when it does not, a 422 `requirement-not-met` with
+        /// the answer inside.
+        #[serde(default)]
+        pub require: Option<super::require::SimulateRequireDto>,
     }
 }
 
@@ -179,6 +183,10 @@ simulation_request! {
         #[serde(default)]
         #[schema(minimum = 2, maximum = 40)]
         pub probes: Option<usize>,
+        /// What the search must find; when it does not, a 422 `requirement-not-met` with the
+        /// answer inside.
+        #[serde(default)]
+        pub require: Option<super::require::SimulateMatiRequireDto>,
     }
 }
 
@@ -241,9 +249,7 @@ fn simulation(
     let plant = Plant::parse(&f.plant.a, &f.plant.b, &f.plant.k)?;
     limits.check(f.rates.len(), 1, 1, 1)?;
     let rate_names = Names::parse("rates", f.rates.iter().map(|r| r.name.clone()).collect())?;
-    for (i, r) in f.rates.iter().enumerate() {
-        crate::model::Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost)?;
-    }
+    RateDto::parse_all(f.rates)?;
     let (law, state_names) = match (f.policy, f.rate_law) {
         (Some(_), Some(_)) => {
             return Err(ValidationError::new(
@@ -317,7 +323,7 @@ fn simulation(
         runs: f.runs,
         seed: f.seed.unwrap_or(0),
         samples: f.samples,
-        bits: f.rates.iter().map(|r| r.bits).collect(),
+        bits: f.rates.iter().map(|r| r.bits.unwrap_or(0)).collect(),
         lambdas: f.rates.iter().map(|r| r.lambda).collect(),
         law,
         initial_rate,

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::tables::{Table3, Table4, by_name, distribution, numbers};
-use crate::analysis::{Certificate, LinearLoop, StabilityFields, StabilityParams};
+use crate::analysis::{Certificate, LinearLoop, StabilityFields, StabilityParams, check_box_rates};
 use crate::model::{
     Channel, Environment, Growth, Names, Plant, Power, Rate, SizeLimits, Spec, ValidationError,
 };
@@ -19,14 +19,34 @@ pub struct RateDto {
     /// Error-growth factor `lambda_i > 0` at a transmission with this rate.
     #[schema(exclusive_minimum = 0)]
     pub lambda: f64,
-    /// Bits per state dimension a packet carries (default 0).
+    /// Bits per state dimension a packet carries: the box quantizer shrinks by `2^-bits` at
+    /// this rate. Required by the certificates of a linear plant; 0 when absent elsewhere (a
+    /// simulated packet at this rate then leaves the box as it is).
     #[serde(default)]
     #[schema(maximum = 30)]
-    pub bits: u32,
+    pub bits: Option<u32>,
     /// Cost of a transmission at this rate, in `[0, 1e300]` (default 0).
     #[serde(default)]
     #[schema(minimum = 0, maximum = 1e300)]
     pub cost: f64,
+}
+
+impl RateDto {
+    /// The rates of a request, each checked as `rates[i]` (an absent `bits` is 0).
+    pub fn parse_all(rates: &[RateDto]) -> Result<Vec<Rate>, ValidationError> {
+        rates
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                Rate::parse(
+                    &format!("rates[{i}]"),
+                    r.lambda,
+                    r.bits.unwrap_or(0),
+                    r.cost,
+                )
+            })
+            .collect()
+    }
 }
 
 /// A transmission power level.
@@ -192,7 +212,7 @@ pub struct StabilityDto {
 /// comm_cost, stability) followed by the endpoint's own, with `to_spec` and `stability_params`.
 ///
 /// Written out rather than `#[serde(flatten)]`, which would hide the path of a bad field from the
-/// error message.
+/// error message and cannot deny unknown fields.
 macro_rules! spec_request {
     (
         $(#[$meta:meta])*
@@ -201,6 +221,7 @@ macro_rules! spec_request {
         }
     ) => {
         #[derive(Debug, Clone, serde::Deserialize, utoipa::ToSchema)]
+        #[serde(deny_unknown_fields)]
         $(#[$meta])*
         pub struct $name {
             /// Channel data rates, ascending.
@@ -326,6 +347,19 @@ pub fn initial_indices(
     Ok((r, s))
 }
 
+/// The rates of a certificate of a linear plant's box quantizer: each must give its `bits`
+/// (how far a packet shrinks the box) and have `lambda >= 2^-bits`.
+pub fn check_box_rate_dtos(rates: &[RateDto], parsed: &[Rate]) -> Result<(), ValidationError> {
+    if let Some(i) = rates.iter().position(|r| r.bits.is_none()) {
+        return Err(ValidationError::new(
+            format!("rates[{i}].bits"),
+            "is missing: a certificate of a linear plant needs each rate's bits per state \
+             dimension, by which its box quantizer shrinks (2^-bits)",
+        ));
+    }
+    check_box_rates(parsed)
+}
+
 /// Validates an instance given by its parts against `limits` and resolves every name.
 pub fn spec_from_parts(
     limits: &SizeLimits,
@@ -345,11 +379,7 @@ pub fn spec_from_parts(
     let power_names = Names::parse("powers", powers.iter().map(|p| p.name.clone()).collect())?;
     let states = Names::parse("environment.states", env.states.clone())?;
     let actions = Names::parse("environment.actions", env.actions.clone())?;
-    let rate_values = rates
-        .iter()
-        .enumerate()
-        .map(|(i, r)| Rate::parse(&format!("rates[{i}]"), r.lambda, r.bits, r.cost))
-        .collect::<Result<Vec<_>, _>>()?;
+    let rate_values = RateDto::parse_all(rates)?;
     let power_values = powers
         .iter()
         .enumerate()

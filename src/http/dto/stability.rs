@@ -12,12 +12,25 @@ use crate::analysis::{BoxCertificates, Evaluation, RateTransitions, StabilityPar
 use crate::model::Spec;
 
 spec_request! {
-    /// A co-design instance and the policy to evaluate. Other fields (such as `model` and
-    /// `method` of a `/v1/codesign` request) are ignored.
+    /// A co-design instance and the policy to evaluate. A `/v1/codesign` request with a
+    /// `policy` added is one: its `model`, `method` and `options` are accepted and not used.
     #[schema(examples(crate::http::examples::stability))]
     pub struct StabilityRequest {
         /// The policy to evaluate.
         pub policy: PolicyDto,
+        /// Accepted from a pasted `/v1/codesign` request; not used.
+        #[serde(default)]
+        pub model: Option<super::codesign::ModelDto>,
+        /// Accepted from a pasted `/v1/codesign` request; not used.
+        #[serde(default)]
+        pub method: Option<super::codesign::MethodDto>,
+        /// Accepted from a pasted `/v1/codesign` request; not used.
+        #[serde(default)]
+        pub options: Option<super::codesign::OptionsDto>,
+        /// What the evaluation must meet; when it does not, a 422 `requirement-not-met` with
+        /// the answer inside.
+        #[serde(default)]
+        pub require: Option<super::require::StabilityRequireDto>,
     }
 }
 

@@ -105,6 +105,10 @@ spec_request! {
         pub options: Option<OptionsDto>,
         /// The sweep.
         pub sweep: SweepDto,
+        /// What every point (or, with `points: any`, one point) must meet; when it does not, a
+        /// 422 `requirement-not-met` with the answer inside.
+        #[serde(default)]
+        pub require: Option<super::require::StudyRequireDto>,
     }
 }
 

@@ -90,6 +90,10 @@ spec_request! {
         pub options: Option<OptionsDto>,
         /// The trade-off.
         pub tradeoff: TradeoffDto,
+        /// What every point (or, with `points: any`, one point) must meet; when it does not, a
+        /// 422 `requirement-not-met` with the answer inside.
+        #[serde(default)]
+        pub require: Option<super::require::StudyRequireDto>,
     }
 }
 

@@ -4,6 +4,7 @@ use axum::Json;
 use axum::extract::State;
 
 use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
+use crate::http::dto::require::gate;
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 
 /// Co-designs the control and transmission-power policies: the cheapest joint policy whose rate
@@ -21,7 +22,7 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field, or a method this instance does not support", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field, or a method this instance does not support; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn codesign_handler(
@@ -41,6 +42,7 @@ pub async fn codesign_handler(
             &crate::http::study::wire(out.status),
             started.elapsed(),
         );
+        gate(req.require.as_ref(), &out)?;
         Ok(out)
     })
     .await?;

@@ -5,6 +5,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::http::dto::mati_sweep::MatiSweepResponse;
+use crate::http::dto::require::gate;
 use crate::http::dto::simulate::{
     SimulateMatiRequest, SimulateMatiResponse, SimulateMatiSweepRequest, SimulateRequest,
     SimulateResponse,
@@ -31,7 +32,7 @@ use crate::http::{ApiError, ApiJson, ApiJsonDocument, AppState, Negotiated, Prob
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field, or more runs x steps than the service allows", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn simulate_handler(
@@ -43,7 +44,9 @@ pub async fn simulate_handler(
     let out = crate::http::run_cancellable(&state, move |stop| {
         let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
         let (setup, report) = sim.run(req.interval_s, &stop.control(Duration::MAX))?;
-        Ok(SimulateResponse::new(&sim, &setup, &report))
+        let out = SimulateResponse::new(&sim, &setup, &report);
+        gate(req.require.as_ref(), &out)?;
+        Ok(out)
     })
     .await?;
     Ok(respond(&negotiated, &out))
@@ -65,7 +68,7 @@ pub async fn simulate_handler(
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field, or more runs x steps than the service allows", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn simulate_mati_handler(
@@ -82,7 +85,9 @@ pub async fn simulate_mati_handler(
             req.probes,
             &stop.control(Duration::MAX),
         )?;
-        Ok(SimulateMatiResponse::new(&sim, &search))
+        let out = SimulateMatiResponse::new(&sim, &search);
+        gate(req.require.as_ref(), &out)?;
+        Ok(out)
     })
     .await?;
     Ok(respond(&negotiated, &out))

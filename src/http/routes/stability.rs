@@ -1,7 +1,9 @@
 use axum::Json;
 use axum::extract::State;
 
-use crate::analysis::{check_box_rates, evaluate, policy_certificates};
+use crate::analysis::{evaluate, policy_certificates};
+use crate::http::dto::require::gate;
+use crate::http::dto::spec::check_box_rate_dtos;
 use crate::http::dto::stability::{StabilityRequest, StabilityResponse};
 use crate::http::{ApiError, ApiJson, AppState, Problem};
 
@@ -20,7 +22,7 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field, or no unique stationary distribution", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field, or no unique stationary distribution; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn stability(
@@ -35,7 +37,7 @@ pub async fn stability(
         let eval = evaluate(&spec, &policy)?;
         let certificates = match params.linear {
             Some(linear) => {
-                check_box_rates(spec.rates())?;
+                check_box_rate_dtos(&req.rates, spec.rates())?;
                 let initial = req.initial(&spec)?;
                 Some(policy_certificates(
                     &spec,
@@ -46,12 +48,9 @@ pub async fn stability(
             }
             None => None,
         };
-        Ok(StabilityResponse::new(
-            &spec,
-            &params,
-            &eval,
-            certificates.as_ref(),
-        ))
+        let out = StabilityResponse::new(&spec, &params, &eval, certificates.as_ref());
+        gate(req.require.as_ref(), &out)?;
+        Ok(out)
     })
     .await?;
     Ok(Json(out))

@@ -3,8 +3,9 @@ use std::time::Instant;
 use axum::extract::State;
 use axum::response::Response;
 
+use crate::http::dto::require::gate;
 use crate::http::dto::sweep::{SweepRequest, SweepResponse};
-use crate::http::study::{StudyRequest, base_document, run_study};
+use crate::http::study::{base_document, run_study, sweep_study};
 use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
 
 /// Solves a co-design request at every value of one parameter, or on a grid of two, for each
@@ -32,7 +33,7 @@ use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, resp
         (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field: an unknown pointer, a non-numeric target, a value that breaks a row, too many points, an empty range", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field: an unknown pointer, a non-numeric target, a value that breaks a row, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
@@ -47,20 +48,16 @@ pub async fn sweep_handler(
         let started = Instant::now();
         let base = base_document(&doc, "sweep");
         let axes = req.axes(&base)?;
-        let study = StudyRequest {
-            field: "sweep",
-            methods: req.sweep.methods.as_deref(),
-            certificates: req.sweep.certificates.as_deref(),
-            time_limit_ms: req.sweep.time_limit_ms,
-        };
-        let solved = run_study(&base, &axes, &study, &settings, &cancel)?;
-        Ok(SweepResponse::new(
+        let solved = run_study(&base, &axes, &sweep_study(&req), &settings, &cancel)?;
+        let out = SweepResponse::new(
             &axes,
             &solved.series,
             &solved.planned,
             &solved.answers,
             started.elapsed(),
-        ))
+        );
+        gate(req.require.as_ref(), &out)?;
+        Ok(out)
     })
     .await?;
     Ok(respond(&negotiated, &out))

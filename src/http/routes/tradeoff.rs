@@ -3,9 +3,12 @@ use std::time::Instant;
 use axum::extract::State;
 use axum::response::Response;
 
-use crate::http::dto::sweep::{study_axis, study_points};
+use crate::http::dto::require::gate;
+use crate::http::dto::sweep::study_points;
 use crate::http::dto::tradeoff::{TradeoffRequest, TradeoffResponse};
-use crate::http::study::{Solved, StudyRequest, base_document, breakpoints, pareto, run_study};
+use crate::http::study::{
+    Solved, base_document, breakpoints, pareto, run_study, tradeoff_axis, tradeoff_study,
+};
 use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
 
 /// The cost of every transmission interval (or level), per method and certificate; with a
@@ -32,7 +35,7 @@ use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, resp
         (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field: a value that no request could take, too many points, an empty range", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field: a value that no request could take, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
     ))]
@@ -47,19 +50,8 @@ pub async fn tradeoff_handler(
         let started = Instant::now();
         let t = &req.tradeoff;
         let base = base_document(&doc, "tradeoff");
-        let axes = [study_axis(
-            "tradeoff",
-            req.parameter(),
-            None,
-            (t.values.as_deref(), t.from, t.to, t.steps),
-            &base,
-        )?];
-        let study = StudyRequest {
-            field: "tradeoff",
-            methods: t.methods.as_deref(),
-            certificates: t.certificates.as_deref(),
-            time_limit_ms: t.time_limit_ms,
-        };
+        let axes = [tradeoff_axis(&req, &base)?];
+        let study = tradeoff_study(&req);
         let Solved {
             series,
             planned,
@@ -72,14 +64,16 @@ pub async fn tradeoff_handler(
             .as_ref()
             .map(|p| pareto(&base, p.steps, &settings, &cancel, deadline))
             .transpose()?;
-        Ok(TradeoffResponse {
+        let out = TradeoffResponse {
             against: t.against,
             series: series.iter().map(Into::into).collect(),
             points: study_points(&axes, &series, &planned, &answers),
             breakpoints,
             pareto,
             elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
-        })
+        };
+        gate(req.require.as_ref(), &out)?;
+        Ok(out)
     })
     .await?;
     Ok(respond(&negotiated, &out))
