@@ -248,3 +248,194 @@ fn the_step_cap_counts_probes_and_plant_size() {
         "runs x steps = 200 x 500, times 16 for a state of dimension 16 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
     );
 }
+
+/// A 2 x 2 unstable plant whose box shrinks faster than its state decays (i.i.d. rates with bits
+/// (0, 2, 2) at half the almost-sure MATI): computed as `x` and `xhat` apart, the error between
+/// them was lost to round-off and 180 of 200 converging runs were called diverged. In the error's
+/// own coordinates every run converges and the box holds the state throughout.
+fn shrinking_box(interval_s: f64, horizon_s: f64, runs: usize) -> Value {
+    json!({
+        "plant": {
+            "A": [[2.4084, 0.4826], [1.3311, 1.1105]],
+            "B": [[-1.2145], [0.5903]],
+            "K": [[9.0982, 5.5406]]
+        },
+        "interval_s": interval_s, "horizon_s": horizon_s, "runs": runs, "seed": 12345,
+        "samples": 11,
+        "rates": [
+            {"name": "r0", "lambda": 1.0, "bits": 0},
+            {"name": "r2", "lambda": 0.25, "bits": 2},
+            {"name": "r2b", "lambda": 0.25, "bits": 2}
+        ],
+        "rate_law": {"iid": {"r0": 0.2649, "r2": 0.2374, "r2b": 0.4977}}
+    })
+}
+
+#[test]
+fn a_box_that_shrinks_faster_than_the_state_decays_loses_no_run() {
+    let body = shrinking_box(0.17625, 352.6, 200);
+    let (report, l) = run(&body);
+    let req: SimulateRequest = serde_json::from_value(body).unwrap();
+    let sim = req
+        .to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED)
+        .unwrap();
+    let setup = sim.at("interval_s", 0.17625).unwrap();
+    // T_as = (0.2374 + 0.4977) ln 4 / ||A||_inf: the interval is half of it.
+    let t_as = (0.2374 + 0.4977) * 4f64.ln() / l;
+    assert!((0.17625 / t_as - 0.5).abs() < 1e-3, "T_as = {t_as}");
+    assert_eq!(report.diverged_runs, 0);
+    assert!(report.contained);
+    assert_eq!(report.final_norms.len(), 200);
+    assert!(
+        report.final_norms.iter().all(|v| *v < 2e-8),
+        "largest final norm {}",
+        report.final_norms.last().unwrap()
+    );
+    // The box's exponent per transmission: -0.5091 measured and predicted alike.
+    assert!(
+        (report.box_exponent.mean + 0.5091).abs() < 0.01,
+        "{:?}",
+        report.box_exponent
+    );
+    assert!(
+        (sim.predicted_box_exponent(&setup).unwrap() + 0.5091).abs() < 1e-3,
+        "{:?}",
+        sim.predicted_box_exponent(&setup)
+    );
+}
+
+/// The loop written out plainly in the coordinates `(x, e)`, `e = x - xhat`, with the rates of
+/// run `run` drawn as the service draws them: whether it diverges (`||x||_inf` past `factor`
+/// times its start) and its final `||x||_inf`.
+fn error_coordinates_reference(
+    a: &nalgebra::DMatrix<f64>,
+    bk: &nalgebra::DMatrix<f64>,
+    (interval_s, steps): (f64, usize),
+    (bits, probs): (&[u32], &[f64]),
+    (seed, run): (u64, u64),
+) -> (bool, f64) {
+    use nalgebra::{DMatrix, DVector};
+    let n = a.nrows();
+    let mut m = DMatrix::zeros(2 * n, 2 * n);
+    m.view_mut((0, 0), (n, n)).copy_from(&(a + bk));
+    m.view_mut((0, n), (n, n)).copy_from(&(-bk));
+    m.view_mut((n, n), (n, n)).copy_from(a);
+    let phi = (m * interval_s).exp();
+    let growth = (a.row_iter().map(|r| r.abs().sum()).fold(0.0, f64::max) * interval_s).exp();
+    let mut z = DVector::from_element(2 * n, 1.0);
+    z.rows_mut(n, n).fill(1.0); // x0 = 1, xhat0 = 0
+    let (mut xi, threshold) = (1.0_f64, 1e6);
+    let mut rng = sdmc_codesign::sim::Xoshiro::for_run(seed, run);
+    let mut rate = 0;
+    for _ in 0..steps {
+        let cells = f64::from(1u32 << bits[rate]);
+        for j in n..2 * n {
+            let cell = ((z[j] + xi) / (2.0 * xi / cells))
+                .floor()
+                .clamp(0.0, cells - 1.0);
+            z[j] = z[j] + xi - (cell + 0.5) * (2.0 * xi / cells);
+        }
+        xi /= cells;
+        rate = rng.pick(probs);
+        z = &phi * z;
+        xi *= growth;
+        if z.amax().max(xi) < 1e-250 {
+            return (false, 0.0); // converged, before the reference would meet subnormals
+        }
+        if z.rows(0, n).amax() > threshold {
+            return (true, f64::INFINITY);
+        }
+    }
+    (false, z.rows(0, n).amax())
+}
+
+/// Random stable loops at 0.2 to 0.9 of their almost-sure MATI, where every run converges
+/// almost surely: no run is called diverged, and an independent simulation in error
+/// coordinates, with the same rate draws, agrees run by run.
+#[test]
+fn below_the_almost_sure_mati_no_run_is_called_diverged() {
+    use nalgebra::DMatrix;
+    let mut rng = support::SplitMix(2027);
+    let trials = 24;
+    for trial in 0..trials {
+        // Even trials: the plant of the test above, each entry moved by up to 10%. Odd ones:
+        // A + BK = F, stable and slow; A = F - BK, unstable or not.
+        let (a, b, k) = if trial % 2 == 0 {
+            let mut moved = |v: f64| v * (0.9 + 0.2 * rng.uniform());
+            let a = DMatrix::from_row_slice(
+                2,
+                2,
+                &[moved(2.4084), moved(0.4826), moved(1.3311), moved(1.1105)],
+            );
+            let b = DMatrix::from_row_slice(2, 1, &[moved(-1.2145), moved(0.5903)]);
+            let k = DMatrix::from_row_slice(1, 2, &[moved(9.0982), moved(5.5406)]);
+            (a, b, k)
+        } else {
+            let f = DMatrix::from_row_slice(
+                2,
+                2,
+                &[
+                    -0.05 - rng.uniform(),
+                    2.0 * rng.uniform() - 1.0,
+                    0.0,
+                    -0.05 - rng.uniform(),
+                ],
+            );
+            let b =
+                DMatrix::from_row_slice(2, 1, &[rng.uniform() + 0.5, 2.0 * rng.uniform() - 1.0]);
+            let k =
+                DMatrix::from_row_slice(1, 2, &[12.0 * rng.uniform() - 6.0, 8.0 * rng.uniform()]);
+            (&f - &b * &k, b, k)
+        };
+        if !(&a + &b * &k)
+            .complex_eigenvalues()
+            .iter()
+            .all(|l| l.re < 0.0)
+        {
+            continue; // a moved gain that no longer stabilises
+        }
+        let bits = [0u32, 1, 3];
+        let probs = [0.3, 0.3, 0.4];
+        let l_inf = a.row_iter().map(|r| r.abs().sum()).fold(0.0, f64::max);
+        let t_as = (0.3 * 2f64.ln() + 0.4 * 8f64.ln()) / l_inf;
+        let fraction = 0.2 + 0.7 * (trial as f64 / (trials - 1) as f64);
+        let interval_s = fraction * t_as;
+        let steps = 2000;
+        let rows = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
+            m.row_iter().map(|r| r.iter().copied().collect()).collect()
+        };
+        let body = json!({
+            "plant": {"A": rows(&a), "B": rows(&b), "K": rows(&k)},
+            "interval_s": interval_s, "horizon_s": interval_s * steps as f64, "runs": 16,
+            "seed": 7, "samples": 2, "x0": [1.0, 1.0],
+            "rates": [
+                {"name": "r0", "lambda": 1.0, "bits": 0},
+                {"name": "r1", "lambda": 0.5, "bits": 1},
+                {"name": "r3", "lambda": 0.125, "bits": 3}
+            ],
+            "rate_law": {"iid": {"r0": 0.3, "r1": 0.3, "r3": 0.4}}
+        });
+        let req: SimulateRequest = serde_json::from_value(body).unwrap();
+        let Ok(sim) = req.to_simulation(&SizeLimits::default(), SimLimits::UNLIMITED) else {
+            continue; // a closed loop too fast to discretise at this interval
+        };
+        let control = Control::with_time_limit(Duration::from_secs(600));
+        let (_, report) = sim.run(interval_s, &control).unwrap();
+        let bk = &b * &k;
+        let reference: Vec<(bool, f64)> = (0..16)
+            .map(|i| {
+                error_coordinates_reference(&a, &bk, (interval_s, steps), (&bits, &probs), (7, i))
+            })
+            .collect();
+        let reference_diverged = reference.iter().filter(|r| r.0).count();
+        assert_eq!(
+            report.diverged_runs, reference_diverged,
+            "trial {trial} at {fraction:.2} T_as: the service and the reference disagree"
+        );
+        assert_eq!(
+            report.diverged_runs, 0,
+            "trial {trial} at {fraction:.2} T_as"
+        );
+        assert!(report.contained, "trial {trial}");
+    }
+}

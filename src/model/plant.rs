@@ -168,17 +168,21 @@ impl Plant {
         ))
     }
 
-    /// `expm([[A, BK], [0, A + BK]] T)`, which advances `(x, xhat)` exactly over an interval `T`
-    /// between transmissions. Row-major, `2n x 2n`. `None` when `||M T||_1` of that block matrix
-    /// exceeds [`MAX_EXPONENT_NORM`] (or overflows): its exponential would overflow, and the
-    /// scaling-and-squaring of an infinite norm would not end.
+    /// `expm([[A + BK, -BK], [0, A]] T)`, which advances the state and the estimation error
+    /// `(x, e)`, `e = x - xhat`, exactly over an interval `T` between transmissions: `x' = A x +
+    /// B K xhat = (A + BK) x - BK e` and `e' = A e`. In these coordinates nothing cancels: the
+    /// error is carried as itself, not as the difference of two nearly equal vectors, so it stays
+    /// accurate however small the box becomes next to the state. Row-major, `2n x 2n`; the
+    /// lower-left block is exactly zero (the error does not see the state). `None` when `||M T||_1`
+    /// of that block matrix exceeds [`MAX_EXPONENT_NORM`] (or overflows): its exponential would
+    /// overflow, and the scaling-and-squaring of an infinite norm would not end.
     pub fn transition(&self, interval_s: f64) -> Option<Vec<f64>> {
         let n = self.dim();
         let bk = &self.b * &self.k;
         let mut block = DMatrix::zeros(2 * n, 2 * n);
-        block.view_mut((0, 0), (n, n)).copy_from(&self.a);
-        block.view_mut((0, n), (n, n)).copy_from(&bk);
-        block.view_mut((n, n), (n, n)).copy_from(&(&self.a + &bk));
+        block.view_mut((0, 0), (n, n)).copy_from(&(&self.a + &bk));
+        block.view_mut((0, n), (n, n)).copy_from(&(-&bk));
+        block.view_mut((n, n), (n, n)).copy_from(&self.a);
         let scaled = block * interval_s;
         let norm = scaled
             .column_iter()
@@ -191,7 +195,9 @@ impl Plant {
         Some(
             (0..2 * n)
                 .flat_map(|i| (0..2 * n).map(move |j| (i, j)))
-                .map(|(i, j)| phi[(i, j)])
+                // The exponential of a block upper-triangular matrix is block upper-triangular;
+                // the solve inside Pade's approximant may leave round-off there.
+                .map(|(i, j)| if i >= n && j < n { 0.0 } else { phi[(i, j)] })
                 .collect(),
         )
     }
@@ -203,15 +209,15 @@ mod tests {
 
     #[test]
     fn discretisation_of_a_scalar_loop() {
-        // x' = a x + b k xhat; xhat' = (a + b k) xhat.
+        // x' = (a + b k) x - b k e; e' = a e.
         let plant = Plant::parse(&[vec![0.5]], &[vec![1.0]], &[vec![-2.0]]).unwrap();
         let phi = plant.transition(0.1).unwrap();
         let (a, bk) = (0.5_f64, -2.0_f64);
-        assert!((phi[0] - (a * 0.1).exp()).abs() < 1e-14);
-        assert!(phi[2].abs() < 1e-15);
-        assert!((phi[3] - ((a + bk) * 0.1).exp()).abs() < 1e-14);
-        // The off-diagonal term: bk (e^{(a+bk)T} - e^{aT}) / bk.
-        let expected = ((a + bk) * 0.1).exp() - (a * 0.1).exp();
+        assert!((phi[0] - ((a + bk) * 0.1).exp()).abs() < 1e-14);
+        assert_eq!(phi[2], 0.0);
+        assert!((phi[3] - (a * 0.1).exp()).abs() < 1e-14);
+        // The off-diagonal term: -bk (e^{(a+bk)T} - e^{aT}) / bk.
+        let expected = (a * 0.1).exp() - ((a + bk) * 0.1).exp();
         assert!((phi[1] - expected).abs() < 1e-14);
     }
 

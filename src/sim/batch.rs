@@ -4,12 +4,13 @@
 //!
 //! Each run does exactly the arithmetic of [`run`](super::run::run), in the same order, with its
 //! own random stream: a run's result does not depend on the batch it is in, and equals the
-//! one-run kernel's bit for bit (tested below). The interval map skips the exactly zero
-//! lower-left block of `expm([[A, BK], [0, A+BK]] T)`, whose products add nothing.
+//! one-run kernel's bit for bit (tested below). Like it, the runs are carried in the coordinates
+//! `(x, e)` of the state and the estimation error; the interval map skips the zero lower-left
+//! block of `expm([[A+BK, -BK], [0, A]] T)`.
 
-use super::quantizer::{MIN_XI, ROUND_OFF_FLOOR};
+use super::quantizer::MIN_XI;
 use super::rng::Xoshiro;
-use super::run::{RESCALE_BITS, RunResult, RunSetup, next_rate_and_state};
+use super::run::{RESCALE_BITS, RunResult, RunSetup, contained_within, next_rate_and_state};
 
 /// Runs advanced together.
 pub const LANES: usize = 8;
@@ -37,6 +38,35 @@ fn run_batch_avx2(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
     run_batch_in(setup, rngs)
 }
 
+/// Each lane's powers of two, as `run`'s `Rescale` keeps them for one run.
+struct Scales {
+    x_exponent: [i32; LANES],
+    x_factor: Lanes,
+    e_exponent: [i32; LANES],
+    coupling: Lanes,
+}
+
+impl Scales {
+    fn new() -> Self {
+        Self {
+            x_exponent: [0; LANES],
+            x_factor: [1.0; LANES],
+            e_exponent: [0; LANES],
+            coupling: [1.0; LANES],
+        }
+    }
+
+    /// The actual value of lane `l`'s stored state `v`.
+    #[inline(always)]
+    fn state(&self, l: usize, v: f64) -> f64 {
+        if self.x_exponent[l] == 0 {
+            v
+        } else {
+            v * self.x_factor[l]
+        }
+    }
+}
+
 /// The kernel of [`run_batch`], inlined into each build of it.
 #[inline(always)]
 fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
@@ -49,43 +79,38 @@ fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
     for l in 0..m {
         for i in 0..n {
             z[i][l] = setup.x0[i];
-            z[n + i][l] = setup.xhat0[i];
+            z[n + i][l] = setup.x0[i] - setup.xhat0[i];
         }
     }
     let mut next: Vec<Lanes> = vec![[0.0; LANES]; 2 * n];
     let mut xi: Lanes = [setup.xi0; LANES];
-    let mut exponent = [0i32; LANES];
-    let mut factor: Lanes = [1.0; LANES];
+    let mut scales = Scales::new();
     let mut live = [false; LANES];
     live[..m].fill(true);
     let mut rate = [setup.initial_rate; LANES];
     let mut state = [setup.initial_state; LANES];
-    let block = lower_left_is_zero(&setup.phi, n);
-    let actual = |l: usize, exponent: &[i32; LANES], factor: &Lanes, v: f64| {
-        if exponent[l] == 0 { v } else { v * factor[l] }
-    };
     let mut sample = 0;
     for k in 0..=setup.steps {
         while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
-            let norm = plant_norms(&z, n);
+            let norm = norms(&z[..n]);
             for l in (0..m).filter(|l| live[*l]) {
-                out[l].norms[sample] = actual(l, &exponent, &factor, norm[l]);
+                out[l].norms[sample] = scales.state(l, norm[l]);
                 for i in 0..n {
-                    out[l].states[sample * n + i] = actual(l, &exponent, &factor, z[i][l]);
+                    out[l].states[sample * n + i] = scales.state(l, z[i][l]);
                 }
             }
             sample += 1;
         }
         if k == setup.steps {
-            let norm = plant_norms(&z, n);
+            let norm = norms(&z[..n]);
             for l in (0..m).filter(|l| live[*l]) {
-                out[l].final_norm = actual(l, &exponent, &factor, norm[l]);
+                out[l].final_norm = scales.state(l, norm[l]);
             }
             break;
         }
         // Transmission k: the packet at rate R_k updates the estimate, the cost accrues, and the
         // channel and environment move on.
-        transmit(&mut z, &mut xi, &rate, &live, setup, &mut out);
+        transmit(&mut z[n..], &mut xi, &rate, &live, setup, &mut out);
         for l in 0..m {
             let o = &mut out[l];
             o.rate_counts[rate[l]] += 1;
@@ -94,25 +119,19 @@ fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
             (rate[l], state[l]) =
                 next_rate_and_state(setup, (rate[l], state[l]), &mut rngs[l], &mut o.cost_sum);
         }
-        // Between transmissions: (x, xhat) advance exactly, the box grows.
-        advance(&setup.phi, n, block, &z, &mut next);
+        // Between transmissions: (x, e) advance exactly, the box grows.
+        advance(&setup.phi, n, &scales.coupling, &z, &mut next);
         std::mem::swap(&mut z, &mut next);
         for x in xi.iter_mut() {
             let grown = (*x * setup.growth).max(MIN_XI);
             *x = if grown.is_finite() { grown } else { f64::MAX };
         }
-        let tiny = 2f64.powi(-RESCALE_BITS);
-        for l in 0..m {
-            if live[l] && xi[l] < tiny {
-                keep_normal(&mut z, &mut xi, &mut exponent, &mut factor, l);
-            }
-        }
-        let norm = plant_norms(&z, n);
+        let norm = keep_normal(&mut z, &mut xi, &mut scales, &live);
         for l in 0..m {
             if !live[l] {
                 continue;
             }
-            let norm = actual(l, &exponent, &factor, norm[l]);
+            let norm = scales.state(l, norm[l]);
             if norm.is_nan() || norm > setup.divergence_threshold {
                 out[l].diverged = true;
                 live[l] = false;
@@ -127,58 +146,61 @@ fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
     out
 }
 
-/// `||x||_inf` of every lane, folded as `run` folds it.
+/// `||v||_inf` of every lane, folded as `run` folds it.
 #[inline(always)]
-fn plant_norms(z: &[Lanes], n: usize) -> Lanes {
+fn norms(v: &[Lanes]) -> Lanes {
     let mut norm = [0.0_f64; LANES];
-    for zi in &z[..n] {
+    for vi in v {
         for l in 0..LANES {
-            norm[l] = norm[l].max(zi[l].abs());
+            norm[l] = norm[l].max(vi[l].abs());
         }
     }
     norm
 }
 
-/// Whether the rows of the estimate (`n..2n`) have exact zeros in the plant's columns (`0..n`),
-/// as the exponential of a block upper-triangular matrix does.
-fn lower_left_is_zero(phi: &[f64], n: usize) -> bool {
-    (n..2 * n).all(|i| phi[i * 2 * n..i * 2 * n + n].iter().all(|a| *a == 0.0))
-}
-
-/// `next = phi z`, each row summed from its first term on as `run` sums it.
+/// `next = phi z`, each row's sums from their first terms on as `run` sums them: the state's
+/// rows as the sum over the state plus `coupling` times the sum over the error, the error's rows
+/// over the error alone.
 #[inline(always)]
-fn advance(phi: &[f64], n: usize, block: bool, z: &[Lanes], next: &mut [Lanes]) {
+fn advance(phi: &[f64], n: usize, coupling: &Lanes, z: &[Lanes], next: &mut [Lanes]) {
     let width = 2 * n;
-    for (i, out) in next.iter_mut().enumerate() {
-        let row = &phi[i * width..(i + 1) * width];
-        let start = if block && i >= n { n } else { 0 };
+    let dot = |row: &[f64], zs: &[Lanes]| -> Lanes {
         let mut acc = [0.0; LANES];
-        let (a, zs) = (row[start], &z[start]);
         for l in 0..LANES {
-            acc[l] = a * zs[l];
+            acc[l] = row[0] * zs[0][l];
         }
-        for j in start + 1..width {
-            let (a, zs) = (row[j], &z[j]);
+        for j in 1..row.len() {
+            let (a, zj) = (row[j], &zs[j]);
             for l in 0..LANES {
-                acc[l] += a * zs[l];
+                acc[l] += a * zj[l];
             }
         }
-        *out = acc;
+        acc
+    };
+    for (i, out) in next.iter_mut().enumerate() {
+        let row = &phi[i * width..(i + 1) * width];
+        if i < n {
+            let from_x = dot(&row[..n], &z[..n]);
+            let from_e = dot(&row[n..], &z[n..]);
+            *out = std::array::from_fn(|l| from_x[l] + coupling[l] * from_e[l]);
+        } else {
+            *out = dot(&row[n..], &z[n..]);
+        }
     }
 }
 
-/// [`BoxQuantizer::transmit`](super::BoxQuantizer::transmit) for every live lane, and the
-/// containment check of `run`.
+/// [`BoxQuantizer::transmit`](super::BoxQuantizer::transmit) on the error `e` of every live
+/// lane, and the containment check of `run`.
 #[inline(always)]
 fn transmit(
-    z: &mut [Lanes],
+    e: &mut [Lanes],
     xi: &mut Lanes,
     rate: &[usize; LANES],
     live: &[bool; LANES],
     setup: &RunSetup,
     out: &mut [RunResult],
 ) {
-    let n = setup.n;
+    let before: Lanes = *xi;
     let mut cells = [1.0; LANES];
     let mut width = [0.0; LANES];
     // 1.0 where the lane's box is refined, 0.0 where it is left as it is.
@@ -195,46 +217,25 @@ fn transmit(
     }
     if update.iter().any(|u| *u > 0.0) {
         let top: Lanes = std::array::from_fn(|l| cells[l] - 1.0);
-        let mut scale = [0.0_f64; LANES];
-        let half: Lanes = *xi;
-        let (xs, hs) = z.split_at_mut(n);
-        for (x, h) in xs.iter().zip(hs.iter_mut()) {
+        for v in e.iter_mut() {
             // Whole-lane steps on local arrays, which the compiler keeps in vector registers.
-            let (x, centre): (Lanes, Lanes) = (*x, *h);
-            let low: Lanes = std::array::from_fn(|l| centre[l] - half[l]);
-            let at: Lanes = std::array::from_fn(|l| (x[l] - low[l]) / width[l]);
+            let value: Lanes = *v;
+            let shifted: Lanes = std::array::from_fn(|l| value[l] + before[l]);
+            let at: Lanes = std::array::from_fn(|l| shifted[l] / width[l]);
             let cell: Lanes = std::array::from_fn(|l| floor_within(at[l], top[l]));
-            let kept: Lanes = std::array::from_fn(|l| {
-                let moved = low[l] + (cell[l] + 0.5) * width[l];
-                if update[l] > 0.5 { moved } else { centre[l] }
+            *v = std::array::from_fn(|l| {
+                let moved = shifted[l] - (cell[l] + 0.5) * width[l];
+                if update[l] > 0.5 { moved } else { value[l] }
             });
-            *h = kept;
-            for l in 0..LANES {
-                // `f64::max` for the finite values of a refined lane, as a plain select.
-                let a = kept[l].abs();
-                scale[l] = if a > scale[l] { a } else { scale[l] };
-            }
         }
         for l in 0..LANES {
-            let shrunk = (xi[l] / cells[l])
-                .max(ROUND_OFF_FLOOR * scale[l])
-                .max(MIN_XI);
+            let shrunk = (xi[l] / cells[l]).max(MIN_XI);
             xi[l] = if update[l] > 0.5 { shrunk } else { xi[l] };
         }
     }
-    let (mut error, mut scale) = ([0.0_f64; LANES], [0.0_f64; LANES]);
-    for i in 0..n {
-        let (x, h) = (&z[i], &z[n + i]);
-        for l in 0..LANES {
-            error[l] = error[l].max((x[l] - h[l]).abs());
-            scale[l] = scale[l].max(x[l].abs());
-        }
-    }
+    let error = norms(e);
     for (l, o) in out.iter_mut().enumerate() {
-        if live[l]
-            && error[l] > xi[l] * (1.0 + 1e-9) + 4.0 * f64::EPSILON * scale[l]
-            && xi[l] < f64::MAX
-        {
+        if live[l] && error[l] > contained_within(xi[l], before[l]) && xi[l] < f64::MAX {
             o.contained = false;
         }
     }
@@ -252,23 +253,43 @@ fn floor_within(t: f64, top: f64) -> f64 {
     if t >= top { top } else { above_zero }
 }
 
-/// `run`'s rescaling of lane `l`, whose box has become tiny, by `2^RESCALE_BITS` when its state
-/// has too.
+/// `run`'s rescaling, lane by lane: the error and the box of a lane whose box has become tiny,
+/// then the state of a lane whose state has. The state's norms after it, as `run` takes them.
+#[inline(always)]
 fn keep_normal(
     z: &mut [Lanes],
     xi: &mut Lanes,
-    exponent: &mut [i32; LANES],
-    factor: &mut Lanes,
-    l: usize,
-) {
+    scales: &mut Scales,
+    live: &[bool; LANES],
+) -> Lanes {
+    let n = z.len() / 2;
     let tiny = 2f64.powi(-RESCALE_BITS);
-    if z.iter().all(|zj| zj[l].abs() < tiny) {
-        let up = 2f64.powi(RESCALE_BITS);
-        z.iter_mut().for_each(|zj| zj[l] *= up);
-        xi[l] *= up;
-        exponent[l] -= RESCALE_BITS;
-        factor[l] = 2f64.powi(exponent[l].max(-2000));
+    let up = 2f64.powi(RESCALE_BITS);
+    for l in 0..LANES {
+        if live[l] && xi[l] < tiny && z[n..].iter().all(|ej| ej[l].abs() < tiny) {
+            z[n..].iter_mut().for_each(|ej| ej[l] *= up);
+            xi[l] *= up;
+            scales.e_exponent[l] -= RESCALE_BITS;
+            scales.coupling[l] = coupling(scales, l);
+        }
     }
+    let mut norm = norms(&z[..n]);
+    for l in 0..LANES {
+        if live[l] && norm[l] < tiny && scales.x_exponent[l] - RESCALE_BITS >= scales.e_exponent[l]
+        {
+            z[..n].iter_mut().for_each(|xj| xj[l] *= up);
+            norm[l] *= up;
+            scales.x_exponent[l] -= RESCALE_BITS;
+            scales.x_factor[l] = 2f64.powi(scales.x_exponent[l].max(-2000));
+            scales.coupling[l] = coupling(scales, l);
+        }
+    }
+    norm
+}
+
+/// `2^(e_exponent - x_exponent)` of lane `l`.
+fn coupling(scales: &Scales, l: usize) -> f64 {
+    2f64.powi((scales.e_exponent[l] - scales.x_exponent[l]).max(-2000))
 }
 
 #[cfg(test)]

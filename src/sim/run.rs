@@ -27,7 +27,8 @@ pub struct RunSetup {
     pub n: usize,
     /// The transmission interval `T`, seconds.
     pub interval_s: f64,
-    /// `expm([[A, BK], [0, A+BK]] T)`, row-major `2n x 2n`.
+    /// `expm([[A+BK, -BK], [0, A]] T)`, row-major `2n x 2n`: it advances `(x, e)`, `e = x -
+    /// xhat`, and its lower-left block is zero.
     pub phi: Vec<f64>,
     /// `exp(L_b T)`, the growth of the quantizer box over an interval.
     pub growth: f64,
@@ -118,11 +119,21 @@ fn inf_norm(v: &[f64]) -> f64 {
 
 /// Runs the loop once with the random stream `rng`: the plain statement of one run, which the
 /// batch kernel ([`run_batch`](super::batch::run_batch)) must equal bit for bit.
+///
+/// The run is carried in the coordinates `(x, e)`, `e = x - xhat` ([`RunSetup::phi`]): the
+/// quantizer refines the error itself, so an error far below the state's round-off (a box that
+/// shrinks faster than the state decays) stays exact instead of being lost in `x - xhat`.
 #[cfg(test)]
 pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
     let n = setup.n;
     let mut out = RunResult::empty(setup);
-    let mut z = [setup.x0.clone(), setup.xhat0.clone()].concat();
+    let error0: Vec<f64> = setup
+        .x0
+        .iter()
+        .zip(&setup.xhat0)
+        .map(|(x, h)| x - h)
+        .collect();
+    let mut z = [setup.x0.clone(), error0].concat();
     let mut next = vec![0.0; 2 * n];
     let mut quantizer = BoxQuantizer { xi: setup.xi0 };
     let mut rescale = Rescale::new();
@@ -142,47 +153,46 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
             (r, s) = next_rate_and_state(setup, (r, s), rng, &mut out.cost_sum);
             continue;
         }
-        let (x, xhat) = z.split_at_mut(n);
+        let (x, e) = z.split_at_mut(n);
         while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
-            out.norms[sample] = rescale.actual(inf_norm(x));
+            out.norms[sample] = rescale.state(inf_norm(x));
             for (slot, v) in out.states[sample * n..(sample + 1) * n]
                 .iter_mut()
                 .zip(x.iter())
             {
-                *slot = rescale.actual(*v);
+                *slot = rescale.state(*v);
             }
             sample += 1;
         }
         if k == setup.steps {
-            out.final_norm = rescale.actual(inf_norm(x));
+            out.final_norm = rescale.state(inf_norm(x));
             break;
         }
         // Transmission k: the packet at rate R_k updates the estimate, the cost accrues, and the
         // channel and environment move on.
-        quantizer.transmit(x, xhat, setup.bits[r]);
-        let error = x
-            .iter()
-            .zip(xhat.iter())
-            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-        let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        if error > quantizer.xi * (1.0 + 1e-9) + 4.0 * f64::EPSILON * scale
-            && quantizer.xi < f64::MAX
-        {
+        let before = quantizer.xi;
+        quantizer.transmit(e, setup.bits[r]);
+        if inf_norm(e) > contained_within(quantizer.xi, before) && quantizer.xi < f64::MAX {
             out.contained = false;
         }
         out.rate_counts[r] += 1;
         out.state_counts[s] += 1;
         out.transmissions += 1;
         (r, s) = next_rate_and_state(setup, (r, s), rng, &mut out.cost_sum);
-        // Between transmissions: (x, xhat) advance exactly, the box grows.
-        for (i, slot) in next.iter_mut().enumerate() {
+        // Between transmissions: (x, e) advance exactly, the box grows.
+        for i in 0..n {
             let row = &setup.phi[i * 2 * n..(i + 1) * 2 * n];
-            *slot = row.iter().zip(&z).map(|(a, b)| a * b).sum();
+            let from_x = dot(&row[..n], &z[..n]);
+            let from_e = dot(&row[n..], &z[n..]);
+            next[i] = from_x + rescale.coupling * from_e;
+        }
+        for i in n..2 * n {
+            next[i] = dot(&setup.phi[i * 2 * n + n..(i + 1) * 2 * n], &z[n..]);
         }
         std::mem::swap(&mut z, &mut next);
         quantizer.grow(setup.growth);
         rescale.keep_normal(&mut z, &mut quantizer);
-        let norm = rescale.actual(inf_norm(&z[..n]));
+        let norm = rescale.state(inf_norm(&z[..n]));
         if norm.is_nan() || norm > setup.divergence_threshold {
             out.diverged = true;
         }
@@ -190,50 +200,84 @@ pub fn run(setup: &RunSetup, rng: &mut Xoshiro) -> RunResult {
     out
 }
 
-/// The loop is linear and the quantizer scale-invariant, so `(x, xhat, xi)` may be stored times
-/// any power of two: when all three fall below `2^-RESCALE_BITS` they are multiplied by
-/// `2^RESCALE_BITS` (exactly) and the factor is kept aside. The arithmetic then never meets
-/// subnormal numbers, which are some 30 times slower on common CPUs and lose precision, and the
-/// box's floor against underflow never acts on a state that is merely small; only the reported
-/// values, `actual`, can be that small.
+/// `sum a_j b_j`, summed from the first term on.
+#[cfg(test)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = a[0] * b[0];
+    for j in 1..a.len() {
+        acc += a[j] * b[j];
+    }
+    acc
+}
+
+/// The most `||e||_inf` may be after a transmission for the box `xi` (refined from `before`) to
+/// contain `x`: `xi` with a relative 1e-9, and the round-off of placing `e` in a cell of the
+/// box before, `4 eps` of it.
+#[inline(always)]
+pub(super) fn contained_within(xi: f64, before: f64) -> f64 {
+    xi * (1.0 + 1e-9) + 4.0 * f64::EPSILON * before
+}
+
+/// The loop is linear and the quantizer scale-invariant, so the state `x` and the pair of the
+/// error and the box `(e, xi)` may each be stored times a power of two of its own: when one
+/// falls below `2^-RESCALE_BITS` it is multiplied by `2^RESCALE_BITS` (exactly) and the factor
+/// is kept aside. The arithmetic then never meets subnormal numbers, which are some 30 times
+/// slower on common CPUs and lose precision, and the box's floor against underflow never acts on
+/// an error that is merely small; only the reported values can be that small. The error enters
+/// the state's equation times `coupling`, the ratio of the two factors. The state is rescaled
+/// only while its factor stays at or above the error's, so that `coupling <= 1`: an error that
+/// has become negligible next to the state contributes nothing rather than overflowing.
 pub(super) const RESCALE_BITS: i32 = 600;
 
-/// The power of two `(x, xhat, xi)` are stored at.
+/// The powers of two `x` and `(e, xi)` are stored at.
 #[cfg(test)]
 struct Rescale {
-    /// Actual values are the stored ones times `2^exponent` (never positive).
-    exponent: i32,
-    /// `2^exponent`, possibly 0 once it underflows.
-    factor: f64,
+    /// Actual states are the stored ones times `2^x_exponent` (never positive).
+    x_exponent: i32,
+    /// `2^x_exponent`, possibly 0 once it underflows.
+    x_factor: f64,
+    /// Actual errors and boxes are the stored ones times `2^e_exponent` (never positive).
+    e_exponent: i32,
+    /// `2^(e_exponent - x_exponent)`, at most 1.
+    coupling: f64,
 }
 
 #[cfg(test)]
 impl Rescale {
     fn new() -> Self {
         Self {
-            exponent: 0,
-            factor: 1.0,
+            x_exponent: 0,
+            x_factor: 1.0,
+            e_exponent: 0,
+            coupling: 1.0,
         }
     }
 
-    /// Rescales `z` and the box when everything in them has become tiny.
+    /// Rescales the error and the box when they have become tiny, and the state when it has.
     fn keep_normal(&mut self, z: &mut [f64], quantizer: &mut BoxQuantizer) {
         let tiny = 2f64.powi(-RESCALE_BITS);
-        if quantizer.xi < tiny && z.iter().all(|v| v.abs() < tiny) {
-            let up = 2f64.powi(RESCALE_BITS);
-            z.iter_mut().for_each(|v| *v *= up);
+        let up = 2f64.powi(RESCALE_BITS);
+        let n = z.len() / 2;
+        let (x, e) = z.split_at_mut(n);
+        if quantizer.xi < tiny && e.iter().all(|v| v.abs() < tiny) {
+            e.iter_mut().for_each(|v| *v *= up);
             quantizer.xi *= up;
-            self.exponent -= RESCALE_BITS;
-            self.factor = 2f64.powi(self.exponent.max(-2000));
+            self.e_exponent -= RESCALE_BITS;
         }
+        if inf_norm(x) < tiny && self.x_exponent - RESCALE_BITS >= self.e_exponent {
+            x.iter_mut().for_each(|v| *v *= up);
+            self.x_exponent -= RESCALE_BITS;
+        }
+        self.x_factor = 2f64.powi(self.x_exponent.max(-2000));
+        self.coupling = 2f64.powi((self.e_exponent - self.x_exponent).max(-2000));
     }
 
-    /// The actual value of a stored one.
-    fn actual(&self, stored: f64) -> f64 {
-        if self.exponent == 0 {
+    /// The actual value of a stored state.
+    fn state(&self, stored: f64) -> f64 {
+        if self.x_exponent == 0 {
             stored
         } else {
-            stored * self.factor
+            stored * self.x_factor
         }
     }
 }
