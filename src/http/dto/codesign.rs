@@ -99,6 +99,26 @@ pub struct OptionsDto {
     pub max_nodes: Option<u64>,
 }
 
+impl OptionsDto {
+    /// The limits, defaults filled in, checked against the service's `max_time_limit`.
+    pub fn to_options(
+        &self,
+        max_time_limit: std::time::Duration,
+    ) -> Result<SolveOptions, ValidationError> {
+        let defaults = SolveOptions::default();
+        let options = SolveOptions {
+            gap: self.gap.unwrap_or(defaults.gap),
+            time_limit: self.time_limit_ms.map_or(
+                defaults.time_limit.min(max_time_limit),
+                std::time::Duration::from_millis,
+            ),
+            max_nodes: self.max_nodes.unwrap_or(defaults.max_nodes),
+        };
+        options.validate(max_time_limit)?;
+        Ok(options)
+    }
+}
+
 spec_request! {
     /// A co-design instance with the model, method and limits of the solve. `stability` must give
     /// `lambda_bar`, or `interval_s` with `L` and `zeta`.
@@ -185,17 +205,11 @@ impl CodesignRequest {
             }
             (Requirement::Level(_), method) => method.unwrap_or_default(),
         };
-        let given = self.options.clone().unwrap_or_default();
-        let defaults = SolveOptions::default();
-        let options = SolveOptions {
-            gap: given.gap.unwrap_or(defaults.gap),
-            time_limit: given.time_limit_ms.map_or(
-                defaults.time_limit.min(max_time_limit),
-                std::time::Duration::from_millis,
-            ),
-            max_nodes: given.max_nodes.unwrap_or(defaults.max_nodes),
-        };
-        options.validate(max_time_limit)?;
+        let options = self
+            .options
+            .clone()
+            .unwrap_or_default()
+            .to_options(max_time_limit)?;
         Ok(CodesignInput {
             spec,
             params,

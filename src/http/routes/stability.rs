@@ -30,7 +30,12 @@ pub async fn stability(
     ApiJson(req): ApiJson<StabilityRequest>,
 ) -> Result<Json<StabilityResponse>, ApiError> {
     let limits = state.settings.limits;
+    let max_time = std::time::Duration::from_millis(state.settings.max_time_limit_ms);
     let out = crate::http::run_blocking(&state, move || {
+        // Not used here, but a pasted co-design request's options must be valid ones.
+        if let Some(options) = &req.options {
+            options.to_options(max_time)?;
+        }
         let spec = req.to_spec(&limits)?;
         let params = req.stability_params()?;
         let policy = req.policy.to_policy(&spec)?;
