@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use sdmc_codesign::analysis::evaluate;
-use sdmc_codesign::control::{Control, Progress};
+use sdmc_codesign::control::{Control, Limit, Progress};
 use sdmc_codesign::model::Spec;
 use sdmc_codesign::solve::{
     BoxedSimplex, Codesign, DefaultEngine, InteriorPoint, LinearProgram, LpEngine, LpFailure,
@@ -376,7 +376,7 @@ fn limits_and_cancellation_are_outcomes() {
 struct Failing;
 
 impl LpEngine for Failing {
-    fn solve(&self, _: &LinearProgram, _: Duration) -> LpOutcome {
+    fn solve(&self, _: &LinearProgram, _: &Limit) -> LpOutcome {
         LpOutcome::Failed(LpFailure::Numerical("always"))
     }
 
@@ -535,7 +535,7 @@ fn fixed_cost(spec: &Spec, lambda_bar: f64, marginals: &[f64]) -> Option<f64> {
         }
         lp.add_row(terms, Sense::Le, lambda_bar * lambda_bar);
     }
-    match Simplex.solve(&lp, Duration::from_secs(5)) {
+    match Simplex.solve(&lp, &Limit::after(Duration::from_secs(5))) {
         LpOutcome::Optimal { objective, .. } => Some(objective * program.cost_scale),
         _ => None,
     }
@@ -649,4 +649,46 @@ fn extreme_costs_are_outcomes() {
             );
         }
     }
+}
+
+/// A cancellation reaches inside a running LP: a 16 x 16 x 4 x 4 exact co-design (4,096
+/// occupation variables, whose LPs run for seconds) stops soon after its flag is set,
+/// `cancelled`. Before, the flag was read between LPs only, and such a solve ran on for 17.8 s
+/// on the release build. The 100 ms the README promises is checked on the release build, over
+/// HTTP, by `tests/jobs/fault.py cancel`; this debug build is held to a bound its answer's
+/// verification (LU on 256 states, unoptimised) leaves room for.
+#[test]
+fn a_cancellation_stops_a_large_solve_inside_its_lp() {
+    let mut rng = SplitMix(16);
+    let (json, _) = random_instance(&mut rng, 16, 16, 4, 4);
+    let spec = parse(&json);
+    let cancel = Arc::new(AtomicBool::new(false));
+    let control = Control::new(cancel.clone(), Duration::from_secs(600));
+    let solving = std::thread::spawn(move || {
+        let out = codesign(
+            &spec,
+            Model::Joint,
+            Method::Exact,
+            0.75,
+            &SolveOptions::default(),
+            &control,
+            &DefaultEngine::default(),
+        )
+        .unwrap();
+        (out, std::time::Instant::now())
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        !solving.is_finished(),
+        "the solve ended before it could be cancelled"
+    );
+    let asked = std::time::Instant::now();
+    cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+    let (out, ended) = solving.join().unwrap();
+    let latency = ended.duration_since(asked);
+    assert_eq!(out.status, Status::Cancelled);
+    assert!(
+        latency < Duration::from_secs(2),
+        "stopped {latency:?} after the cancel"
+    );
 }

@@ -476,3 +476,41 @@ async fn bad_tradeoffs_and_mati_sweeps_name_their_field() {
         assert_eq!(reply.body["detail"], detail);
     }
 }
+
+/// A study's deadline holds: the points not solved by `time_limit_ms` end `time_limit` at once,
+/// without building their programs. Before, each still ran a solve of at least a millisecond and
+/// its answer, so a 2,500-point, four-method sweep took 86.6 s against its 60 s.
+#[tokio::test]
+async fn a_study_stops_at_its_deadline() {
+    let mut body = support::worked_instance();
+    body["sweep"] = json!({
+        "parameters": [
+            {"parameter": "lambda_bar", "from": 0.7, "to": 0.95, "steps": 20},
+            {"parameter": "scale.power.H", "from": 0.5, "to": 2.0, "steps": 20}
+        ],
+        "methods": ["exact", "lp", "sdp", "separation"],
+        "time_limit_ms": 200
+    });
+    let started = std::time::Instant::now();
+    let out = sweep(&body).await;
+    let wall = started.elapsed();
+    let statuses: Vec<&str> = out["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|p| p["results"].as_array().unwrap())
+        .map(|r| r["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(statuses.len(), 1600);
+    let cut = statuses.iter().filter(|s| **s == "time_limit").count();
+    assert!(
+        cut > 0,
+        "every point was solved within 200 ms: the test needs more"
+    );
+    // Planning the 1,600 solves (run before the deadline starts counting down) and answering
+    // the cut points take well under a second; solving them did not.
+    assert!(
+        wall < std::time::Duration::from_millis(200 + 1000),
+        "{wall:?} for a 200 ms study ({cut} points cut)"
+    );
+}

@@ -69,6 +69,11 @@ impl Control {
         self.cancel.load(Ordering::Relaxed)
     }
 
+    /// The cancellation flag itself, for a kernel that reads it in its inner loop.
+    pub fn cancel_flag(&self) -> &AtomicBool {
+        &self.cancel
+    }
+
     /// Whether the time limit has passed.
     pub fn is_expired(&self) -> bool {
         Instant::now() >= self.deadline
@@ -89,5 +94,55 @@ impl Control {
         if let Some(f) = &self.progress {
             f(progress);
         }
+    }
+
+    /// The limit of one step of the work (an LP), which stops on this control's cancellation
+    /// as well as at its deadline; at least `floor` from now, so that a step started at the
+    /// deadline still answers.
+    pub fn limit(&self, floor: Duration) -> Limit {
+        Limit {
+            deadline: self.deadline.max(deadline_after(Instant::now(), floor)),
+            cancel: Some(self.cancel.clone()),
+        }
+    }
+}
+
+/// When one step of long work (an LP) must stop: at its deadline, or as soon as the work it is
+/// part of is cancelled. Checked between the step's iterations.
+#[derive(Debug, Clone)]
+pub struct Limit {
+    deadline: Instant,
+    cancel: Option<Arc<AtomicBool>>,
+}
+
+impl Limit {
+    /// A limit of `time_limit` from now, with nothing to cancel it.
+    pub fn after(time_limit: Duration) -> Self {
+        Self {
+            deadline: deadline_after(Instant::now(), time_limit),
+            cancel: None,
+        }
+    }
+
+    /// Whether the work was cancelled.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
+    /// Whether the deadline has passed.
+    pub fn is_expired(&self) -> bool {
+        Instant::now() >= self.deadline
+    }
+
+    /// Whether the step must stop: cancelled, or past its deadline.
+    pub fn is_reached(&self) -> bool {
+        self.is_cancelled() || self.is_expired()
+    }
+
+    /// Time left before the deadline (zero once passed).
+    pub fn remaining(&self) -> Duration {
+        self.deadline.saturating_duration_since(Instant::now())
     }
 }

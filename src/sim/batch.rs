@@ -8,6 +8,8 @@
 //! `(x, e)` of the state and the estimation error; the interval map skips the zero lower-left
 //! block of `expm([[A+BK, -BK], [0, A]] T)`.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use super::quantizer::MIN_XI;
 use super::rng::Xoshiro;
 use super::run::{RESCALE_BITS, RunResult, RunSetup, contained_within, next_rate_and_state};
@@ -17,25 +19,38 @@ pub const LANES: usize = 8;
 
 type Lanes = [f64; LANES];
 
-/// Runs the loop once for each stream of `rngs` (at most [`LANES`]), in lockstep.
+/// Transmissions between two looks at the cancellation flag of [`run_batch`].
+const STOP_EVERY: usize = 1024;
+
+/// Runs the loop once for each stream of `rngs` (at most [`LANES`]), in lockstep; `None` when
+/// `stop` was set before they ended (it is read every [`STOP_EVERY`] transmissions), so that a
+/// cancelled simulation does not wait for a long batch and counts only the runs it finished.
 ///
 /// On x86-64 processors with AVX2 the same code runs compiled for it: twice as many lanes per
 /// vector instruction. Without fused multiply-adds (Rust never contracts `a * b + c`), each
 /// operation rounds as it does in the baseline build, so the answers are the same bits.
-pub fn run_batch(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
+pub fn run_batch(
+    setup: &RunSetup,
+    rngs: &mut [Xoshiro],
+    stop: &AtomicBool,
+) -> Option<Vec<RunResult>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { run_batch_avx2(setup, rngs) };
+        return unsafe { run_batch_avx2(setup, rngs, stop) };
     }
-    run_batch_in(setup, rngs)
+    run_batch_in(setup, rngs, stop)
 }
 
 /// [`run_batch_in`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_batch_avx2(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
-    run_batch_in(setup, rngs)
+fn run_batch_avx2(
+    setup: &RunSetup,
+    rngs: &mut [Xoshiro],
+    stop: &AtomicBool,
+) -> Option<Vec<RunResult>> {
+    run_batch_in(setup, rngs, stop)
 }
 
 /// Each lane's powers of two, as `run`'s `Rescale` keeps them for one run.
@@ -69,7 +84,11 @@ impl Scales {
 
 /// The kernel of [`run_batch`], inlined into each build of it.
 #[inline(always)]
-fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
+fn run_batch_in(
+    setup: &RunSetup,
+    rngs: &mut [Xoshiro],
+    stop: &AtomicBool,
+) -> Option<Vec<RunResult>> {
     assert!(rngs.len() <= LANES, "a batch holds at most {LANES} runs");
     let m = rngs.len();
     let n = setup.n;
@@ -91,6 +110,9 @@ fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
     let mut state = [setup.initial_state; LANES];
     let mut sample = 0;
     for k in 0..=setup.steps {
+        if k % STOP_EVERY == STOP_EVERY - 1 && stop.load(Ordering::Relaxed) {
+            return None;
+        }
         while sample < setup.sample_steps.len() && setup.sample_steps[sample] == k {
             let norm = norms(&z[..n]);
             for l in (0..m).filter(|l| live[*l]) {
@@ -143,7 +165,7 @@ fn run_batch_in(setup: &RunSetup, rngs: &mut [Xoshiro]) -> Vec<RunResult> {
             }
         }
     }
-    out
+    Some(out)
 }
 
 /// `||v||_inf` of every lane, folded as `run` folds it.
@@ -347,8 +369,9 @@ mod tests {
     /// the one-run kernel.
     fn check(setup: &RunSetup, runs: u64) -> Vec<RunResult> {
         let rngs: Vec<Xoshiro> = (0..runs).map(|i| Xoshiro::for_run(9, i)).collect();
-        let batch = run_batch(setup, &mut rngs.clone());
-        let baseline = run_batch_in(setup, &mut rngs.clone());
+        let go = AtomicBool::new(false);
+        let batch = run_batch(setup, &mut rngs.clone(), &go).unwrap();
+        let baseline = run_batch_in(setup, &mut rngs.clone(), &go).unwrap();
         for (i, (b, base)) in batch.iter().zip(&baseline).enumerate() {
             let one = run(setup, &mut Xoshiro::for_run(9, i as u64));
             assert_same(b, &one);

@@ -231,7 +231,9 @@ pub fn simulate(setup: &RunSetup, config: SimConfig, control: &Control) -> SimRe
                 let mut rngs: Vec<Xoshiro> = (first..last)
                     .map(|i| Xoshiro::for_run(config.seed, i as u64))
                     .collect();
-                let results = run_batch(setup, &mut rngs);
+                let Some(results) = run_batch(setup, &mut rngs, control.cancel_flag()) else {
+                    return Vec::new();
+                };
                 let before = done.fetch_add(results.len() as u64, Ordering::Relaxed);
                 let finished = before + results.len() as u64;
                 if finished / 64 > before / 64 {

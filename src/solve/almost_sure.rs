@@ -92,7 +92,7 @@ pub fn almost_sure(
 fn failed(outcome: LpOutcome, solver: &Solver) -> MethodResult {
     let status = match outcome {
         LpOutcome::Infeasible => Status::Infeasible,
-        LpOutcome::Failed(LpFailure::TimeLimit) => Status::TimeLimit,
+        LpOutcome::Failed(LpFailure::TimeLimit) => solver.stopped(),
         _ => Status::NumericalError,
     };
     MethodResult {

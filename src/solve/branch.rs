@@ -454,6 +454,13 @@ pub fn branch_and_bound(
                   lower_bound: Option<f64>,
                   nodes: u64| {
         let lp_solves = search.solver.solves;
+        // An LP cut short by a cancellation loses its node as one cut short by the deadline
+        // does; the search ends for the cancellation.
+        let ending = if search.timed_out && search.solver.control.is_cancelled() {
+            Ending::Cancelled
+        } else {
+            ending
+        };
         let status = final_status(
             ending,
             search.incumbent.is_some(),

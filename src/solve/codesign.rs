@@ -89,8 +89,35 @@ pub struct Codesign {
     pub sdp: Option<SdpDiagnostics>,
 }
 
+impl Codesign {
+    /// The answer of a solve never started: its control was cancelled or past its deadline
+    /// before it began (a study's later points), so nothing was built or solved.
+    pub fn unstarted(status: Status, model: Model, lambda_bar: Option<f64>) -> Self {
+        Self {
+            status,
+            model,
+            lambda_bar,
+            interval_s: None,
+            almost_sure: None,
+            occupation: None,
+            cost: None,
+            lower_bound: None,
+            gap: None,
+            pbar: None,
+            required_lambda_bar: None,
+            policy: None,
+            verification: None,
+            nodes: 0,
+            lp_solves: 0,
+            elapsed: Duration::ZERO,
+            sdp: None,
+        }
+    }
+}
+
 /// Solves the co-design problem of `spec` under `requirement`: at a level with `method`, or
-/// almost surely by one LP.
+/// almost surely by one LP. A control already cancelled or past its deadline answers at once,
+/// `cancelled` or `time_limit`, without building the program.
 pub fn design(
     spec: &Spec,
     model: Model,
@@ -100,6 +127,20 @@ pub fn design(
     control: &Control,
     engine: &dyn LpEngine,
 ) -> Result<Codesign, SolveError> {
+    let stopped = if control.is_cancelled() {
+        Some(Status::Cancelled)
+    } else if control.is_expired() {
+        Some(Status::TimeLimit)
+    } else {
+        None
+    };
+    if let Some(status) = stopped {
+        let lambda_bar = match requirement {
+            Requirement::Level(lambda_bar) => Some(lambda_bar),
+            Requirement::AlmostSure { .. } => None,
+        };
+        return Ok(Codesign::unstarted(status, model, lambda_bar));
+    }
     match requirement {
         Requirement::Level(lambda_bar) => {
             codesign(spec, model, method, lambda_bar, options, control, engine)

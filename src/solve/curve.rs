@@ -77,7 +77,7 @@ pub fn almost_sure_curve(
     let solve = |lp: &LinearProgram, solver: &mut Solver| match solver.solve(lp) {
         LpOutcome::Optimal { x, .. } => Ok(x),
         LpOutcome::Infeasible => Err(Status::Infeasible),
-        LpOutcome::Failed(super::lp::LpFailure::TimeLimit) => Err(Status::TimeLimit),
+        LpOutcome::Failed(super::lp::LpFailure::TimeLimit) => Err(solver.stopped()),
         LpOutcome::Failed(_) => Err(Status::NumericalError),
     };
     // The right end: the largest g, and the cheapest point there.

@@ -1,7 +1,5 @@
 //! The interior-point engine (clarabel) for linear programs.
 
-use std::time::Duration;
-
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
@@ -10,13 +8,14 @@ use clarabel::solver::{
 
 use super::conic::ConicRows;
 use super::lp::{LinearProgram, LpEngine, LpFailure, LpOutcome, Sense};
+use crate::control::Limit;
 
 /// Clarabel's interior-point method on the LP (no PSD cone involved).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct InteriorPoint;
 
 impl LpEngine for InteriorPoint {
-    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
+    fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
         let n = lp.n_vars();
         // Rows as A x + s = b: equalities first (zero cone), then a'x <= b (nonnegative cone).
         let mut rows = ConicRows::default();
@@ -51,7 +50,9 @@ impl LpEngine for InteriorPoint {
         }
         let settings = match DefaultSettingsBuilder::default()
             .verbose(false)
-            .time_limit(time_limit.as_secs_f64())
+            // clarabel stops at a time limit only; it is the fallback engine, for the rare LP
+            // the simplex cannot finish.
+            .time_limit(limit.remaining().as_secs_f64())
             .build()
         {
             Ok(s) => s,

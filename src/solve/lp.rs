@@ -1,7 +1,7 @@
 //! A small linear-program model shared by the methods, and the engines that solve it.
 
+use crate::control::Limit;
 use std::sync::Arc;
-use std::time::Duration;
 
 use super::sensitivity::Sensitivity;
 
@@ -209,17 +209,12 @@ impl From<LpOutcome> for Solved {
 
 /// A linear-programming engine.
 pub trait LpEngine: Send + Sync {
-    /// Solves `lp` within `time_limit`.
-    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome;
+    /// Solves `lp` within `limit` (its deadline, and the cancellation of the work it is for).
+    fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome;
     /// Solves `lp` starting from `start` (the basis of a solve of an LP of the same shape) where
     /// the engine can; returns its final basis and reduced costs where it has them.
-    fn solve_from(
-        &self,
-        lp: &LinearProgram,
-        time_limit: Duration,
-        _start: Option<&Basis>,
-    ) -> Solved {
-        self.solve(lp, time_limit).into()
+    fn solve_from(&self, lp: &LinearProgram, limit: &Limit, _start: Option<&Basis>) -> Solved {
+        self.solve(lp, limit).into()
     }
     /// LPs with the rows and bounds of `lp` under costs that change from one solve to the next
     /// (the bound-tightening LPs of a node), the first started from `start`. An engine that
@@ -239,7 +234,7 @@ pub trait LpEngine: Send + Sync {
 pub trait Recost {
     /// Solves `lp`, whose rows and bounds must be those the run began with (its cost is
     /// whatever this solve asks for). The answer carries no basis.
-    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved;
+    fn solve(&mut self, lp: &LinearProgram, limit: &Limit) -> Solved;
 }
 
 /// The default run: each solve from the previous one's basis.
@@ -249,8 +244,8 @@ struct Chained<'e, E: ?Sized> {
 }
 
 impl<E: LpEngine + ?Sized> Recost for Chained<'_, E> {
-    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved {
-        let mut solved = self.engine.solve_from(lp, time_limit, self.basis.as_ref());
+    fn solve(&mut self, lp: &LinearProgram, limit: &Limit) -> Solved {
+        let mut solved = self.engine.solve_from(lp, limit, self.basis.as_ref());
         if let Some(basis) = solved.basis.take() {
             self.basis = Some(basis);
         }
@@ -275,7 +270,7 @@ pub(crate) mod tests {
 
     /// Checks an engine on a small LP, an infeasible one and one with equalities.
     pub fn check_engine(engine: &dyn LpEngine) {
-        let t = Duration::from_secs(5);
+        let t = &Limit::after(std::time::Duration::from_secs(5));
         match engine.solve(&small_lp(), t) {
             LpOutcome::Optimal { x, objective } => {
                 assert!((objective + 2.8).abs() < 1e-7, "{objective}");
@@ -316,24 +311,17 @@ pub(crate) mod tests {
 pub struct Fallback<A, B>(pub A, pub B);
 
 impl<A: LpEngine, B: LpEngine> LpEngine for Fallback<A, B> {
-    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
-        self.solve_from(lp, time_limit, None).outcome
+    fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
+        self.solve_from(lp, limit, None).outcome
     }
 
-    fn solve_from(
-        &self,
-        lp: &LinearProgram,
-        time_limit: Duration,
-        start: Option<&Basis>,
-    ) -> Solved {
-        let started = std::time::Instant::now();
-        let first = self.0.solve_from(lp, time_limit, start);
-        let left = time_limit.saturating_sub(started.elapsed());
+    fn solve_from(&self, lp: &LinearProgram, limit: &Limit, start: Option<&Basis>) -> Solved {
+        let first = self.0.solve_from(lp, limit, start);
         match first.outcome {
             LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_))
-                if !left.is_zero() =>
+                if !limit.is_reached() =>
             {
-                self.1.solve_from(lp, left, start)
+                self.1.solve_from(lp, limit, start)
             }
             LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_)) => {
                 LpOutcome::Failed(LpFailure::TimeLimit).into()
@@ -361,15 +349,13 @@ struct FallbackRun<'e, B> {
 }
 
 impl<B: LpEngine> Recost for FallbackRun<'_, B> {
-    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved {
-        let started = std::time::Instant::now();
-        let first = self.first.solve(lp, time_limit);
-        let left = time_limit.saturating_sub(started.elapsed());
+    fn solve(&mut self, lp: &LinearProgram, limit: &Limit) -> Solved {
+        let first = self.first.solve(lp, limit);
         match first.outcome {
             LpOutcome::Failed(LpFailure::Numerical(_) | LpFailure::Declined(_))
-                if !left.is_zero() =>
+                if !limit.is_reached() =>
             {
-                let mut second = self.second.solve_from(lp, left, None);
+                let mut second = self.second.solve_from(lp, limit, None);
                 second.basis = None;
                 second
             }

@@ -39,7 +39,7 @@ pub fn solve_one_norm(
             ..MethodResult::bare(Status::Optimal)
         },
         LpOutcome::Infeasible => MethodResult::bare(Status::Infeasible),
-        LpOutcome::Failed(LpFailure::TimeLimit) => MethodResult::bare(Status::TimeLimit),
+        LpOutcome::Failed(LpFailure::TimeLimit) => MethodResult::bare(solver.stopped()),
         LpOutcome::Failed(_) => MethodResult::bare(Status::NumericalError),
     };
     result.lp_solves = solver.solves;

@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Recost, Solved};
-use crate::control::Control;
+use crate::control::{Control, Limit};
 
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,8 +115,17 @@ impl<'a> Solver<'a> {
 
     /// Solves `lp` from `start`, the basis of an LP of the same shape, where the engine can.
     pub fn solve_from(&mut self, lp: &LinearProgram, start: Option<&Basis>) -> Solved {
+        if self.control.is_cancelled() {
+            return Self::cut_short();
+        }
         self.solves += 1;
-        self.engine.solve_from(lp, self.time_left(), start)
+        self.engine.solve_from(lp, &self.limit(), start)
+    }
+
+    /// The answer of an LP not started because the work was cancelled: the engine would only
+    /// build its first basis (milliseconds for thousands of variables) to stop at once.
+    fn cut_short() -> Solved {
+        LpOutcome::Failed(super::lp::LpFailure::TimeLimit).into()
     }
 
     /// A run of LPs with the rows and bounds of `lp` under changing costs, from `start`; each
@@ -127,12 +136,26 @@ impl<'a> Solver<'a> {
 
     /// Solves `lp` (another cost) in `run`.
     pub fn solve_recost(&mut self, run: &mut dyn Recost, lp: &LinearProgram) -> Solved {
+        if self.control.is_cancelled() {
+            return Self::cut_short();
+        }
         self.solves += 1;
-        run.solve(lp, self.time_left())
+        run.solve(lp, &self.limit())
     }
 
-    /// The time left, at least a millisecond, so that the engine answers.
-    fn time_left(&self) -> Duration {
-        self.control.remaining().max(Duration::from_millis(1))
+    /// The status of work an LP cut short: `cancelled` when the control was cancelled, else
+    /// `time_limit`.
+    pub fn stopped(&self) -> Status {
+        if self.control.is_cancelled() {
+            Status::Cancelled
+        } else {
+            Status::TimeLimit
+        }
+    }
+
+    /// The control's deadline, at least a millisecond away so that the engine answers, and its
+    /// cancellation, which stops an LP between two iterations.
+    fn limit(&self) -> Limit {
+        self.control.limit(Duration::from_millis(1))
     }
 }

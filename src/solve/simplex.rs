@@ -1,8 +1,6 @@
 //! The simplex engine (microlp, pure Rust): vertex solutions, fast on the small LPs of the
 //! branch-and-bound.
 
-use std::time::Duration;
-
 use microlp::{ComparisonOp, Error, OptimizationDirection, Problem, SolveOptions, SolveOutcome};
 
 /// Feasibility tolerance asked of the simplex: the stability row divides flows by marginals, so
@@ -10,13 +8,14 @@ use microlp::{ComparisonOp, Error, OptimizationDirection, Problem, SolveOptions,
 const FEASIBILITY: f64 = 1e-10;
 
 use super::lp::{LinearProgram, LpEngine, LpFailure, LpOutcome, Sense};
+use crate::control::Limit;
 
 /// Dual simplex from the `microlp` crate.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Simplex;
 
 impl LpEngine for Simplex {
-    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
+    fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
         let mut problem = Problem::new(OptimizationDirection::Minimize);
         let vars: Vec<_> = (0..lp.n_vars())
             .map(|j| problem.add_var(lp.cost[j], (lp.lower[j], lp.upper[j])))
@@ -30,7 +29,8 @@ impl LpEngine for Simplex {
             problem.add_constraint(row.terms.iter().map(|(j, c)| (vars[*j], *c)), op, row.rhs);
         }
         let mut options = SolveOptions::default();
-        options.time_limit = Some(time_limit);
+        // microlp stops at a time limit only; the cancellation is checked when it returns.
+        options.time_limit = Some(limit.remaining());
         options.tolerances.feasibility = FEASIBILITY;
         match problem.solve_with(options) {
             Ok(SolveOutcome::Solution(solution)) => {

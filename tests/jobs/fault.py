@@ -266,17 +266,27 @@ def cancel(binary, where):
     simulation.update(runs=1000, horizon_s=500.0)
     try:
         replica.start()
-        for kind, body, ready in [
-            ("codesign", many_rates(3), lambda p: p.get("incumbent") is not None),
-            ("simulate", simulation, lambda p: p.get("runs_done", 0) > 0),
+        # A 16 x 16 x 4 x 4 exact co-design: 4,096 occupation variables, whose root LP alone runs
+        # for seconds, so the cancellation has to reach inside it. It is cancelled a second after
+        # it starts running, before any node is done.
+        large = {**spec(16, 16, 16, 4, 4), "stability": {"lambda_bar": 0.75}}
+        for kind, route, body, ready in [
+            ("codesign", "codesign", many_rates(3), lambda j: (j["progress"] or {}).get("incumbent") is not None),
+            ("simulate", "simulate", simulation, lambda j: (j["progress"] or {}).get("runs_done", 0) > 0),
+            ("large codesign", "codesign", large, None),
         ]:
-            status, job = call(replica.base, "POST", "/v1/jobs", {"kind": kind, "request": body})
+            status, job = call(replica.base, "POST", "/v1/jobs", {"kind": route, "request": body})
             if status != 202:
                 replica.fail(f"{kind}: submission answered {status}: {job}")
             path = f"/v1/jobs/{job['id']}"
             deadline = time.time() + 60
-            while not (job["progress"] and ready(job["progress"])):
-                if time.time() > deadline or job["state"] != "running" and job["state"] != "queued":
+            running_since = None
+            while True:
+                if job["state"] == "running" and running_since is None:
+                    running_since = time.time()
+                if ready(job) if ready else (running_since and time.time() > running_since + 1.0):
+                    break
+                if time.time() > deadline or job["state"] not in ("running", "queued"):
                     replica.fail(f"{kind}: no progress before the cancellation: {job}")
                 time.sleep(0.01)
                 _, job = call(replica.base, "GET", path)
@@ -293,6 +303,8 @@ def cancel(binary, where):
             if kind == "codesign" and (job["result"]["status"] != "cancelled"
                                        or job["result"]["cost"] is None):
                 replica.fail(f"codesign: the incumbent was not kept: {job['result']['status']}")
+            if kind == "large codesign" and job["result"]["status"] != "cancelled":
+                replica.fail(f"large codesign: ended {job['result']['status']}, not cancelled")
             if latency > 100:
                 replica.fail(f"{kind}: cancelled after {latency:.0f} ms, more than 100 ms")
             print(f"cancel: the running {kind} job ended cancelled {latency:.0f} ms after DELETE, "

@@ -312,7 +312,7 @@ impl Iterate {
     pub(super) fn run_from_basis(
         &mut self,
         lp: &LinearProgram,
-        deadline: std::time::Instant,
+        limit: &crate::control::Limit,
         start: Start,
     ) -> LpOutcome {
         let feasible = match start {
@@ -321,13 +321,13 @@ impl Iterate {
             Start::Live => self.primal_start(true),
         };
         if feasible {
-            match self.run_primal(lp, deadline) {
+            match self.run_primal(lp, limit) {
                 LpOutcome::Failed(LpFailure::Numerical(_)) => self.certificate = None,
                 answer => return answer,
             }
         }
         self.start();
-        self.run(lp, deadline)
+        self.run(lp, limit)
     }
 
     /// The answer for `outcome`: with an optimum's reduced costs, and its basis where

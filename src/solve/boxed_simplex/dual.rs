@@ -1,7 +1,7 @@
 //! The dual simplex of the boxed simplex: from a dual feasible basis to an optimum, or to a row
 //! that proves infeasibility.
 
-use std::time::Instant;
+use crate::control::Limit;
 
 use super::Iterate;
 use super::{DRIFT_TOL, DUAL_TOL, PIVOT_TOL, PRIMAL_TOL, REFRESH};
@@ -82,14 +82,16 @@ impl Iterate {
         20 * (self.m + self.width) + 100
     }
 
-    /// Before iteration `iteration`: the deadline, now and then, and a fresh computation of the
+    /// Before iteration `iteration`: the limit (a cancellation or the deadline), now and then,
+    /// and a fresh computation of the
     /// basic values, so that round-off does not build up.
     pub(super) fn between_iterations(
         &mut self,
         iteration: usize,
-        deadline: Instant,
+        limit: &Limit,
     ) -> Result<(), LpOutcome> {
-        if iteration % 16 == 15 && Instant::now() >= deadline {
+        // The flag at every iteration (one load), the clock now and then.
+        if limit.is_cancelled() || (iteration % 16 == 15 && limit.is_expired()) {
             return Err(LpOutcome::Failed(LpFailure::TimeLimit));
         }
         if iteration % REFRESH == REFRESH - 1 {
@@ -99,9 +101,9 @@ impl Iterate {
     }
 
     /// Dual simplex iterations until the basic values are within their bounds, then the proofs.
-    pub(super) fn run(&mut self, lp: &LinearProgram, deadline: Instant) -> LpOutcome {
+    pub(super) fn run(&mut self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
         for iteration in 0..self.max_iterations() {
-            if let Err(failed) = self.between_iterations(iteration, deadline) {
+            if let Err(failed) = self.between_iterations(iteration, limit) {
                 return failed;
             }
             let Some(r) = self.leaving_row() else {

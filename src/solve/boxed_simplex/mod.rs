@@ -16,10 +16,9 @@
 //! proof falls short the engine says `Failed`, and the fallback engine answers instead.
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
 use super::lp::{Basis, LinearProgram, LpEngine, LpOutcome, Recost, Solved};
-use crate::control::deadline_after;
+use crate::control::Limit;
 
 mod basis;
 mod certificate;
@@ -59,22 +58,16 @@ const MAX_REUSED_UPDATES: usize = 256;
 pub struct BoxedSimplex;
 
 impl LpEngine for BoxedSimplex {
-    fn solve(&self, lp: &LinearProgram, time_limit: Duration) -> LpOutcome {
-        self.solve_from(lp, time_limit, None).outcome
+    fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
+        self.solve_from(lp, limit, None).outcome
     }
 
-    fn solve_from(
-        &self,
-        lp: &LinearProgram,
-        time_limit: Duration,
-        start: Option<&Basis>,
-    ) -> Solved {
-        let deadline = deadline_after(Instant::now(), time_limit);
+    fn solve_from(&self, lp: &LinearProgram, limit: &Limit, start: Option<&Basis>) -> Solved {
         let (mut it, from) = match Iterate::at(lp, start) {
             Ok(prepared) => prepared,
             Err(outcome) => return outcome.into(),
         };
-        let outcome = it.run_from_basis(lp, deadline, from);
+        let outcome = it.run_from_basis(lp, limit, from);
         it.answer(outcome, true)
     }
 
@@ -100,8 +93,7 @@ struct BoxedRun {
 }
 
 impl Recost for BoxedRun {
-    fn solve(&mut self, lp: &LinearProgram, time_limit: Duration) -> Solved {
-        let deadline = deadline_after(Instant::now(), time_limit);
+    fn solve(&mut self, lp: &LinearProgram, limit: &Limit) -> Solved {
         let (mut it, from) = match self.live.take() {
             Some(mut it) => {
                 let from = it.recost(lp);
@@ -112,7 +104,7 @@ impl Recost for BoxedRun {
                 Err(outcome) => return outcome.into(),
             },
         };
-        let outcome = it.run_from_basis(lp, deadline, from);
+        let outcome = it.run_from_basis(lp, limit, from);
         let solved = it.answer(outcome, false);
         if matches!(solved.outcome, LpOutcome::Optimal { .. }) {
             self.live = Some(it);
@@ -167,6 +159,7 @@ mod tests {
     use super::super::lp::tests::{check_engine, small_lp};
     use super::super::simplex::Simplex;
     use super::*;
+    use std::time::Duration;
 
     #[test]
     fn solves_the_reference_lps() {
@@ -175,7 +168,7 @@ mod tests {
 
     #[test]
     fn an_unbounded_time_limit_is_no_deadline() {
-        match BoxedSimplex.solve(&small_lp(), Duration::MAX) {
+        match BoxedSimplex.solve(&small_lp(), &Limit::after(Duration::MAX)) {
             LpOutcome::Optimal { objective, .. } => assert!((objective + 2.8).abs() < 1e-9),
             other => panic!("{other:?}"),
         }
@@ -185,7 +178,7 @@ mod tests {
     fn declines_an_unbounded_variable() {
         let mut lp = small_lp();
         lp.upper[0] = f64::INFINITY;
-        let t = Duration::from_secs(5);
+        let t = &Limit::after(Duration::from_secs(5));
         assert!(matches!(BoxedSimplex.solve(&lp, t), LpOutcome::Failed(_)));
     }
 
@@ -221,7 +214,7 @@ mod tests {
 
     #[test]
     fn agrees_with_the_reference_simplex_cold_and_warm() {
-        let t = Duration::from_secs(5);
+        let t = &Limit::after(Duration::from_secs(5));
         let (mut optimal, mut infeasible) = (0, 0);
         for seed in 0..300 {
             let (n, m) = (3 + (seed as usize % 12), 2 + (seed as usize % 9));
@@ -265,7 +258,7 @@ mod tests {
     /// a solved LP's basis gives the reference simplex's optimum every time.
     #[test]
     fn a_recost_run_agrees_with_the_reference_simplex() {
-        let t = Duration::from_secs(5);
+        let t = &Limit::after(Duration::from_secs(5));
         let mut live = 0;
         for seed in 0..120 {
             let (n, m) = (3 + (seed as usize % 12), 2 + (seed as usize % 9));

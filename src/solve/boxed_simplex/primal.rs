@@ -1,7 +1,7 @@
 //! The primal simplex of the boxed simplex, for a start that is already primal feasible (an LP
 //! whose cost alone changed).
 
-use std::time::Instant;
+use crate::control::Limit;
 
 use super::Iterate;
 use super::{DUAL_TOL, PIVOT_TOL, PRIMAL_TOL};
@@ -85,9 +85,9 @@ impl Iterate {
 
     /// Primal simplex iterations from a primal feasible basis until no reduced cost has the
     /// wrong sign, then the proofs.
-    pub(super) fn run_primal(&mut self, lp: &LinearProgram, deadline: Instant) -> LpOutcome {
+    pub(super) fn run_primal(&mut self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
         for iteration in 0..self.max_iterations() {
-            if let Err(failed) = self.between_iterations(iteration, deadline) {
+            if let Err(failed) = self.between_iterations(iteration, limit) {
                 return failed;
             }
             let Some((q, direction)) = self.primal_entering() else {
