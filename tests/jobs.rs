@@ -682,3 +682,72 @@ async fn a_job_is_checked_against_the_job_caps_at_submit() {
     assert_eq!(job["result"]["runs"], 100);
     assert_eq!(job["result"]["diverged_runs"], 0);
 }
+
+/// `/readyz` answers from the store's last known state: with PostgreSQL not answering (a proxy
+/// in front of it that stops passing bytes), it answers at once, where a ping waits seconds for
+/// a connection (3.0 s, past a Kubernetes probe's 2 s), and says `unavailable` once a ping has
+/// failed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn readiness_answers_at_once_while_the_store_hangs() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    /// Bytes from `from` to `to` until `hang`: then they are read and dropped.
+    async fn pass(
+        mut from: tokio::net::tcp::OwnedReadHalf,
+        mut to: tokio::net::tcp::OwnedWriteHalf,
+        hang: std::sync::Arc<AtomicBool>,
+    ) -> std::io::Result<()> {
+        let mut buf = vec![0u8; 8192];
+        loop {
+            let n = from.read(&mut buf).await?;
+            if n == 0 {
+                return Ok(());
+            }
+            if !hang.load(Ordering::Relaxed) {
+                to.write_all(&buf[..n]).await?;
+            }
+        }
+    }
+    let url = postgres_url().await;
+    let (server, db) = url.rsplit_once('/').unwrap();
+    let upstream = server.rsplit_once('@').unwrap().1.to_string();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let hang = std::sync::Arc::new(AtomicBool::new(false));
+    let proxy_hang = hang.clone();
+    tokio::spawn(async move {
+        loop {
+            let (client, _) = listener.accept().await.unwrap();
+            let hang = proxy_hang.clone();
+            let upstream = upstream.clone();
+            tokio::spawn(async move {
+                let up = tokio::net::TcpStream::connect(upstream).await.unwrap();
+                let ((cr, cw), (ur, uw)) = (client.into_split(), up.into_split());
+                let _ = tokio::join!(pass(cr, uw, hang.clone()), pass(ur, cw, hang));
+            });
+        }
+    });
+    let user = server.rsplit_once("//").unwrap().1.split('@').next().unwrap();
+    let app = service(
+        format!("postgres://{user}@127.0.0.1:{port}/{db}"),
+        Settings::default(),
+    )
+    .await;
+    assert_eq!(get(&app, "/readyz").await.body["database"], "ok");
+    hang.store(true, Ordering::Relaxed);
+    let started = Instant::now();
+    let mut unavailable = false;
+    while started.elapsed() < Duration::from_secs(10) {
+        let asked = Instant::now();
+        let ready = get(&app, "/readyz").await;
+        let took = asked.elapsed();
+        assert_eq!(ready.status, 200);
+        assert!(took < Duration::from_millis(100), "/readyz took {took:?}");
+        if ready.body["database"] == "unavailable" {
+            unavailable = true;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(unavailable, "the store that hangs was never reported unavailable");
+}

@@ -342,7 +342,31 @@ pub struct Jobs {
     /// Why the store is not open yet, while it is not.
     failure: Arc<std::sync::Mutex<Option<String>>>,
     configured: Arc<AtomicBool>,
+    /// The store's last known state, for `/readyz`.
+    health: Arc<StoreHealth>,
 }
+
+/// What the last ping of the store found, and whether one is under way: `/readyz` answers from
+/// it at once and starts the next ping in the background when it is older than
+/// [`HEALTH_FRESH`], so a store that does not answer (a ping waits seconds for a connection)
+/// never holds up the probe.
+#[derive(Default)]
+struct StoreHealth {
+    /// Whether the last ping answered.
+    up: AtomicBool,
+    /// Whether any ping has finished.
+    known: AtomicBool,
+    /// Whether a ping is under way.
+    pinging: AtomicBool,
+    /// When the last ping finished.
+    at: std::sync::Mutex<Option<std::time::Instant>>,
+}
+
+/// How long a ping's answer stands for the store's state.
+const HEALTH_FRESH: Duration = Duration::from_secs(1);
+
+/// How long a ping may take before the store counts as not answering.
+const PING_TIMEOUT: Duration = Duration::from_secs(2);
 
 impl std::fmt::Debug for Jobs {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -372,13 +396,46 @@ impl Jobs {
         })
     }
 
-    /// The store's state for `/readyz`: `ok`, `unavailable`, or `none` (no store).
+    /// The store's state for `/readyz`: `ok`, `unavailable`, or `none` (no store). Answered
+    /// from the last ping, at once; a stale answer starts the next ping in the background. The
+    /// first call after the store opens waits for its first ping (it answers at once when the
+    /// store is up).
     pub async fn database(&self) -> &'static str {
-        match self.worker.get() {
-            Some(w) if w.store().ping().await => "ok",
-            Some(_) => "unavailable",
-            None if self.configured.load(Ordering::Relaxed) => "unavailable",
-            None => "none",
+        let Some(worker) = self.worker.get() else {
+            return if self.configured.load(Ordering::Relaxed) {
+                "unavailable"
+            } else {
+                "none"
+            };
+        };
+        let health = &self.health;
+        let stale = health
+            .at
+            .lock()
+            .expect("not poisoned")
+            .is_none_or(|at| at.elapsed() >= HEALTH_FRESH);
+        if stale && !health.pinging.swap(true, Ordering::AcqRel) {
+            let (store, state) = (worker.store().clone(), self.health.clone());
+            let ping = async move {
+                // A ping that does not answer in time is a store that does not answer.
+                let up = tokio::time::timeout(PING_TIMEOUT, store.ping())
+                    .await
+                    .unwrap_or(false);
+                state.up.store(up, Ordering::Relaxed);
+                state.known.store(true, Ordering::Relaxed);
+                *state.at.lock().expect("not poisoned") = Some(std::time::Instant::now());
+                state.pinging.store(false, Ordering::Release);
+            };
+            if health.known.load(Ordering::Relaxed) {
+                tokio::spawn(ping);
+            } else {
+                ping.await;
+            }
+        }
+        if health.up.load(Ordering::Relaxed) {
+            "ok"
+        } else {
+            "unavailable"
         }
     }
 
