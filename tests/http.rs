@@ -508,3 +508,32 @@ async fn the_dashboard_is_open_and_self_contained() {
         "no external script or image"
     );
 }
+
+/// A body that is not UTF-8 is malformed JSON (400), whatever byte is bad: before, a bad byte
+/// inside a name was a 422 on a field named `?`.
+#[tokio::test]
+async fn a_body_that_is_not_utf8_is_a_400() {
+    for body in [&b"{\"L\xff\": 1}"[..], &b"{\"L\": \"\xc3\x28\"}"[..]] {
+        let reply = send(
+            default_app(),
+            "POST",
+            "/v1/mati",
+            Some("application/json"),
+            body.to_vec(),
+        )
+        .await;
+        assert_eq!(reply.status, 400, "{:?}", reply.body);
+        assert_eq!(
+            reply.body["type"],
+            "urn:sdmc-codesign:problem:malformed-json"
+        );
+        assert!(
+            reply.body["detail"]
+                .as_str()
+                .unwrap()
+                .starts_with("the body is not valid UTF-8: invalid utf-8 sequence"),
+            "{}",
+            reply.body
+        );
+    }
+}

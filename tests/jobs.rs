@@ -493,6 +493,22 @@ async fn prefer_respond_async_makes_a_job(url: String) {
     .await;
     assert_eq!(refused.status, 422);
     assert_eq!(refused.body["field"], "stability.lambda_bar");
+    // The media types the route takes, the route's answer to one it does not.
+    for (content_type, status) in [
+        ("Application/JSON", 202),
+        ("application/problem+json", 202),
+        ("text/plain", 415),
+    ] {
+        let reply = send_with(
+            app.clone(),
+            "POST",
+            "/v1/codesign",
+            &[("content-type", content_type), ("prefer", "respond-async")],
+            serde_json::to_vec(&body).unwrap(),
+        )
+        .await;
+        assert_eq!(reply.status, status, "{content_type}: {}", reply.text);
+    }
 }
 
 async fn ended_jobs_expire_after_their_ttl(url: String) {
@@ -727,7 +743,13 @@ async fn readiness_answers_at_once_while_the_store_hangs() {
             });
         }
     });
-    let user = server.rsplit_once("//").unwrap().1.split('@').next().unwrap();
+    let user = server
+        .rsplit_once("//")
+        .unwrap()
+        .1
+        .split('@')
+        .next()
+        .unwrap();
     let app = service(
         format!("postgres://{user}@127.0.0.1:{port}/{db}"),
         Settings::default(),
@@ -749,5 +771,8 @@ async fn readiness_answers_at_once_while_the_store_hangs() {
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    assert!(unavailable, "the store that hangs was never reported unavailable");
+    assert!(
+        unavailable,
+        "the store that hangs was never reported unavailable"
+    );
 }

@@ -97,6 +97,13 @@ fn is_open(path: &str) -> bool {
     matches!(path, "/" | "/healthz" | "/readyz" | "/openapi.json") || path.starts_with("/docs")
 }
 
+/// The token of an `Authorization: Bearer <token>` value; the scheme's name is
+/// case-insensitive (RFC 9110 section 11.1).
+fn bearer_token(value: &str) -> Option<&str> {
+    let (scheme, token) = value.trim_start().split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
+}
+
 /// Checks the bearer token (when tokens are configured) and the token's rate, and records the
 /// token's name in the request's span.
 pub async fn authorize(State(state): State<AppState>, mut req: Request, next: Next) -> Response {
@@ -108,8 +115,7 @@ pub async fn authorize(State(state): State<AppState>, mut req: Request, next: Ne
         .headers()
         .get(AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "))
-        .map(str::trim);
+        .and_then(bearer_token);
     let Some(name) = presented.and_then(|t| tokens.identify(t)) else {
         return ApiError::Unauthorized.into_response();
     };
@@ -129,6 +135,15 @@ pub async fn authorize(State(state): State<AppState>, mut req: Request, next: Ne
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_bearer_scheme_is_case_insensitive() {
+        assert_eq!(bearer_token("Bearer abc"), Some("abc"));
+        assert_eq!(bearer_token("bearer abc"), Some("abc"));
+        assert_eq!(bearer_token("BEARER  abc "), Some("abc"));
+        assert_eq!(bearer_token("Basic abc"), None);
+        assert_eq!(bearer_token("Bearerabc"), None);
+    }
 
     #[test]
     fn tokens_are_named_and_compared_by_hash() {

@@ -42,7 +42,7 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJsonDocument<T> {
 }
 
 /// The bytes of a body sent as JSON, within the body limit.
-async fn json_body(req: Request, state: &AppState) -> Result<Bytes, ApiError> {
+pub(crate) async fn json_body(req: Request, state: &AppState) -> Result<Bytes, ApiError> {
     let content_type = req
         .headers()
         .get(CONTENT_TYPE)
@@ -72,6 +72,13 @@ fn is_json(content_type: &str) -> bool {
 /// Parses a JSON document, telling syntax errors (400) from shape errors (422, with the path).
 /// Parsing is strict: a struct must be an object and no object may repeat a key.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    // JSON is UTF-8 (RFC 8259 section 8.1); serde_json would report a bad byte inside a name as
+    // a field it cannot name.
+    if let Err(e) = std::str::from_utf8(bytes) {
+        return Err(ApiError::MalformedJson(format!(
+            "the body is not valid UTF-8: {e}"
+        )));
+    }
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(Strict(&mut de)).map_err(|err| {
         let path = err.path().to_string();

@@ -132,19 +132,9 @@ pub async fn respond_async(State(state): State<AppState>, req: Request, next: Ne
     };
     let answer = async {
         let key = idempotency_key(req.headers())?;
-        let content_type = req
-            .headers()
-            .get(header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("")
-            .to_string();
-        if !content_type.starts_with("application/json") {
-            return Err(ApiError::UnsupportedMediaType(content_type));
-        }
-        let limit = state.settings.body_limit_bytes;
-        let bytes = axum::body::to_bytes(req.into_body(), limit)
-            .await
-            .map_err(|_| ApiError::PayloadTooLarge(limit))?;
+        // The body as the synchronous route would take it: the same media types, limit and
+        // read errors.
+        let bytes = crate::http::extract::json_body(req, &state).await?;
         let request: Value = parse(&bytes)?;
         submit(&state, kind, request, key, "").await
     };
