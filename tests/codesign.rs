@@ -225,6 +225,13 @@ fn the_projected_sdp_bounds_the_exact_optimum_up_to_256_variables() {
                 let exact = solve(&spec, Model::Joint, Method::Exact, lambda_bar);
                 let sdp = solve(&spec, Model::Joint, Method::Sdp, lambda_bar);
                 let what = format!("{ns}x{na}x{np} seed {seed} at {lambda_bar}");
+                // A method's bound never lies above its own answer's cost.
+                for out in [&exact, &sdp] {
+                    if let (Some(bound), Some(_)) = (out.lower_bound, out.cost) {
+                        assert!(bound <= total(out), "{what}: {bound} > {}", total(out));
+                        assert!(out.gap.unwrap() >= 0.0, "{what}");
+                    }
+                }
                 match exact.status {
                     Status::Optimal => {
                         let optimum = total(&exact);
@@ -416,6 +423,8 @@ fn progress_is_reported() {
     let spec = worked();
     let seen = Arc::new(AtomicU64::new(0));
     let counter = seen.clone();
+    let last = Arc::new(std::sync::Mutex::new(None));
+    let last_incumbent = last.clone();
     let control =
         Control::with_time_limit(Duration::from_secs(10)).with_progress(Arc::new(move |p| {
             let Progress::Search {
@@ -431,9 +440,18 @@ fn progress_is_reported() {
             assert!(bound.is_none_or(|b| incumbent.is_none_or(|u| b <= u + 1e-9)));
             assert_eq!(gap.is_some(), bound.is_some() && incumbent.is_some());
             counter.fetch_max(nodes, Ordering::Relaxed);
+            *last_incumbent.lock().unwrap() = incumbent;
         }));
     let out = support::exact_joint(&spec, &control, &Simplex);
     assert_eq!(seen.load(Ordering::Relaxed), out.nodes);
+    // The incumbent is reported on the scale of the answer's cost (before, the program's: 0.8346
+    // against a cost of 1.5023).
+    let incumbent = last.lock().unwrap().expect("an incumbent was reported");
+    assert!(
+        rel(incumbent, total(&out)) < 1e-9,
+        "{incumbent} vs {}",
+        total(&out)
+    );
 }
 
 #[test]

@@ -155,7 +155,9 @@ impl StabilityParams {
         }
         match given.certificate {
             Certificate::Theorem1 => {
-                let l = given.l.or(linear.map(|p| p.l_inf));
+                // A plant stands for L, which is of use only with zeta: without zeta, an L taken
+                // from the plant would only be reported as given and then missing its zeta.
+                let l = given.l.or_else(|| given.zeta.and(linear.map(|p| p.l_inf)));
                 let mut out =
                     Self::parse(field, given.lambda_bar, given.interval_s, l, given.zeta)?;
                 out.linear = linear;
@@ -245,7 +247,11 @@ impl StabilityParams {
         };
         let lambda_bar = level_or_interval(field, lambda_bar, interval_s, |at, t| {
             let (l, zeta) = growth.ok_or_else(|| {
-                ValidationError::new(at, "needs L and zeta to turn an interval into a level")
+                ValidationError::new(
+                    at,
+                    "needs zeta, and L or a plant (whose ||A||_inf is L), to turn an interval \
+                     into a level",
+                )
             })?;
             lambda_bar_for_interval(at, t, l, zeta)
         })?;

@@ -432,6 +432,19 @@ fn final_status(
     }
 }
 
+/// A search stopped by its time or node limit whose incumbent and bound already meet the
+/// requested gap has proven what an optimal answer proves: `optimal`, not the limit.
+fn proven_by_gap(status: Status, gap: Option<f64>, wanted: f64, failures: u64) -> Status {
+    match status {
+        Status::TimeLimit | Status::NodeLimit
+            if failures == 0 && gap.is_some_and(|g| g <= wanted) =>
+        {
+            Status::Optimal
+        }
+        other => other,
+    }
+}
+
 /// Solves the infinity-norm program to a relative gap of `options.gap`.
 pub fn branch_and_bound(
     program: &OccupationProgram,
@@ -468,6 +481,12 @@ pub fn branch_and_bound(
             search.timed_out,
             search.failures,
         );
+        let gap = search
+            .incumbent
+            .as_ref()
+            .zip(lower_bound)
+            .map(|((cost, _), bound)| relative_gap(*cost, bound));
+        let status = proven_by_gap(status, gap, options.gap, search.failures);
         MethodResult {
             status,
             lower_bound: lower_bound.map(|b| b * search.program.cost_scale),
@@ -520,11 +539,14 @@ pub fn branch_and_bound(
             upper.is_finite().then_some(upper),
             lower.is_finite().then_some(lower),
         );
+        // Reported in the answer's cost unit, as `cost` and `lower_bound` are; the gap is a
+        // ratio and the same in either.
+        let scale = search.program.cost_scale;
         search.solver.control.report(&Progress::Search {
             nodes,
             lp_solves: search.solver.solves,
-            incumbent,
-            bound,
+            incumbent: incumbent.map(|u| u * scale),
+            bound: bound.map(|l| l * scale),
             gap: incumbent.zip(bound).map(|(u, l)| relative_gap(u, l)),
             elapsed: search.solver.control.elapsed(),
         });
@@ -607,6 +629,21 @@ pub fn branch_and_bound(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_limit_reached_with_the_gap_closed_is_optimal() {
+        let (t, n) = (Status::TimeLimit, Status::NodeLimit);
+        assert_eq!(proven_by_gap(t, Some(1e-15), 1e-6, 0), Status::Optimal);
+        assert_eq!(proven_by_gap(n, Some(1e-6), 1e-6, 0), Status::Optimal);
+        assert_eq!(proven_by_gap(t, Some(2e-6), 1e-6, 0), t);
+        assert_eq!(proven_by_gap(t, None, 1e-6, 0), t);
+        // A failed LP leaves optimality unproven, and a cancellation stays one.
+        assert_eq!(proven_by_gap(t, Some(0.0), 1e-6, 1), t);
+        assert_eq!(
+            proven_by_gap(Status::Cancelled, Some(0.0), 1e-6, 0),
+            Status::Cancelled
+        );
+    }
 
     #[test]
     fn final_status_table() {

@@ -283,6 +283,13 @@ fn answer(
     let cost = occupation.as_ref().map(|x| program.cost_breakdown(x));
     let policy = occupation.as_ref().map(|x| policies(program, spec, x));
     let total = cost.map(|(c, m)| c + m);
+    // The answer's cost is that of the cleaned occupation measure, which can sit a round-off
+    // below the point a bound was clamped to; a bound above the answer's own cost says nothing
+    // the cost does not, so it is the cost (still a valid lower bound).
+    let lower_bound = match (result.lower_bound, total) {
+        (Some(lb), Some(c)) => Some(lb.min(c)),
+        (lb, _) => lb,
+    };
     Codesign {
         status: result.status,
         model: program.model,
@@ -291,9 +298,9 @@ fn answer(
         almost_sure: None,
         // In the program's cost unit, where the gap's floor of 1e-12 is meaningful.
         gap: total
-            .zip(result.lower_bound)
+            .zip(lower_bound)
             .map(|(c, lb)| relative_gap(c / program.cost_scale, lb / program.cost_scale)),
-        lower_bound: result.lower_bound,
+        lower_bound,
         cost,
         pbar: occupation.as_ref().map(|x| program.pbar(x)),
         required_lambda_bar: occupation.as_ref().map(|x| program.required_lambda_bar(x)),
