@@ -152,6 +152,7 @@ on_both_stores!(
     ended_jobs_expire_after_their_ttl,
     an_unmet_requirement_fails_the_job_and_keeps_the_answer,
     a_sweep_job_is_judged_whole_by_its_requirement,
+    a_job_belongs_to_the_token_that_submitted_it,
 );
 
 async fn a_codesign_job_answers_as_its_route(url: String) {
@@ -775,4 +776,102 @@ async fn readiness_answers_at_once_while_the_store_hangs() {
         unavailable,
         "the store that hangs was never reported unavailable"
     );
+}
+
+/// With tokens, a job belongs to the token that submitted it: another token cannot read, list,
+/// stream or cancel it (404, as for a job never submitted), and reusing its Idempotency-Key makes
+/// a job of its own instead of learning the other's id.
+async fn a_job_belongs_to_the_token_that_submitted_it(url: String) {
+    use sdmc_codesign::http::access::Tokens;
+    let settings = Settings {
+        api_tokens: Tokens::parse("a:token-a\nb:token-b", "test").unwrap(),
+        ..Settings::default()
+    };
+    let app = service(url, settings).await;
+    let as_token = |token: &'static str| {
+        [
+            ("authorization", token),
+            ("content-type", "application/json"),
+        ]
+    };
+    let submit_as = |token: &'static str| {
+        let app = app.clone();
+        async move {
+            let body = json!({"kind": "codesign", "request": support::worked_instance()});
+            send_with(
+                app,
+                "POST",
+                "/v1/jobs",
+                &[
+                    ("authorization", token),
+                    ("content-type", "application/json"),
+                    ("idempotency-key", "nightly"),
+                ],
+                serde_json::to_vec(&body).unwrap(),
+            )
+            .await
+        }
+    };
+    let a = submit_as("Bearer token-a").await;
+    assert_eq!(a.status, 202, "{}", a.text);
+    let id = a.body["id"].as_str().unwrap().to_string();
+    let path = format!("/v1/jobs/{id}");
+    // b: the same key makes b's own job.
+    let b = submit_as("bearer token-b").await;
+    assert_eq!(b.status, 202, "{}", b.text);
+    assert_ne!(b.body["id"], a.body["id"]);
+    // a again: the same job.
+    let again = submit_as("Bearer token-a").await;
+    assert_eq!(again.status, 200);
+    assert_eq!(again.body["id"], a.body["id"]);
+    for (method, at) in [
+        ("GET", path.clone()),
+        ("GET", format!("{path}/events")),
+        ("DELETE", path.clone()),
+    ] {
+        let seen = send_with(
+            app.clone(),
+            method,
+            &at,
+            &as_token("Bearer token-b"),
+            vec![],
+        )
+        .await;
+        assert_eq!(seen.status, 404, "{method} {at} as b: {}", seen.text);
+        assert_eq!(seen.body["type"], "urn:sdmc-codesign:problem:job-not-found");
+    }
+    let listed = send_with(
+        app.clone(),
+        "GET",
+        "/v1/jobs",
+        &as_token("Bearer token-b"),
+        vec![],
+    )
+    .await;
+    let ids: Vec<&str> = listed.body["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, [b.body["id"].as_str().unwrap()]);
+    let mine = send_with(
+        app.clone(),
+        "GET",
+        &path,
+        &as_token("Bearer token-a"),
+        vec![],
+    )
+    .await;
+    assert_eq!(mine.status, 200);
+    assert_eq!(mine.body["id"], a.body["id"]);
+    let listed = send_with(
+        app.clone(),
+        "GET",
+        "/v1/jobs",
+        &as_token("Bearer token-a"),
+        vec![],
+    )
+    .await;
+    assert_eq!(listed.body["jobs"].as_array().unwrap().len(), 1);
 }

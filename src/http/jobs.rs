@@ -480,6 +480,7 @@ pub fn new_job(
     kind: &str,
     request: Value,
     idempotency_key: Option<String>,
+    owner: String,
     settings: &Settings,
     prefix: &str,
 ) -> Result<NewJob, ApiError> {
@@ -490,5 +491,6 @@ pub fn new_job(
         request,
         tasks,
         idempotency,
+        owner,
     })
 }

@@ -75,6 +75,9 @@ pub struct NewJob {
     pub tasks: Vec<Value>,
     /// `(key, body hash)` of an `Idempotency-Key` submission.
     pub idempotency: Option<(String, String)>,
+    /// Who submitted it: the token's name, `""` when the service has no tokens. Only the same
+    /// owner sees, lists or cancels it.
+    pub owner: String,
 }
 
 /// A job as stored.
@@ -84,6 +87,8 @@ pub struct JobRecord {
     pub id: String,
     /// The kind.
     pub kind: String,
+    /// Who submitted it ([`NewJob::owner`]).
+    pub owner: String,
     /// The state.
     pub state: JobState,
     /// When it was accepted, ms since the epoch.

@@ -61,13 +61,22 @@ impl<'s> MigrationSource<'s> for Embedded {
     ) -> Pin<Box<dyn Future<Output = Result<Vec<Migration>, sqlx::error::BoxDynError>> + Send + 's>>
     {
         Box::pin(async {
-            Ok(vec![Migration::new(
-                1,
-                Cow::Borrowed("jobs"),
-                MigrationType::Simple,
-                Cow::Borrowed(include_str!("../../migrations/0001_jobs.sql")),
-                false,
-            )])
+            Ok(vec![
+                Migration::new(
+                    1,
+                    Cow::Borrowed("jobs"),
+                    MigrationType::Simple,
+                    Cow::Borrowed(include_str!("../../migrations/0001_jobs.sql")),
+                    false,
+                ),
+                Migration::new(
+                    2,
+                    Cow::Borrowed("job owner"),
+                    MigrationType::Simple,
+                    Cow::Borrowed(include_str!("../../migrations/0002_job_owner.sql")),
+                    false,
+                ),
+            ])
         })
     }
 }
@@ -97,7 +106,7 @@ pub enum Renewal {
     Lost,
 }
 
-const JOB_COLUMNS: &str = "id, kind, state, created_ms, started_ms, finished_ms, tasks_total, \
+const JOB_COLUMNS: &str = "id, kind, owner, state, created_ms, started_ms, finished_ms, tasks_total, \
     tasks_done, progress, result, problem, cancel_requested, version, \
     (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t WHERE t.job_id = jobs.id) \
     AS attempts";
@@ -144,6 +153,7 @@ fn job_from(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
     Ok(JobRecord {
         id: row.try_get("id")?,
         kind: row.try_get("kind")?,
+        owner: row.try_get("owner")?,
         state: JobState::parse(&state).unwrap_or(JobState::Failed),
         created_ms: row.try_get("created_ms")?,
         started_ms: row.try_get("started_ms")?,
@@ -222,7 +232,16 @@ impl Store {
         job: &NewJob,
         max_open: usize,
     ) -> Result<(JobRecord, bool), StoreError> {
-        if let Some((key, hash)) = &job.idempotency
+        // Keys are per owner: another token's key is another key.
+        let idempotency = job.idempotency.as_ref().map(|(key, hash)| {
+            let key = if job.owner.is_empty() {
+                key.clone()
+            } else {
+                format!("{}:{key}", job.owner)
+            };
+            (key, hash.clone())
+        });
+        if let Some((key, hash)) = &idempotency
             && let Some(existing) = self.by_key(key, hash).await?
         {
             return Ok((existing, false));
@@ -236,14 +255,11 @@ impl Store {
             return Err(StoreError::Full(max_open));
         }
         let now = now_ms();
-        let (key, hash) = job
-            .idempotency
-            .clone()
-            .map_or((None, None), |(k, h)| (Some(k), Some(h)));
+        let (key, hash) = idempotency.map_or((None, None), |(k, h)| (Some(k), Some(h)));
         let mut tx = self.pool.begin().await?;
         let inserted = sqlx::query(
             "INSERT INTO jobs (id, kind, request, state, created_ms, tasks_total, \
-             idempotency_key, body_hash) VALUES ($1, $2, $3, 'queued', $4, $5, $6, $7)",
+             idempotency_key, body_hash, owner) VALUES ($1, $2, $3, 'queued', $4, $5, $6, $7, $8)",
         )
         .bind(id)
         .bind(&job.kind)
@@ -252,6 +268,7 @@ impl Store {
         .bind(job.tasks.len() as i64)
         .bind(key.clone())
         .bind(hash.clone())
+        .bind(&job.owner)
         .execute(&mut *tx)
         .await;
         if let Err(e) = inserted {
@@ -310,27 +327,30 @@ impl Store {
         Ok(row.map(|r| job_from(&r)).transpose()?)
     }
 
-    /// Up to `limit` jobs (in `state`, when given), oldest first, from `cursor` on.
+    /// Up to `limit` of `owner`'s jobs (in `state`, when given), oldest first, from `cursor` on.
     pub async fn list(
         &self,
+        owner: &str,
         state: Option<JobState>,
         limit: usize,
         cursor: Option<(i64, String)>,
     ) -> Result<Page, StoreError> {
         let (after_ms, after_id) = cursor.unwrap_or((i64::MIN, String::new()));
         let state_clause = if state.is_some() {
-            "AND state = $4"
+            "AND state = $5"
         } else {
             ""
         };
         let sql = format!(
-            "SELECT {JOB_COLUMNS} FROM jobs WHERE (created_ms > $1 OR (created_ms = $1 AND id > $2)) \
+            "SELECT {JOB_COLUMNS} FROM jobs WHERE owner = $4 \
+             AND (created_ms > $1 OR (created_ms = $1 AND id > $2)) \
              {state_clause} ORDER BY created_ms, id LIMIT $3"
         );
         let mut query = sqlx::query(&sql)
             .bind(after_ms)
             .bind(after_id)
-            .bind(limit as i64 + 1);
+            .bind(limit as i64 + 1)
+            .bind(owner);
         if let Some(s) = state {
             query = query.bind(s.as_str());
         }

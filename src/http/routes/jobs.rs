@@ -58,15 +58,16 @@ async fn submit(
     state: &AppState,
     kind: &'static str,
     request: Value,
-    key: Option<String>,
+    (key, owner): (Option<String>, String),
     prefix: &'static str,
 ) -> Result<Response, ApiError> {
     let settings = state.settings.for_jobs();
     // Validating a large sweep means building every point: off the async threads. A bad
     // request is refused as such even while the store is down.
-    let job = tokio::task::spawn_blocking(move || new_job(kind, request, key, &settings, prefix))
-        .await
-        .map_err(|e| ApiError::Internal(format!("validating a job: {e}")))??;
+    let job =
+        tokio::task::spawn_blocking(move || new_job(kind, request, key, owner, &settings, prefix))
+            .await
+            .map_err(|e| ApiError::Internal(format!("validating a job: {e}")))??;
     let worker = state.jobs.worker()?.clone();
     let id = new_id().map_err(|e| ApiError::Internal(format!("drawing a job id: {e}")))?;
     let (record, created) = worker
@@ -107,11 +108,35 @@ async fn submit(
     ))]
 pub async fn submit_job(
     State(state): State<AppState>,
+    owner: Owner,
     headers: HeaderMap,
     ApiJson(req): ApiJson<SubmitJobRequest>,
 ) -> Result<Response, ApiError> {
     let key = idempotency_key(&headers)?;
-    submit(&state, req.kind.as_str(), req.request, key, "request").await
+    let who = (key, owner.0);
+    submit(&state, req.kind.as_str(), req.request, who, "request").await
+}
+
+/// Whose jobs a request may see: its token's name (`""` when the service has no tokens). A job
+/// belongs to the token that submitted it; to any other it does not exist (404).
+pub struct Owner(pub String);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Owner {
+    type Rejection = std::convert::Infallible;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _: &S,
+    ) -> Result<Self, Self::Rejection> {
+        Ok(Owner(owner_of(&parts.extensions)))
+    }
+}
+
+fn owner_of(extensions: &axum::http::Extensions) -> String {
+    extensions
+        .get::<crate::http::fairness::TokenName>()
+        .map(|t| t.0.clone())
+        .unwrap_or_default()
 }
 
 /// `Prefer: respond-async` (RFC 7240) on a synchronous route's `POST`: the request becomes a
@@ -132,11 +157,12 @@ pub async fn respond_async(State(state): State<AppState>, req: Request, next: Ne
     };
     let answer = async {
         let key = idempotency_key(req.headers())?;
+        let owner = owner_of(req.extensions());
         // The body as the synchronous route would take it: the same media types, limit and
         // read errors.
         let bytes = crate::http::extract::json_body(req, &state).await?;
         let request: Value = parse(&bytes)?;
-        submit(&state, kind, request, key, "").await
+        submit(&state, kind, request, (key, owner), "").await
     };
     match answer.await {
         Ok(mut response) => {
@@ -158,7 +184,8 @@ fn checked_id(id: &str) -> Result<(), ApiError> {
     }
 }
 
-async fn find(state: &AppState, id: &str) -> Result<JobRecord, ApiError> {
+/// The job `id` if it is `owner`'s: another's is as missing as one never submitted.
+async fn find(state: &AppState, id: &str, owner: &Owner) -> Result<JobRecord, ApiError> {
     checked_id(id)?;
     state
         .jobs
@@ -167,6 +194,7 @@ async fn find(state: &AppState, id: &str) -> Result<JobRecord, ApiError> {
         .get(id)
         .await
         .map_err(store_error)?
+        .filter(|job| job.owner == owner.0)
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))
 }
 
@@ -180,9 +208,10 @@ async fn find(state: &AppState, id: &str) -> Result<JobRecord, ApiError> {
     ))]
 pub async fn get_job(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Json<JobDto>, ApiError> {
-    Ok(Json(JobDto::from(&find(&state, &id).await?)))
+    Ok(Json(JobDto::from(&find(&state, &id, &owner).await?)))
 }
 
 /// Cancels a job: its waiting tasks end at once and its running ones stop (within 100 ms on
@@ -197,9 +226,10 @@ pub async fn get_job(
     ))]
 pub async fn cancel_job(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
 ) -> Result<Json<JobDto>, ApiError> {
-    checked_id(&id)?;
+    find(&state, &id, &owner).await?;
     let worker = state.jobs.worker()?;
     let job = worker.store().cancel(&id).await.map_err(store_error)?;
     worker.cancel_local(&id);
@@ -217,6 +247,7 @@ pub async fn cancel_job(
     ))]
 pub async fn list_jobs(
     State(state): State<AppState>,
+    owner: Owner,
     Query(pairs): Query<Vec<(String, String)>>,
 ) -> Result<Json<JobPageDto>, ApiError> {
     let mut q = JobListQuery {
@@ -268,7 +299,7 @@ pub async fn list_jobs(
         .jobs
         .worker()?
         .store()
-        .list(job_state, limit, cursor)
+        .list(&owner.0, job_state, limit, cursor)
         .await
         .map_err(store_error)?;
     Ok(Json(JobPageDto {
@@ -292,10 +323,11 @@ pub async fn list_jobs(
     ))]
 pub async fn job_events(
     State(state): State<AppState>,
+    owner: Owner,
     Path(id): Path<String>,
     headers: HeaderMap,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
-    let first = find(&state, &id).await?;
+    let first = find(&state, &id, &owner).await?;
     let seen: i64 = headers
         .get("last-event-id")
         .and_then(|v| v.to_str().ok())
