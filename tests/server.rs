@@ -85,6 +85,35 @@ async fn a_trickled_body_is_cut_off() {
     assert_eq!(status.as_deref(), Some("HTTP/1.1 400 Bad Request"));
 }
 
+/// A body sent a byte at a time, each gap shorter than the body timeout, is cut when the whole
+/// body has taken longer than it (before, only the gap between reads was bounded, and such a
+/// client held its connection for ever).
+#[tokio::test]
+async fn a_body_dripped_a_byte_at_a_time_is_cut_off() {
+    let server = start(quick()).await;
+    let mut client = TcpStream::connect(server.addr).await.unwrap();
+    client
+        .write_all(b"POST /v1/mati HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\ncontent-length: 100\r\n\r\n")
+        .await
+        .unwrap();
+    let started = std::time::Instant::now();
+    let dripping = tokio::spawn(async move {
+        for _ in 0..40 {
+            if client.write_all(b" ").await.is_err() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        client
+    });
+    let mut client = dripping.await.unwrap();
+    let answer = read_to_close(&mut client, Duration::from_secs(5)).await;
+    let answer = answer.expect("the connection is still open");
+    assert!(answer.starts_with("HTTP/1.1 400"), "{answer}");
+    assert!(answer.contains("not received within 200 ms"), "{answer}");
+    assert!(started.elapsed() < Duration::from_secs(5));
+}
+
 #[tokio::test]
 async fn a_declared_oversized_body_gets_an_early_413() {
     let server = start(quick()).await;

@@ -52,7 +52,18 @@ pub(crate) async fn json_body(req: Request, state: &AppState) -> Result<Bytes, A
             content_type.unwrap_or_else(|| "(none)".into()),
         ));
     }
-    Bytes::from_request(req, state).await.map_err(|rejection| {
+    // The whole body within the body timeout: the layer around the routes bounds only the gap
+    // between two reads, which a client sending a byte at a time never exceeds.
+    let whole = std::time::Duration::from_millis(state.settings.body_timeout_ms);
+    let read = tokio::time::timeout(whole, Bytes::from_request(req, state))
+        .await
+        .map_err(|_| {
+            ApiError::MalformedJson(format!(
+                "the body was not received within {} ms (SDMC_BODY_TIMEOUT_MS)",
+                state.settings.body_timeout_ms
+            ))
+        })?;
+    read.map_err(|rejection| {
         if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
             ApiError::PayloadTooLarge(state.settings.body_limit_bytes)
         } else {
