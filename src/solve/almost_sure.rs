@@ -68,9 +68,19 @@ pub fn almost_sure(
                 widest.cost[v] -= c;
             }
             match solver.solve(&widest) {
+                // No policy shrinks the box (every reachable rate has lambda = 1, say): no
+                // positive interval is certified, as the trade-off curve says too.
+                LpOutcome::Optimal { objective, .. } if -objective <= 0.0 => {
+                    return (
+                        MethodResult {
+                            lp_solves: solver.solves,
+                            ..MethodResult::bare(Status::Infeasible)
+                        },
+                        None,
+                    );
+                }
                 LpOutcome::Optimal { objective, .. } => {
-                    let largest = (-objective / growth_rate).max(0.0);
-                    largest * (1.0 - AT_THE_LARGEST)
+                    (-objective / growth_rate) * (1.0 - AT_THE_LARGEST)
                 }
                 other => return (failed(other, solver), None),
             }

@@ -114,11 +114,26 @@ pub fn almost_sure_curve(
         Sense::Le,
         cheapest.objective + ON_SEGMENT * cheapest.objective.abs().max(1.0),
     );
-    let left = match solve(&among_cheapest, solver) {
+    let widest_cheap = match solve(&among_cheapest, solver) {
         Ok(x) => image(x),
         Err(status) => return finish(status, vec![], solver),
     };
-    let mut done = vec![left.clone()];
+    // That point's cost may sit up to the slack above the cheapest; the cheapest point that
+    // certifies its interval has the flat part's true cost (the one a co-design there returns).
+    let mut at_left = program.base.clone();
+    let g_left = growth_rate * widest_cheap.interval_s;
+    at_left.add_row(form.clone(), Sense::Ge, g_left - ON_SEGMENT * g_left.abs());
+    let left = match solve(&at_left, solver) {
+        Ok(x) => image(x),
+        Err(status) => return finish(status, vec![], solver),
+    };
+    // Where the cheapest point certifies less than `left`, the curve rises within the slack
+    // between them: both are vertices, so the start costs exactly the cheapest.
+    let mut done = if cheapest.interval_s < left.interval_s && cheapest.objective < left.objective {
+        vec![cheapest, left.clone()]
+    } else {
+        vec![left.clone()]
+    };
     if right.interval_s <= left.interval_s * (1.0 + ON_SEGMENT) {
         return finish(Status::Optimal, done, solver);
     }
@@ -183,5 +198,24 @@ fn vertices_from(program: &OccupationProgram, images: &[Image]) -> Vec<Vertex> {
             .iter()
             .map(|p| vertex(p.interval_s, &p.x)),
     );
+    drop_collinear(out)
+}
+
+/// The vertices without those on the segment between their neighbours (within the LP's
+/// tolerance): points the search met on a segment, not breakpoints.
+fn drop_collinear(vertices: Vec<Vertex>) -> Vec<Vertex> {
+    let total = |v: &Vertex| v.cost.0 + v.cost.1;
+    let mut out: Vec<Vertex> = Vec::with_capacity(vertices.len());
+    for (i, v) in vertices.iter().enumerate() {
+        let (Some(a), Some(b)) = (out.last(), vertices.get(i + 1)) else {
+            out.push(v.clone());
+            continue;
+        };
+        let t = (v.interval_s - a.interval_s) / (b.interval_s - a.interval_s);
+        let on_chord = total(a) + t * (total(b) - total(a));
+        if (total(v) - on_chord).abs() > ON_SEGMENT * total(v).abs().max(1.0) {
+            out.push(v.clone());
+        }
+    }
     out
 }
