@@ -33,6 +33,7 @@ fn run(
         model,
         method,
         lambda_bar,
+        (0, 0),
         &SolveOptions::default(),
         &control,
         engine,

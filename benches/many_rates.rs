@@ -28,6 +28,7 @@ fn solve(spec: &Spec, lambda_bar: f64, limit: Duration) -> (Codesign, f64) {
         Model::Joint,
         Method::Exact,
         lambda_bar,
+        (0, 0),
         &SolveOptions::default(),
         &control,
         &DefaultEngine::default(),

@@ -32,6 +32,7 @@ fn main() {
                 Model::Joint,
                 Method::Exact,
                 0.9,
+                (0, 0),
                 &SolveOptions::default(),
                 &control,
                 &DefaultEngine::default(),

@@ -116,7 +116,8 @@ fn the_trade_off_curve_interpolates_the_lp_exactly() {
             let c = curve(&spec, model);
             if c.status == Status::Infeasible {
                 let largest = design(&spec, model, IntervalTarget::Largest);
-                assert!(largest.interval_s.is_none_or(|t| t <= 0.0), "case {case}");
+                assert_eq!(largest.status, Status::Infeasible, "case {case}");
+                assert_eq!(largest.interval_s, None, "case {case}");
                 continue;
             }
             assert_eq!(c.status, Status::Optimal, "case {case}");
@@ -134,6 +135,15 @@ fn the_trade_off_curve_interpolates_the_lp_exactly() {
                     .all(|s| s[1] >= s[0] - 1e-6 * s[0].abs().max(1.0)),
                 "case {case}: not convex: {slopes:?}"
             );
+            // The start is the cheapest policy's cost, as a co-design at any interval on the
+            // flat part returns it (it sat up to 1e-9 above before).
+            let start = c.vertices[0].cost.0 + c.vertices[0].cost.1;
+            let cheapest = total(&design(&spec, model, IntervalTarget::Interval(0.0)));
+            assert!(
+                (start - cheapest).abs() <= 1e-12 * cheapest.abs().max(1.0),
+                "case {case} {model:?}: starts at {start}, cheapest {cheapest}: {:?}",
+                c.vertices
+            );
             let t_max = c.vertices.last().unwrap().interval_s;
             for k in 0..=6 {
                 let t = t_max * k as f64 / 6.0 * (1.0 - 1e-6);
@@ -147,6 +157,22 @@ fn the_trade_off_curve_interpolates_the_lp_exactly() {
             }
         }
     }
+}
+
+/// When no rate shrinks the box (every `lambda = 1`), no positive interval is certified: the
+/// largest-interval design and the curve both say `infeasible` (the design said `optimal` at
+/// interval 0 before).
+#[test]
+fn no_shrinking_rate_certifies_no_interval() {
+    let mut worked = support::worked_instance();
+    for rate in worked["rates"].as_array_mut().unwrap() {
+        rate["lambda"] = serde_json::json!(1.0);
+    }
+    let largest = design(&worked, Model::Joint, IntervalTarget::Largest);
+    assert_eq!(largest.status, Status::Infeasible);
+    assert_eq!(largest.interval_s, None);
+    assert!(largest.policy.is_none());
+    assert_eq!(curve(&worked, Model::Joint).status, Status::Infeasible);
 }
 
 /// On random instances: the LP's cost does not fall as the interval grows, the paper model
@@ -265,7 +291,9 @@ fn certificate_order_on_random_policies() {
             c.first_moment_mati_s <= c.almost_sure_mati_s * (1.0 + 1e-12),
             "{c:?}"
         );
-        let required = evaluate(&spec, &policy).unwrap().required_lambda_bar;
+        let required = evaluate(&spec, &policy, (0, 0))
+            .unwrap()
+            .required_lambda_bar;
         if required < 1.0 {
             let zeta = 50.0 * rng.uniform() + 1e-3;
             let linear = theorem1_linear_mati(required, growth_rate);

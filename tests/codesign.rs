@@ -35,6 +35,7 @@ fn solve_with(
         model,
         method,
         lambda_bar,
+        (0, 0),
         options,
         &control,
         &DefaultEngine::default(),
@@ -108,7 +109,7 @@ fn check(spec: &Spec, out: &Codesign, options: &SolveOptions) {
         .as_ref()
         .expect("a policy with the occupation")
         .policy;
-    let eval = evaluate(spec, policy).expect("evaluable policy");
+    let eval = evaluate(spec, policy, (0, 0)).expect("evaluable policy");
     let Some(Verification::Evaluated {
         cost,
         required_lambda_bar,
@@ -274,6 +275,7 @@ fn sdp_refusal(seed: u64, (m, ns, na, np): (usize, usize, usize, usize)) -> Solv
         Model::Joint,
         Method::Sdp,
         0.9,
+        (0, 0),
         &SolveOptions::default(),
         &control,
         &Simplex,
@@ -408,6 +410,7 @@ fn engine_failures_are_numerical_errors() {
             model,
             method,
             0.9,
+            (0, 0),
             &SolveOptions::default(),
             &control,
             &Failing,
@@ -688,6 +691,7 @@ fn a_cancellation_stops_a_large_solve_inside_its_lp() {
             Model::Joint,
             Method::Exact,
             0.75,
+            (0, 0),
             &SolveOptions::default(),
             &control,
             &DefaultEngine::default(),

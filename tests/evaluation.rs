@@ -50,7 +50,7 @@ fn evaluation_agrees_with_independent_computations() {
         let spec = parse(&spec_json);
         let policy: PolicyDto = serde_json::from_value(policy_json.clone()).unwrap();
         let policy = policy.to_policy(&spec).unwrap();
-        let eval = evaluate(&spec, &policy).unwrap();
+        let eval = evaluate(&spec, &policy, (0, 0)).unwrap();
 
         // Stationary distribution: a fixed point of the chain, as power iteration finds it.
         let t = rate_state_chain(&spec, &policy);
@@ -105,7 +105,7 @@ fn evaluation_agrees_with_independent_computations() {
 
         // The joint form of the same policy evaluates identically.
         let joint: PolicyDto = serde_json::from_value(as_joint(&spec_json, &policy_json)).unwrap();
-        let joint_eval = evaluate(&spec, &joint.to_policy(&spec).unwrap()).unwrap();
+        let joint_eval = evaluate(&spec, &joint.to_policy(&spec).unwrap(), (0, 0)).unwrap();
         assert!((joint_eval.required_lambda_bar - eval.required_lambda_bar).abs() < 1e-12);
         assert!((joint_eval.communication_cost - eval.communication_cost).abs() < 1e-12);
     }

@@ -537,3 +537,145 @@ async fn a_body_that_is_not_utf8_is_a_400() {
         );
     }
 }
+
+/// A one-state, one-action, one-power instance whose channel is the rate chain `rows` (from ->
+/// to), with the policy that always takes them, as a `/v1/stability` body; and the same chain as
+/// a `/v1/mati` body. Both start in `initial` and carry the batch reactor for the certificates.
+fn one_chain_bodies(
+    lambdas: &[f64],
+    rows: &[Vec<f64>],
+    initial: usize,
+) -> (serde_json::Value, serde_json::Value) {
+    let name = |i: usize| format!("r{}", i + 1);
+    let rates: Vec<_> = lambdas
+        .iter()
+        .enumerate()
+        .map(
+            |(i, l)| json!({"name": name(i), "lambda": l, "bits": (1.0 / l).log2().round() as u32}),
+        )
+        .collect();
+    let row = |r: &Vec<f64>| -> serde_json::Map<String, serde_json::Value> {
+        r.iter()
+            .enumerate()
+            .map(|(i, p)| (name(i), json!(p)))
+            .collect()
+    };
+    let pbar: serde_json::Map<_, _> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (name(i), json!(row(r))))
+        .collect();
+    let channel: serde_json::Map<_, _> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (name(i), json!({"s": {"p": row(r)}})))
+        .collect();
+    let joint: serde_json::Map<_, _> = (0..rows.len())
+        .map(|i| (name(i), json!({"s": {"a": {"p": 1.0}}})))
+        .collect();
+    let plant = support::example("stability-certificates.json")["plant"].clone();
+    let stability = json!({
+        "rates": rates, "powers": [{"name": "p"}],
+        "environment": {"states": ["s"], "actions": ["a"],
+            "transitions": {"s": {"a": {"s": 1.0}}}, "cost": {"s": {"a": 0.0}}},
+        "channel": channel, "stability": {"L": 17.887, "zeta": 26.5415},
+        "plant": plant, "initial_rate": name(initial), "policy": {"joint": joint},
+    });
+    let mati = json!({"L": 17.887, "zeta": 26.5415, "rates": rates, "pbar": pbar,
+        "plant": plant, "initial_rate": name(initial)});
+    (stability, mati)
+}
+
+/// A rate the loop starts in and leaves for good counts in Theorem 1's level (its moments grow
+/// meanwhile); a rate the chain never reaches does not. Before, `/v1/stability` left the
+/// transient rate out and certified 0.0775 s where the first moment grows above 0.0059 s.
+#[tokio::test]
+async fn theorem1_counts_a_transient_start() {
+    // r1 (no bits) stays with 0.9 and moves to r2 (2 bits) for good.
+    let rows = [vec![0.9, 0.1], vec![0.0, 1.0]];
+    let (stability, mati) = one_chain_bodies(&[1.0, 0.25], &rows, 0);
+    let s = post_json(default_app(), "/v1/stability", &stability).await;
+    assert_eq!(s.status, 200, "{}", s.body);
+    assert_eq!(s.body["transient_rates"], json!(["r1"]));
+    assert_eq!(s.body["unvisited_rates"], json!(["r1"]));
+    let level = s.body["required_lambda_bar"].as_f64().unwrap();
+    assert!((level - 0.9f64.sqrt()).abs() < 1e-12, "{level}");
+    // rho(D_1 P) = 0.9 on the transient block: T_1 = ln(1/0.9)/L_b, and with D_2 the same 0.9,
+    // T_2 = ln(1/0.9)/(2 L_b) = Theorem 1's linear MATI at sqrt(0.9).
+    let mati_s = &s.body["certificates"]["mati_s"];
+    let t1 = (1.0f64 / 0.9).ln() / 17.887;
+    assert!(
+        (mati_s["first_moment"].as_f64().unwrap() - t1).abs() < 1e-12,
+        "{mati_s}"
+    );
+    let linear = mati_s["theorem1_linear"].as_f64().unwrap();
+    assert!((linear - t1 / 2.0).abs() < 1e-12, "{mati_s}");
+    let m = post_json(default_app(), "/v1/mati", &mati).await;
+    assert_eq!(m.status, 200, "{}", m.body);
+    assert_eq!(m.body["required_lambda_bar"], s.body["required_lambda_bar"]);
+    // Started in r2, the chain never sees r1: only r2's row counts, on both routes.
+    let (stability, mati) = one_chain_bodies(&[1.0, 0.25], &rows, 1);
+    let s = post_json(default_app(), "/v1/stability", &stability).await;
+    assert_eq!(s.status, 200, "{}", s.body);
+    assert!(s.body.get("transient_rates").is_none(), "{}", s.body);
+    assert!((s.body["required_lambda_bar"].as_f64().unwrap() - 0.25).abs() < 1e-15);
+    let m = post_json(default_app(), "/v1/mati", &mati).await;
+    assert!((m.body["required_lambda_bar"].as_f64().unwrap() - 0.25).abs() < 1e-15);
+}
+
+/// `/v1/mati` and `/v1/stability` count the same rates of the same chain (those reachable from
+/// the start), so they give the same levels; before, they differed on 9 of 20 random chains.
+/// Theorem 1's linear MATI never exceeds the first moment's where the chain is the rate chain.
+#[tokio::test]
+async fn mati_and_stability_agree_on_random_chains() {
+    let mut rng = support::SplitMix(2026);
+    let mut transient = 0;
+    for case in 0..20 {
+        let m = 3;
+        // Every rate reaches the last one, so the chain has one closed class; the other entries
+        // are zero half the time, which makes rates transient or unreachable.
+        let rows: Vec<Vec<f64>> = (0..m)
+            .map(|_| {
+                let mut row: Vec<f64> = (0..m)
+                    .map(|_| {
+                        if rng.uniform() < 0.5 {
+                            0.0
+                        } else {
+                            rng.uniform()
+                        }
+                    })
+                    .collect();
+                row[m - 1] += 0.05 + rng.uniform();
+                let sum: f64 = row.iter().sum();
+                row.iter().map(|p| p / sum).collect()
+            })
+            .collect();
+        let lambdas = [1.0, 0.5, 0.25];
+        let initial = case % m;
+        let (stability, mati) = one_chain_bodies(&lambdas, &rows, initial);
+        let s = post_json(default_app(), "/v1/stability", &stability).await;
+        assert_eq!(s.status, 200, "{}", s.body);
+        let r = post_json(default_app(), "/v1/mati", &mati).await;
+        assert_eq!(r.status, 200, "{}", r.body);
+        for key in ["required_lambda_bar", "required_lambda_bar_one_norm"] {
+            let (a, b) = (s.body[key].as_f64().unwrap(), r.body[key].as_f64().unwrap());
+            assert!(
+                (a - b).abs() < 1e-12,
+                "case {case} {key}: {a} vs {b} {rows:?}"
+            );
+        }
+        let mati_s = &s.body["certificates"]["mati_s"];
+        if let Some(linear) = mati_s["theorem1_linear"].as_f64() {
+            let t1 = mati_s["first_moment"].as_f64().unwrap();
+            assert!(
+                linear <= t1 * (1.0 + 1e-12),
+                "case {case}: {mati_s} {rows:?}"
+            );
+        }
+        transient += usize::from(s.body.get("transient_rates").is_some());
+    }
+    assert!(
+        transient >= 3,
+        "only {transient} chains started in a transient rate"
+    );
+}

@@ -5,8 +5,8 @@ use thiserror::Error;
 
 use super::conditions::meets_level;
 use super::{
-    RateTransitions, StationaryError, rate_state_chain, required_lambda_bar,
-    required_lambda_bar_one_norm, stationary,
+    RateTransitions, StationaryError, closed_classes, rate_state_chain, reachable_from,
+    required_lambda_bar, required_lambda_bar_one_norm, stationary,
 };
 use crate::model::{Policy, Spec};
 
@@ -15,11 +15,14 @@ use crate::model::{Policy, Spec};
 pub struct Evaluation {
     /// Stationary distribution of (rate, state), index `r * S + s`.
     pub stationary: Vec<f64>,
-    /// The rate transition matrix `Pbar` of the policy.
+    /// The rate transition matrix `Pbar` of the policy in the long run (rows of rates with no
+    /// stationary mass are absent).
     pub pbar: RateTransitions,
-    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1).
+    /// Rates the loop passes through from its start but never in the long run, ascending.
+    pub transient_rates: Vec<usize>,
+    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1) from the start.
     pub required_lambda_bar: f64,
-    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4).
+    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4) from the start.
     pub required_lambda_bar_one_norm: f64,
     /// Long-run average communication cost per transmission, `E[c(r, s, p)]`.
     pub communication_cost: f64,
@@ -73,11 +76,23 @@ impl Evaluation {
     }
 }
 
-/// Evaluates `policy` on `spec`: stationary distribution, `Pbar`, stability levels and costs.
-pub fn evaluate(spec: &Spec, policy: &Policy) -> Result<Evaluation, EvaluationError> {
-    let (ns, na, np) = (spec.n_states(), spec.n_actions(), spec.n_powers());
+/// Evaluates `policy` on `spec` for a loop that starts in `initial = (rate, state)`: stationary
+/// distribution, `Pbar`, stability levels and costs.
+///
+/// The levels hold from the start, not only in the long run: a rate the chain reaches from
+/// `initial` but leaves for good (a transient rate) has no stationary `P(s, p | r)`, and its row
+/// of `Pbar` at step `k` is a mixture, over the states it is met in, of their rows. It counts
+/// with the entrywise largest of those rows, which bounds every mixture. Rates the chain never
+/// reaches from `initial` drop out.
+pub fn evaluate(
+    spec: &Spec,
+    policy: &Policy,
+    initial: (usize, usize),
+) -> Result<Evaluation, EvaluationError> {
+    let (m, ns, na, np) = spec.dims();
     let (rates, states) = (spec.rate_names(), spec.environment().states());
-    let pi = stationary(&rate_state_chain(spec, policy)).map_err(|e| match e {
+    let chain = rate_state_chain(spec, policy);
+    let mut pi = stationary(&chain).map_err(|e| match e {
         StationaryError::MultipleClosedClasses(classes) => EvaluationError::MultipleStationary(
             classes
                 .into_iter()
@@ -90,6 +105,15 @@ pub fn evaluate(spec: &Spec, policy: &Policy) -> Result<Evaluation, EvaluationEr
         ),
         StationaryError::Numerical => EvaluationError::Numerical,
     })?;
+    // The stationary solve leaves round-off on transient pairs; their mass is exactly 0.
+    let mut recurrent = vec![false; pi.len()];
+    for y in closed_classes(&chain).into_iter().flatten() {
+        recurrent[y] = true;
+    }
+    pi.iter_mut()
+        .zip(&recurrent)
+        .filter(|(_, r)| !**r)
+        .for_each(|(p, _)| *p = 0.0);
 
     let mut rate_state_power = vec![0.0; pi.len() * np];
     let (mut communication_cost, mut control_cost) = (0.0, 0.0);
@@ -106,11 +130,31 @@ pub fn evaluate(spec: &Spec, policy: &Policy) -> Result<Evaluation, EvaluationEr
         }
     }
     let pbar = RateTransitions::from_joint(spec, &rate_state_power);
+
+    let reached = reachable_from(&chain, initial.0 * ns + initial.1);
+    let transient_rates: Vec<usize> = (0..m)
+        .filter(|&r| pbar.row(r).is_none() && (0..ns).any(|s| reached[r * ns + s]))
+        .collect();
+    let mut from_start: Vec<Option<Vec<f64>>> =
+        (0..m).map(|r| pbar.row(r).map(<[f64]>::to_vec)).collect();
+    for &r in &transient_rates {
+        let mut worst = vec![0.0; m];
+        for s in (0..ns).filter(|&s| reached[r * ns + s]) {
+            let row = chain.row(r * ns + s);
+            for (to, w) in worst.iter_mut().enumerate() {
+                let into: f64 = (0..ns).map(|s2| row[to * ns + s2]).sum();
+                *w = f64::max(*w, into);
+            }
+        }
+        from_start[r] = Some(worst);
+    }
+    let from_start = RateTransitions::from_rows(from_start);
     let lambdas = spec.lambdas();
     Ok(Evaluation {
         stationary: pi,
-        required_lambda_bar: required_lambda_bar(&lambdas, &pbar),
-        required_lambda_bar_one_norm: required_lambda_bar_one_norm(&lambdas, &pbar),
+        required_lambda_bar: required_lambda_bar(&lambdas, &from_start),
+        required_lambda_bar_one_norm: required_lambda_bar_one_norm(&lambdas, &from_start),
+        transient_rates,
         pbar,
         communication_cost,
         control_cost,

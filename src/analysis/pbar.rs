@@ -3,9 +3,10 @@ use crate::model::Spec;
 /// The rate transition matrix `Pbar` of a policy (mathematics section 1), stored from -> to:
 /// `from_to(j)[i] = Pbar[i][j] = sum_{s,p} P(r_i | r_j, s, p) P(s, p | r_j)`.
 ///
-/// A rate with no stationary mass has no conditional `P(s, p | r_j)`; its row is `None` and it is
-/// left out of the stability conditions (the rate never occurs, so its column of `Pbar` never
-/// multiplies anything in the mean-square recursion).
+/// A rate that never occurs has no row (`None`) and is left out of the stability conditions: its
+/// column of `Pbar` never multiplies anything in the mean-square recursion. From a joint
+/// distribution that is a rate with no mass; for a rate chain given row by row, a rate the chain
+/// never reaches from its start ([`RateTransitions::from_start`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RateTransitions {
     rows: Vec<Option<Vec<f64>>>,
@@ -44,6 +45,30 @@ impl RateTransitions {
     /// Rows given directly, from -> to (`None` for a rate that never occurs).
     pub fn from_rows(rows: Vec<Option<Vec<f64>>>) -> Self {
         Self { rows }
+    }
+
+    /// The rows of the rates a chain started in `initial` can reach (itself included); the rest
+    /// are dropped, since those rates never occur.
+    pub fn from_start(mut self, initial: usize) -> Self {
+        let mut seen = vec![false; self.rows.len()];
+        let mut stack = vec![initial];
+        seen[initial] = true;
+        while let Some(r) = stack.pop() {
+            if let Some(row) = &self.rows[r] {
+                for (to, p) in row.iter().enumerate() {
+                    if *p > 0.0 && !seen[to] {
+                        seen[to] = true;
+                        stack.push(to);
+                    }
+                }
+            }
+        }
+        for (row, seen) in self.rows.iter_mut().zip(seen) {
+            if !seen {
+                *row = None;
+            }
+        }
+        self
     }
 
     /// `P(R_{k+1} = . | R_k = from)` over the next rate, if `from` occurs.

@@ -150,11 +150,11 @@ fn vector(
     }
 }
 
-fn predict(law: &RateLaw) -> Option<Result<Prediction, EvaluationError>> {
+fn predict(law: &RateLaw, initial: (usize, usize)) -> Option<Result<Prediction, EvaluationError>> {
     let RateLaw::Channel { spec, policy } = law else {
         return None;
     };
-    Some(evaluate(spec, policy).map(|e| {
+    Some(evaluate(spec, policy, initial).map(|e| {
         let (m, ns) = (spec.n_rates(), spec.n_states());
         Prediction {
             rate_frequency: (0..m)
@@ -273,7 +273,7 @@ impl Simulation {
         };
         let x0_norm = x0.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         Ok(Self {
-            prediction: predict(&input.law),
+            prediction: predict(&input.law, (input.initial_rate, input.initial_state)),
             plant: input.plant,
             rate_names: input.rate_names,
             state_names: input.state_names,
@@ -527,11 +527,14 @@ impl Simulation {
     pub fn required_lambda_bar(&self) -> Option<f64> {
         match &self.law {
             RateLaw::Iid(p) => {
-                let pbar = RateTransitions::from_rows(vec![Some(p.clone()); p.len()]);
+                let pbar = RateTransitions::from_rows(vec![Some(p.clone()); p.len()])
+                    .from_start(self.initial_rate);
                 Some(required_lambda_bar(&self.lambdas, &pbar))
             }
             RateLaw::Channel { spec, policy } => {
-                evaluate(spec, policy).ok().map(|e| e.required_lambda_bar)
+                evaluate(spec, policy, (self.initial_rate, self.initial_state))
+                    .ok()
+                    .map(|e| e.required_lambda_bar)
             }
         }
     }

@@ -136,15 +136,18 @@ pub fn design(
     };
     if let Some(status) = stopped {
         let lambda_bar = match requirement {
-            Requirement::Level(lambda_bar) => Some(lambda_bar),
+            Requirement::Level { lambda_bar, .. } => Some(lambda_bar),
             Requirement::AlmostSure { .. } => None,
         };
         return Ok(Codesign::unstarted(status, model, lambda_bar));
     }
     match requirement {
-        Requirement::Level(lambda_bar) => {
-            codesign(spec, model, method, lambda_bar, options, control, engine)
-        }
+        Requirement::Level {
+            lambda_bar,
+            initial,
+        } => codesign(
+            spec, model, method, lambda_bar, initial, options, control, engine,
+        ),
         Requirement::AlmostSure {
             growth_rate,
             target,
@@ -161,12 +164,15 @@ pub fn design(
     }
 }
 
-/// Solves the co-design problem of `spec` at `lambda_bar` with `method` on `model`.
+/// Solves the co-design problem of `spec` at `lambda_bar` with `method` on `model`; the answer's
+/// policy is verified for a loop starting in `initial = (rate, state)`.
+#[allow(clippy::too_many_arguments)]
 pub fn codesign(
     spec: &Spec,
     model: Model,
     method: Method,
     lambda_bar: f64,
+    initial: (usize, usize),
     options: &SolveOptions,
     control: &Control,
     engine: &dyn LpEngine,
@@ -188,7 +194,7 @@ pub fn codesign(
         Method::Separation => separation(spec, model, lambda_bar, options, &mut solver),
     };
     let mut out = answer(spec, &program, result, control);
-    out.verification = verify_answer(spec, &out, Some(lambda_bar));
+    out.verification = verify_answer(spec, &out, Some(lambda_bar), initial);
     out.lambda_bar = Some(lambda_bar);
     Ok(out)
 }
@@ -217,7 +223,7 @@ pub fn codesign_almost_sure(
         .as_mut()
         .map(|p| steer_unvisited(spec, p))
         .unwrap_or_default();
-    out.verification = verify_answer(spec, &out, None);
+    out.verification = verify_answer(spec, &out, None, initial);
     out.almost_sure = out.policy.as_ref().zip(interval_s).map(|(p, t)| {
         let certificates = policy_certificates(spec, &p.policy, initial, growth_rate).ok();
         let all_classes_certified = certificates.as_ref().is_some_and(|c| {
@@ -314,11 +320,16 @@ fn answer(
     }
 }
 
-/// The returned policy re-evaluated, against `lambda_bar` when the design had one.
-fn verify_answer(spec: &Spec, out: &Codesign, lambda_bar: Option<f64>) -> Option<Verification> {
+/// The returned policy re-evaluated from `initial`, against `lambda_bar` when the design had one.
+fn verify_answer(
+    spec: &Spec,
+    out: &Codesign,
+    lambda_bar: Option<f64>,
+    initial: (usize, usize),
+) -> Option<Verification> {
     let total = out.cost.map(|(c, m)| c + m);
     out.policy
         .as_ref()
         .zip(total.zip(out.required_lambda_bar))
-        .map(|(p, (c, level))| verify(spec, &p.policy, lambda_bar, c, level))
+        .map(|(p, (c, level))| verify(spec, &p.policy, initial, lambda_bar, c, level))
 }

@@ -9,7 +9,12 @@ use crate::model::ValidationError;
 pub enum Requirement {
     /// Theorem 1's infinity-norm condition at this level (certificates `theorem1` and
     /// `theorem1_linear`), by one of the methods.
-    Level(f64),
+    Level {
+        /// The contraction level.
+        lambda_bar: f64,
+        /// The `(rate, state)` the loop starts in, where the returned policy is verified from.
+        initial: (usize, usize),
+    },
     /// Almost-sure stability of the box-quantizer loop (certificate `almost_sure`): one LP.
     AlmostSure {
         /// The box's growth rate `L_b`, per second.
@@ -40,7 +45,10 @@ impl Requirement {
                         },
                     )
                 })?;
-                Ok(Requirement::Level(lambda_bar))
+                Ok(Requirement::Level {
+                    lambda_bar,
+                    initial,
+                })
             }
             Certificate::AlmostSure => {
                 let linear = params

@@ -30,16 +30,18 @@ pub enum Verification {
     Failed(EvaluationError),
 }
 
-/// Evaluates `policy` on `spec` and compares it with the program's `cost` and
-/// `required_lambda_bar`, and with the level `lambda_bar` designed for, if any.
+/// Evaluates `policy` on `spec` for a loop starting in `initial` and compares it with the
+/// program's `cost` and `required_lambda_bar`, and with the level `lambda_bar` designed for, if
+/// any.
 pub fn verify(
     spec: &Spec,
     policy: &Policy,
+    initial: (usize, usize),
     lambda_bar: Option<f64>,
     cost: f64,
     required_lambda_bar: f64,
 ) -> Verification {
-    match evaluate(spec, policy) {
+    match evaluate(spec, policy, initial) {
         Ok(eval) => {
             let eval_cost = eval.total_cost();
             let level_close =

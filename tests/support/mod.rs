@@ -167,6 +167,7 @@ pub fn exact_joint(
         Model::Joint,
         Method::Exact,
         0.9,
+        (0, 0),
         &SolveOptions::default(),
         control,
         engine,
@@ -189,7 +190,10 @@ pub fn under_worked_optimal_policy(mut simulation: Value) -> Value {
     let input = CodesignInput {
         spec,
         params: Default::default(),
-        requirement: Requirement::Level(0.9),
+        requirement: Requirement::Level {
+            lambda_bar: 0.9,
+            initial: (0, 0),
+        },
         initial: (0, 0),
         model: Model::Joint,
         method: Method::Exact,

@@ -203,7 +203,7 @@ impl CodesignRequest {
                     ),
                 ));
             }
-            (Requirement::Level(_), method) => method.unwrap_or_default(),
+            (Requirement::Level { .. }, method) => method.unwrap_or_default(),
         };
         let options = self
             .options

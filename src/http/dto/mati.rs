@@ -56,7 +56,9 @@ pub struct MatiRequest {
     /// How the box grows (default `norm`), with `plant`.
     #[serde(default)]
     pub growth: Option<GrowthDto>,
-    /// The rate the loop starts in (default the first), with `plant`.
+    /// The rate the loop starts in (default the first), with `rates`: the levels and the
+    /// certificates count the rates the chain reaches from it (a rate it never reaches never
+    /// occurs), as `/v1/stability` does.
     #[serde(default)]
     pub initial_rate: Option<String>,
 }
@@ -98,10 +100,12 @@ pub struct MatiResponse {
     /// The interval asked about, in seconds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interval_s: Option<f64>,
-    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1) for `pbar`.
+    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1) for `pbar`, over
+    /// the rates reachable from `initial_rate`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub required_lambda_bar: Option<f64>,
-    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4) for `pbar`.
+    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4) for `pbar`, over the
+    /// rates reachable from `initial_rate`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub required_lambda_bar_one_norm: Option<f64>,
     /// Branch of the MATI formula.
@@ -150,6 +154,12 @@ impl MatiRequest {
                  are about a rate chain",
             ));
         }
+        if self.initial_rate.is_some() && self.rates.is_none() {
+            return Err(ValidationError::new(
+                "initial_rate",
+                "is used with rates and pbar (or rate_law): it is where the rate chain starts",
+            ));
+        }
         let pbar = match (&self.pbar, &self.rate_law) {
             (Some(_), Some(_)) => {
                 return Err(ValidationError::new(
@@ -177,6 +187,14 @@ impl MatiRequest {
             (None, None, Some(rates), Some(chain)) => {
                 limits.check(rates.len(), 1, 1, 1)?;
                 let (parsed, names, pbar) = rates_and_pbar(rates, chain)?;
+                let initial = match &self.initial_rate {
+                    None => 0,
+                    Some(name) => names.index_of(name).ok_or_else(|| {
+                        ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
+                    })?,
+                };
+                let full = pbar;
+                let pbar = full.clone().from_start(initial);
                 let lambdas: Vec<f64> = parsed.iter().map(|r| r.lambda).collect();
                 let inf = required_lambda_bar(&lambdas, &pbar);
                 out.required_lambda_bar = Some(inf);
@@ -185,14 +203,8 @@ impl MatiRequest {
                 out.mati_s = (inf < 1.0).then(|| mati(inf, l, zeta));
                 if let Some(linear) = linear {
                     check_box_rate_dtos(rates, &parsed)?;
-                    let initial = match &self.initial_rate {
-                        None => 0,
-                        Some(name) => names.index_of(name).ok_or_else(|| {
-                            ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
-                        })?,
-                    };
                     let m = lambdas.len();
-                    let t = DMatrix::from_fn(m, m, |i, j| pbar.row(i).map_or(0.0, |row| row[j]));
+                    let t = DMatrix::from_fn(m, m, |i, j| full.row(i).map_or(0.0, |row| row[j]));
                     let rate_of: Vec<usize> = (0..m).collect();
                     let certificates =
                         box_certificates(&t, &rate_of, &lambdas, initial, linear.growth_rate)

@@ -50,14 +50,21 @@ pub struct CostDto {
 pub struct StabilityResponse {
     /// `stationary[r][s]`: stationary probability of rate `r` and state `s`.
     pub stationary: IndexMap<String, IndexMap<String, f64>>,
-    /// `pbar[from][to]`: the rate transition matrix under the policy. Rates with no stationary
-    /// mass have no row (see `unvisited_rates`).
+    /// `pbar[from][to]`: the rate transition matrix under the policy in the long run. Rates with
+    /// no stationary mass have no row (see `unvisited_rates`).
     pub pbar: IndexMap<String, IndexMap<String, f64>>,
-    /// Rates the chain never visits in the long run; they are left out of both conditions.
+    /// Rates the chain never visits in the long run. Those in `transient_rates` still count in
+    /// both conditions; the others never occur from the start and are left out.
     pub unvisited_rates: Vec<String>,
-    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1).
+    /// Rates the loop passes through from its start (`initial_rate`, `initial_state`) but leaves
+    /// for good. Each counts in both conditions with the largest row, entry by entry, over the
+    /// states it is met in, so that the levels hold from the start and not only in the long
+    /// run. Absent when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub transient_rates: Vec<String>,
+    /// Smallest `lambda_bar` meeting the infinity-norm condition (Theorem 1) from the start.
     pub required_lambda_bar: f64,
-    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4).
+    /// Smallest `lambda_bar` meeting the one-norm condition (Theorem 4) from the start.
     pub required_lambda_bar_one_norm: f64,
     /// The contraction level asked about (from `stability`), if any.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -100,6 +107,11 @@ impl StabilityResponse {
             unvisited_rates: (0..rates.len())
                 .filter(|&r| eval.pbar.row(r).is_none())
                 .map(|r| rates.name(r).to_string())
+                .collect(),
+            transient_rates: eval
+                .transient_rates
+                .iter()
+                .map(|&r| rates.name(r).to_string())
                 .collect(),
             required_lambda_bar: eval.required_lambda_bar,
             required_lambda_bar_one_norm: eval.required_lambda_bar_one_norm,

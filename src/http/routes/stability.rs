@@ -39,11 +39,11 @@ pub async fn stability(
         let spec = req.to_spec(&limits)?;
         let params = req.stability_params()?;
         let policy = req.policy.to_policy(&spec)?;
-        let eval = evaluate(&spec, &policy)?;
+        let initial = req.initial(&spec)?;
+        let eval = evaluate(&spec, &policy, initial)?;
         let certificates = match params.linear {
             Some(linear) => {
                 check_box_rate_dtos(&req.rates, spec.rates())?;
-                let initial = req.initial(&spec)?;
                 Some(policy_certificates(
                     &spec,
                     &policy,
