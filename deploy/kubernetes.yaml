@@ -18,6 +18,7 @@ spec:
     metadata:
       labels: {app: sdmc-codesign}
     spec:
+      # The drain (6 s, past one readiness period) plus the grace for requests in flight (12 s).
       terminationGracePeriodSeconds: 20
       securityContext:
         runAsNonRoot: true
@@ -36,7 +37,8 @@ spec:
                 fieldRef: {fieldPath: metadata.name}
             - {name: SDMC_MAX_CONCURRENT, value: "2"}
             - {name: SDMC_JOB_WORKERS, value: "1"}
-            - {name: SDMC_SHUTDOWN_GRACE_MS, value: "15000"}
+            - {name: SDMC_DRAIN_MS, value: "6000"}
+            - {name: SDMC_SHUTDOWN_GRACE_MS, value: "12000"}
           resources:
             requests: {cpu: "2", memory: 256Mi}
             limits: {memory: 1Gi}

@@ -56,8 +56,15 @@ pub struct Settings {
     pub header_timeout_ms: u64,
     /// Time a client has to send a request's body. Default 30000 ms; `SDMC_BODY_TIMEOUT_MS`.
     pub body_timeout_ms: u64,
-    /// After SIGTERM: the most time given to requests in flight before the process exits.
-    /// Default 10000 ms; `SDMC_SHUTDOWN_GRACE_MS`.
+    /// Time a response may wait on a client that reads none of it before the connection is
+    /// closed. Default 30000 ms; `SDMC_WRITE_TIMEOUT_MS`.
+    pub write_timeout_ms: u64,
+    /// After SIGTERM: how long the service goes on accepting and serving, with `/readyz`
+    /// answering 503 draining, before it stops accepting (time for a load balancer to notice).
+    /// Default 0; `SDMC_DRAIN_MS`.
+    pub drain_ms: u64,
+    /// After SIGTERM (and the drain): the most time given to requests in flight before the
+    /// process exits. Default 10000 ms; `SDMC_SHUTDOWN_GRACE_MS`.
     pub shutdown_grace_ms: u64,
     /// Bearer tokens: when any is configured, every route but health, readiness and the docs
     /// needs one. `SDMC_API_TOKENS_FILE` (`name:token` lines, kept as hashes) or
@@ -116,6 +123,8 @@ impl Default for Settings {
             max_connections: 1024,
             header_timeout_ms: 10_000,
             body_timeout_ms: 30_000,
+            write_timeout_ms: 30_000,
+            drain_ms: 0,
             shutdown_grace_ms: 10_000,
             api_tokens: Tokens::default(),
             rate_limit_per_s: 0,
@@ -176,6 +185,8 @@ impl Settings {
         s.header_timeout_ms =
             number("SDMC_HEADER_TIMEOUT_MS", s.header_timeout_ms as usize)? as u64;
         s.body_timeout_ms = number("SDMC_BODY_TIMEOUT_MS", s.body_timeout_ms as usize)? as u64;
+        s.write_timeout_ms = number("SDMC_WRITE_TIMEOUT_MS", s.write_timeout_ms as usize)? as u64;
+        s.drain_ms = number("SDMC_DRAIN_MS", s.drain_ms as usize)? as u64;
         s.shutdown_grace_ms =
             number("SDMC_SHUTDOWN_GRACE_MS", s.shutdown_grace_ms as usize)? as u64;
         s.api_tokens = match (var("SDMC_API_TOKENS_FILE"), var("SDMC_API_TOKENS")) {
@@ -276,6 +287,7 @@ impl Settings {
             (self.max_connections as u64, "SDMC_MAX_CONNECTIONS"),
             (self.header_timeout_ms, "SDMC_HEADER_TIMEOUT_MS"),
             (self.body_timeout_ms, "SDMC_BODY_TIMEOUT_MS"),
+            (self.write_timeout_ms, "SDMC_WRITE_TIMEOUT_MS"),
         ] {
             if value == 0 {
                 return Err(format!("{name} must be at least 1"));

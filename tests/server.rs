@@ -127,34 +127,6 @@ async fn a_declared_oversized_body_gets_an_early_413() {
 }
 
 #[tokio::test]
-async fn connections_past_the_cap_wait_for_one_to_close() {
-    let server = start(Settings {
-        max_connections: 1,
-        header_timeout_ms: 10_000,
-        ..Settings::default()
-    })
-    .await;
-    let holder = TcpStream::connect(server.addr).await.unwrap();
-    let mut waiting = TcpStream::connect(server.addr).await.unwrap();
-    waiting
-        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
-        .await
-        .unwrap();
-    assert_eq!(
-        status_line(&mut waiting, Duration::from_millis(300)).await,
-        None,
-        "served past the cap"
-    );
-    drop(holder);
-    assert_eq!(
-        status_line(&mut waiting, Duration::from_secs(5))
-            .await
-            .as_deref(),
-        Some("HTTP/1.1 200 OK")
-    );
-}
-
-#[tokio::test]
 async fn shutdown_ends_within_the_grace_period_whatever_the_clients_do() {
     let server = start(quick()).await;
     // One client holds half a request, another an idle keep-alive connection.
@@ -210,4 +182,182 @@ async fn without_tokens_the_peer_address_names_the_client() {
     let served = status_line(&mut first, Duration::from_secs(60)).await;
     assert_eq!(served.as_deref(), Some("HTTP/1.1 200 OK"));
     server.stop.send(()).unwrap();
+}
+
+/// The connection cap filled by clients that trickle their bodies: the one stalled longest is
+/// closed to make room, so `/healthz` answers within about `STALLED_AFTER` (50 ms) rather than
+/// when the body timeout (20 s here) frees a place. Before, it waited for the body timeout.
+#[tokio::test]
+async fn at_the_cap_a_trickler_makes_room_for_healthz() {
+    let server = start(Settings {
+        max_connections: 4,
+        body_timeout_ms: 20_000,
+        ..Settings::default()
+    })
+    .await;
+    let mut tricklers = Vec::new();
+    for _ in 0..4 {
+        let mut c = TcpStream::connect(server.addr).await.unwrap();
+        c.write_all(
+            b"POST /v1/mati HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
+              content-length: 100\r\n\r\n{",
+        )
+        .await
+        .unwrap();
+        tricklers.push(c);
+    }
+    let mut probe = TcpStream::connect(server.addr).await.unwrap();
+    probe
+        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
+    assert_eq!(
+        status_line(&mut probe, Duration::from_secs(5))
+            .await
+            .as_deref(),
+        Some("HTTP/1.1 200 OK")
+    );
+    // One trickler was closed to make room; the other three are still open.
+    let mut closed = 0;
+    for c in &mut tricklers {
+        let got = read_to_close(c, Duration::from_millis(50)).await;
+        assert_eq!(
+            got.as_deref(),
+            got.as_ref().map(|_| ""),
+            "answered, not closed"
+        );
+        closed += usize::from(got.is_some());
+    }
+    assert_eq!(closed, 1);
+}
+
+/// A request being computed is never closed to make room, however long it is quiet: at the cap
+/// of 1, with the one connection computing a long sweep, a newcomer waits in the backlog until
+/// the sweep has answered and closed.
+#[tokio::test]
+async fn past_the_cap_a_request_in_computation_is_never_shed() {
+    let server = start(Settings {
+        max_connections: 1,
+        ..Settings::default()
+    })
+    .await;
+    let mut long: serde_json::Value =
+        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
+    long["sweep"] = serde_json::json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
+        "from": 0.0, "to": 0.6, "steps": 2000});
+    let body = long.to_string();
+    let mut computing = TcpStream::connect(server.addr).await.unwrap();
+    computing
+        .write_all(
+            format!(
+                "POST /v1/sweep HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
+                 content-length: {}\r\nconnection: close\r\n\r\n{body}",
+                body.len()
+            )
+            .as_bytes(),
+        )
+        .await
+        .unwrap();
+    let mut waiting = TcpStream::connect(server.addr).await.unwrap();
+    waiting
+        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
+    assert_eq!(
+        status_line(&mut waiting, Duration::from_millis(500)).await,
+        None,
+        "served past the cap"
+    );
+    let answer = read_to_close(&mut computing, Duration::from_secs(60))
+        .await
+        .expect("the sweep answers");
+    assert!(
+        answer.starts_with("HTTP/1.1 200 OK"),
+        "{}",
+        &answer[..200.min(answer.len())]
+    );
+    assert_eq!(
+        status_line(&mut waiting, Duration::from_secs(5))
+            .await
+            .as_deref(),
+        Some("HTTP/1.1 200 OK")
+    );
+}
+
+/// A client that pipelines requests for a 1.4 MB asset and reads none of the answers is cut
+/// once its writes have been refused for the write timeout (300 ms here). Before, it held its
+/// unsent answers for as long as it liked.
+#[tokio::test]
+async fn a_client_that_reads_nothing_is_cut_at_the_write_timeout() {
+    let server = start(Settings {
+        write_timeout_ms: 300,
+        ..Settings::default()
+    })
+    .await;
+    let mut greedy = TcpStream::connect(server.addr).await.unwrap();
+    let one = "GET /docs/swagger-ui-bundle.js HTTP/1.1\r\nHost: x\r\n\r\n";
+    greedy.write_all(one.repeat(20).as_bytes()).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let got = read_to_close(&mut greedy, Duration::from_secs(5))
+        .await
+        .expect("the connection was closed");
+    let answers = got.matches("HTTP/1.1 200 OK").count();
+    assert!((1..20).contains(&answers), "{answers} answers");
+}
+
+/// With `SDMC_DRAIN_MS`, SIGTERM first turns `/readyz` to 503 while the service still accepts
+/// and serves, so that a load balancer sees it go; then it stops and exits. Before, the listener
+/// closed at once and no client ever saw the 503.
+#[tokio::test]
+async fn the_drain_shows_readyz_503_before_the_listener_closes() {
+    let server = start(Settings {
+        drain_ms: 1000,
+        shutdown_grace_ms: 300,
+        ..Settings::default()
+    })
+    .await;
+    server.stop.send(()).unwrap();
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let mut probe = TcpStream::connect(server.addr).await.unwrap();
+    probe
+        .write_all(b"GET /readyz HTTP/1.1\r\nHost: x\r\nconnection: close\r\n\r\n")
+        .await
+        .unwrap();
+    let answer = read_to_close(&mut probe, Duration::from_secs(2))
+        .await
+        .unwrap();
+    assert!(
+        answer.starts_with("HTTP/1.1 503 Service Unavailable"),
+        "{answer}"
+    );
+    assert!(answer.contains("draining"), "{answer}");
+    let ended = timeout(Duration::from_secs(3), server.done).await;
+    assert!(matches!(ended, Ok(Ok(Ok(())))), "{ended:?}");
+    assert!(
+        TcpStream::connect(server.addr).await.is_err(),
+        "still accepting"
+    );
+}
+
+/// A request with both `Content-Length` and `Transfer-Encoding: chunked` is read by its chunks
+/// (RFC 9112 section 6.3: the encoding wins), and the connection is closed after the answer, so
+/// nothing smuggled behind it is read as a request of its own.
+#[tokio::test]
+async fn content_length_beside_chunked_is_read_by_chunks_and_closes() {
+    let server = start(Settings::default()).await;
+    let body = r#"{"L": 17.887, "zeta": 26.5415, "lambda_bar": 0.64}"#;
+    let smuggled = "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
+    let request = format!(
+        "POST /v1/mati HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
+         content-length: 4\r\ntransfer-encoding: chunked\r\n\r\n{:x}\r\n{body}\r\n0\r\n\r\n{smuggled}",
+        body.len()
+    );
+    let mut client = TcpStream::connect(server.addr).await.unwrap();
+    client.write_all(request.as_bytes()).await.unwrap();
+    let answer = read_to_close(&mut client, Duration::from_secs(5))
+        .await
+        .expect("the connection was closed after the answer");
+    assert!(answer.starts_with("HTTP/1.1 200 OK"), "{answer}");
+    assert!(answer.contains("\"mati_s\":0.0098508"), "{answer}");
+    assert_eq!(answer.matches("HTTP/1.1").count(), 1, "{answer}");
 }

@@ -4,6 +4,7 @@
 pub mod access;
 mod blocking;
 mod compute;
+mod connections;
 pub mod dto;
 mod error;
 pub(crate) mod examples;
