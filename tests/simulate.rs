@@ -207,8 +207,9 @@ fn runs_are_capped() {
     );
 }
 
-/// The step cap bounds a request's whole work: a MATI search counts every probe, and a larger
-/// plant's transmissions count by their cost (`(n/4)^2`).
+/// The step cap bounds a request's whole work: a MATI search counts every probe, a larger
+/// plant's transmissions count by their cost (`(n/4)^2`), and runs count in groups of 8 (the
+/// kernel's lockstep lanes: a lone run takes as long as 8).
 #[test]
 fn the_step_cap_counts_probes_and_plant_size() {
     let limits = SimLimits {
@@ -230,7 +231,17 @@ fn the_step_cap_counts_probes_and_plant_size() {
     assert_eq!(err.field, "lo_s");
     assert_eq!(
         err.message,
-        "probes x runs x steps = 40 x 100 x 500 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
+        "probes x runs x steps = 40 x 100 (counted as 104: runs go 8 at a time) x 500 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
+    );
+    // One run of 200,000 transmissions costs what 8 do: 1,600,000, over the cap (it was let
+    // through as 200,000, and a lone run at the cap took 8 times the time the cap allows).
+    let lone = batch_reactor(0.01, 2000.0, 1, [0, 2]);
+    let req: SimulateRequest = serde_json::from_value(lone).unwrap();
+    let sim = req.to_simulation(&SizeLimits::default(), limits).unwrap();
+    let err = sim.run(0.01, &control).unwrap_err();
+    assert_eq!(
+        err.message,
+        "runs x steps = 1 (counted as 8: runs go 8 at a time) x 200000 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
     );
     // A 16-dimensional plant: each transmission costs 16 of a 4-dimensional one.
     let eye = |n: usize, v: f64| -> Vec<Vec<f64>> {

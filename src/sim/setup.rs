@@ -1,6 +1,7 @@
 //! A validated simulation of the loop (mathematics section 7), before its interval is fixed: what
 //! `/v1/simulate` runs at one interval and `/v1/simulate/mati` at many.
 
+use super::batch::LANES;
 use super::run::{RateLaw, RunSetup};
 use super::search::{MatiSearch, empirical_mati};
 use super::simulate::{SimConfig, SimReport, simulate};
@@ -355,6 +356,11 @@ impl Simulation {
 
     /// Checks that `repeats` simulations at `interval_s` stay within the cap (`SDMC_MAX_SIM_STEPS`)
     /// transmissions (weighted by the plant's size); `field` names the interval in errors.
+    ///
+    /// Runs count in groups of [`LANES`]: the kernel advances that many in lockstep, so a lone
+    /// run of `N` transmissions takes as long as `LANES` runs of `N` (measured: one run of
+    /// 5 x 10^7 took 11.3 s where 5,000 runs of 10^4 took 1.7 s); counted so, the cap bounds the
+    /// time whatever the shape.
     pub fn check_work(
         &self,
         field: &str,
@@ -364,15 +370,21 @@ impl Simulation {
         positive(field, interval_s)?;
         let steps = (self.horizon_s / interval_s).round().max(1.0);
         let weight = self.step_weight();
-        let total = steps * self.config.runs as f64 * weight * repeats as f64;
+        let runs = self.config.runs;
+        let billed = runs.div_ceil(LANES) * LANES;
+        let total = steps * billed as f64 * weight * repeats as f64;
         if total <= self.max_steps as f64 {
             return Ok(());
         }
-        let runs = self.config.runs;
-        let mut product = if repeats > 1 {
-            format!("probes x runs x steps = {repeats} x {runs} x {steps}")
+        let counted = if billed > runs {
+            format!("{runs} (counted as {billed}: runs go {LANES} at a time)")
         } else {
-            format!("runs x steps = {runs} x {steps}")
+            runs.to_string()
+        };
+        let mut product = if repeats > 1 {
+            format!("probes x runs x steps = {repeats} x {counted} x {steps}")
+        } else {
+            format!("runs x steps = {counted} x {steps}")
         };
         if weight > 1.0 {
             product = format!(
