@@ -4,8 +4,10 @@
   fault.py postgres BINARY URL   two replicas on one PostgreSQL; one is killed (SIGKILL) mid-job
   fault.py sqlite BINARY DIR     one replica on an SQLite file, killed mid-job and restarted
   fault.py cancel BINARY DIR     cancellation latency on the release build: a running exact
-                                 co-design (6 rates) and a simulation, each cancelled mid-run,
-                                 must end within 100 ms with what they had found
+                                 co-design (6 rates), a simulation and a large co-design, each
+                                 cancelled mid-run, must end within 100 ms with what they had
+                                 found; a large co-design and a four-method sweep whose client
+                                 hangs up must free their slot within 100 ms
 
 Each submits a 40-task sweep (a random 6-rate instance at 40 weights of the control cost), kills a
 replica while tasks run, and checks that the job then succeeds with every task's result exactly
@@ -309,6 +311,53 @@ def cancel(binary, where):
                 replica.fail(f"{kind}: cancelled after {latency:.0f} ms, more than 100 ms")
             print(f"cancel: the running {kind} job ended cancelled {latency:.0f} ms after DELETE, "
                   f"keeping what it had found")
+    finally:
+        replica.stop()
+    disconnect(binary, where)
+
+
+def disconnect(binary, where):
+    """A client that hangs up frees its computation slot: with one slot and no queue, a large
+    co-design and a 2,500-point four-method sweep are each sent over a raw socket and the socket
+    closed a second later; a cheap request then gets the slot (not a 503) within 100 ms of the
+    close for the co-design, and within 1 s for the sweep (a study's deadline bound: the points
+    left answer `cancelled` at once, and the answer is still built)."""
+    replica = Replica(binary, {"SDMC_DATA_DIR": where, "SDMC_MAX_CONCURRENT": "1",
+                               "SDMC_QUEUE_WAIT_MS": "0"}, "disconnect")
+    large = {**spec(16, 16, 16, 4, 4), "stability": {"lambda_bar": 0.75}}
+    sweep = json.load(open("examples/requests/stability-worked.json"))
+    sweep.pop("policy", None)
+    sweep["sweep"] = {"parameters": [
+        {"parameter": "lambda_bar", "from": 0.7, "to": 0.95, "steps": 50},
+        {"parameter": "scale.power.H", "from": 0.5, "to": 2.0, "steps": 50}],
+        "methods": ["exact", "lp", "sdp", "separation"]}
+    cheap = json.load(open("examples/requests/stability-worked.json"))
+    try:
+        replica.start()
+        for kind, route, body, bound_ms in [("large codesign", "/v1/codesign", large, 100),
+                                            ("four-method sweep", "/v1/sweep", sweep, 1000)]:
+            data = json.dumps(body).encode()
+            client = socket.create_connection(("127.0.0.1", replica.port))
+            client.sendall(f"POST {route} HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n"
+                           f"content-length: {len(data)}\r\n\r\n".encode() + data)
+            time.sleep(1.0)
+            status, _ = call(replica.base, "POST", "/v1/stability", cheap)
+            if status != 503:
+                replica.fail(f"{kind}: the slot was free while it ran ({status})")
+            client.close()
+            closed = time.time()
+            while True:
+                status, answer = call(replica.base, "POST", "/v1/stability", cheap)
+                if status == 200:
+                    break
+                if status != 503 or time.time() - closed > 10:
+                    replica.fail(f"{kind}: {status} {answer} {time.time() - closed:.1f} s after the close")
+                time.sleep(0.002)
+            latency = (time.time() - closed) * 1000
+            if latency > bound_ms:
+                replica.fail(f"{kind}: the slot was freed {latency:.0f} ms after the close, "
+                             f"more than {bound_ms} ms")
+            print(f"disconnect: the {kind}'s slot was free {latency:.0f} ms after its client hung up")
     finally:
         replica.stop()
 
