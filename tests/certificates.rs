@@ -303,3 +303,166 @@ fn certificate_order_on_random_policies() {
     }
     assert!(checked > 5, "only {checked} policies had a level below 1");
 }
+
+/// A `w x w` plant floor as `scripts/floor` writes it (an AGV whose cell shadows a radio; moves
+/// N/S/E/W/stay that slip with 0.1; 3 rates, 3 powers) but without its dispatches, with the
+/// almost-sure certificate at `interval_s`: the AGV may park for good, so most cells get no
+/// occupation and the design steers them.
+fn floor(w: usize, interval_s: f64) -> serde_json::Value {
+    let cell = |r: usize, c: usize| format!("c{r}_{c}");
+    let moves: [(&str, (i64, i64)); 5] = [
+        ("stay", (0, 0)),
+        ("N", (-1, 0)),
+        ("S", (1, 0)),
+        ("E", (0, 1)),
+        ("W", (0, -1)),
+    ];
+    let (aisle_row, aisle_col) = (w / 2, w / 3);
+    let shadowed = |r: usize, c: usize| {
+        (r.abs_diff(aisle_row) <= (w / 8).max(1) && c < w / 2)
+            || (c.abs_diff(aisle_col) <= w / 10 && r > w / 2)
+    };
+    let clear = json!({"L": {"r0": 0.3, "r1": 0.4, "r2": 0.3}, "M": {"r0": 0.2, "r1": 0.3, "r2": 0.5},
+        "H": {"r0": 0.1, "r1": 0.2, "r2": 0.7}});
+    let shadow = json!({"L": {"r0": 0.8, "r1": 0.15, "r2": 0.05}, "M": {"r0": 0.6, "r1": 0.3, "r2": 0.1},
+        "H": {"r0": 0.4, "r1": 0.35, "r2": 0.25}});
+    let (mut transitions, mut cost, mut by_state) = (
+        serde_json::Map::new(),
+        serde_json::Map::new(),
+        serde_json::Map::new(),
+    );
+    for r in 0..w {
+        for c in 0..w {
+            let (mut t, mut k) = (serde_json::Map::new(), serde_json::Map::new());
+            for (name, (dr, dc)) in moves {
+                let (r2, c2) = (r as i64 + dr, c as i64 + dc);
+                let inside = (0..w as i64).contains(&r2) && (0..w as i64).contains(&c2);
+                t.insert(
+                    name.into(),
+                    if !inside || name == "stay" {
+                        json!({cell(r, c): 1.0})
+                    } else {
+                        json!({cell(r2 as usize, c2 as usize): 0.9, cell(r, c): 0.1})
+                    },
+                );
+                let aisle = if r == aisle_row || c == aisle_col {
+                    1.0
+                } else {
+                    0.0
+                };
+                k.insert(
+                    name.into(),
+                    json!(if name == "stay" { 0.0 } else { 0.1 } + aisle),
+                );
+            }
+            transitions.insert(cell(r, c), t.into());
+            cost.insert(cell(r, c), k.into());
+            by_state.insert(
+                cell(r, c),
+                if shadowed(r, c) {
+                    shadow.clone()
+                } else {
+                    clear.clone()
+                },
+            );
+        }
+    }
+    let states: Vec<String> = (0..w * w).map(|i| cell(i / w, i % w)).collect();
+    json!({
+        "rates": [{"name": "r0", "lambda": 1.0, "bits": 0, "cost": 0.0},
+                  {"name": "r1", "lambda": 0.5, "bits": 1, "cost": 0.05},
+                  {"name": "r2", "lambda": 0.25, "bits": 2, "cost": 0.1}],
+        "powers": [{"name": "L", "cost": 0.1}, {"name": "M", "cost": 0.3}, {"name": "H", "cost": 0.6}],
+        "environment": {"states": states, "actions": ["stay", "N", "S", "E", "W"],
+            "transitions": transitions, "cost": cost},
+        "channel": {"r0": by_state.clone(), "r1": by_state.clone(), "r2": by_state},
+        "stability": {"certificate": "almost_sure", "interval_s": interval_s},
+    })
+}
+
+/// The steering of zero-mass states, as it was written first: each round rescans every
+/// unsettled state and choice for the largest probability of entering the settled states.
+/// Returns the states in the order they were settled, with their choices.
+fn steer_by_rescan(
+    spec: &sdmc_codesign::model::Spec,
+    unsettled: &[(usize, usize)],
+) -> Vec<((usize, usize), usize)> {
+    let (_, ns, na, np) = spec.dims();
+    let mut settled = vec![true; spec.n_rates() * ns];
+    for &(r, s) in unsettled {
+        settled[r * ns + s] = false;
+    }
+    let mut out = Vec::new();
+    loop {
+        let mut best: Option<(usize, usize, f64)> = None;
+        for y in (0..settled.len()).filter(|&y| !settled[y]) {
+            let (r, s) = (y / ns, y % ns);
+            for a in 0..na {
+                for p in 0..np {
+                    let enter: f64 = spec
+                        .channel()
+                        .next_rate(r, s, p)
+                        .iter()
+                        .enumerate()
+                        .flat_map(|(r2, pr)| {
+                            let settled = &settled;
+                            spec.environment()
+                                .next_state(s, a)
+                                .iter()
+                                .enumerate()
+                                .filter(move |(s2, _)| settled[r2 * ns + s2])
+                                .map(move |(_, ps)| pr * ps)
+                        })
+                        .sum();
+                    if enter > 0.0 && best.is_none_or(|(_, _, b)| enter > b) {
+                        best = Some((y, a * np + p, enter));
+                    }
+                }
+            }
+        }
+        let Some((y, choice, _)) = best else {
+            return out;
+        };
+        settled[y] = true;
+        out.push(((y / ns, y % ns), choice));
+    }
+}
+
+/// On floors, the design steers its zero-mass states exactly as a full rescan per round does
+/// (the same states, in the same order, with the same choices).
+#[test]
+fn floors_steer_their_empty_cells_as_a_rescan_does() {
+    for (w, t) in [(3, 0.02), (4, 0.02), (5, 0.01), (6, 0.03)] {
+        let body = floor(w, t);
+        let spec = parse(&body);
+        let out = design(&body, Model::Joint, IntervalTarget::Interval(t));
+        assert_eq!(out.status, Status::Optimal, "{w} x {w}");
+        let check = out.almost_sure.as_ref().unwrap();
+        let solved = out.policy.as_ref().unwrap();
+        let mut unsettled: Vec<(usize, usize)> = check.steered.clone();
+        unsettled.extend(
+            solved
+                .uniform
+                .iter()
+                .filter_map(|(r, s)| r.map(|r| (r, *s))),
+        );
+        assert!(
+            check.steered.len() > w,
+            "{w} x {w}: only {} steered",
+            check.steered.len()
+        );
+        let reference = steer_by_rescan(&spec, &unsettled);
+        let (_, _, na, np) = spec.dims();
+        let steered: Vec<((usize, usize), usize)> = check
+            .steered
+            .iter()
+            .map(|&(r, s)| {
+                let choice = (0..na * np)
+                    .find(|&c| solved.policy.prob(r, s, c / np, c % np) == 1.0)
+                    .expect("a steered row is deterministic");
+                ((r, s), choice)
+            })
+            .collect();
+        assert_eq!(steered, reference, "{w} x {w}");
+    }
+}

@@ -3,6 +3,9 @@
 //! condition `sum_r m_r ln(1/lambda_r) >= L_b T` is one linear row and the whole design is one
 //! LP, in either model, for any number of rates.
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
 use super::lp::{LinearProgram, LpFailure, LpOutcome, Sense};
 use super::outcome::{MethodResult, Solver, Status};
 use super::program::OccupationProgram;
@@ -116,6 +119,13 @@ fn failed(outcome: LpOutcome, solver: &Solver) -> MethodResult {
 /// each such state takes the deterministic `(a, p)` with the largest probability of entering the
 /// states already settled. Uniform rows can create closed classes the LP never saw; steered
 /// rows lead into the certified one. Returns the steered `(r, s)` states.
+///
+/// Each round settles the unsettled state and choice of largest entering probability (the
+/// first in `(r, s)`, then `(a, p)`, order among equals). The probabilities are kept in a
+/// priority queue and recomputed only for the predecessors of the state just settled, each as
+/// the same sum in the same order as a full rescan would form, so the choices are those of a
+/// rescan at every round, in time near-linear in the chain's transitions (a rescan per round
+/// was cubic: 3 s of a 14 x 14 floor's 3.1 s).
 pub fn steer_unvisited(spec: &Spec, solved: &mut SolvedPolicy) -> Vec<(usize, usize)> {
     let Some(joint) = solved.joint.as_mut() else {
         return Vec::new();
@@ -130,47 +140,96 @@ pub fn steer_unvisited(spec: &Spec, solved: &mut SolvedPolicy) -> Vec<(usize, us
     {
         settled[r * ns + s] = false;
     }
-    let mut steered = Vec::new();
-    loop {
-        let mut best: Option<(usize, usize, f64)> = None;
-        for y in (0..settled.len()).filter(|&y| !settled[y]) {
-            let (r, s) = (y / ns, y % ns);
-            for a in 0..na {
-                for p in 0..np {
-                    let enter: f64 = spec
-                        .channel()
-                        .next_rate(r, s, p)
-                        .iter()
-                        .enumerate()
-                        .flat_map(|(r2, pr)| {
-                            let settled = &settled;
-                            spec.environment()
-                                .next_state(s, a)
-                                .iter()
-                                .enumerate()
-                                .filter(move |(s2, _)| settled[r2 * ns + s2])
-                                .map(move |(_, ps)| pr * ps)
-                        })
-                        .sum();
-                    if enter > 0.0 && best.is_none_or(|(_, _, b)| enter > b) {
-                        best = Some((y, a * np + p, enter));
+    if settled.iter().all(|s| *s) {
+        return Vec::new();
+    }
+    let (channel, env) = (spec.channel(), spec.environment());
+    // The environment's moves, sparse: (next state, probability), ascending.
+    let moves: Vec<Vec<(usize, f64)>> = (0..ns * na)
+        .map(|sa| {
+            env.next_state(sa / na, sa % na)
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| **p > 0.0)
+                .map(|(s2, p)| (s2, *p))
+                .collect()
+        })
+        .collect();
+    // P(enter the settled states | y, a, p): one running sum over (r2, s2) in order, the
+    // settled ones only (the zero terms a dense scan adds change no sum).
+    let enter = |settled: &[bool], y: usize, choice: usize| -> f64 {
+        let (r, s, a, p) = (y / ns, y % ns, choice / np, choice % np);
+        let moves = &moves[s * na + a];
+        channel
+            .next_rate(r, s, p)
+            .iter()
+            .enumerate()
+            .flat_map(|(r2, pr)| {
+                moves
+                    .iter()
+                    .filter(move |(s2, _)| settled[r2 * ns + s2])
+                    .map(move |(_, ps)| pr * ps)
+            })
+            .sum()
+    };
+    // Who can enter each state: its predecessors (y, choice), once each.
+    let mut predecessors: Vec<Vec<(usize, usize)>> = vec![Vec::new(); settled.len()];
+    for y in (0..settled.len()).filter(|&y| !settled[y]) {
+        let (r, s) = (y / ns, y % ns);
+        for choice in 0..width {
+            let (a, p) = (choice / np, choice % np);
+            for (r2, pr) in channel.next_rate(r, s, p).iter().enumerate() {
+                if *pr > 0.0 {
+                    for (s2, _) in &moves[s * na + a] {
+                        let z = r2 * ns + s2;
+                        if predecessors[z].last() != Some(&(y, choice)) {
+                            predecessors[z].push((y, choice));
+                        }
                     }
                 }
             }
         }
-        let Some((y, choice, _)) = best else {
-            break;
-        };
+    }
+    // Largest probability first; among equals the smallest (y, choice), as a rescan finds.
+    let mut queue: BinaryHeap<(OrderedProb, Reverse<(usize, usize)>)> = BinaryHeap::new();
+    let mut current = vec![0.0; settled.len() * width];
+    for y in (0..settled.len()).filter(|&y| !settled[y]) {
+        for choice in 0..width {
+            let e = enter(&settled, y, choice);
+            current[y * width + choice] = e;
+            if e > 0.0 {
+                queue.push((OrderedProb(e), Reverse((y, choice))));
+            }
+        }
+    }
+    let mut steered = Vec::new();
+    while let Some((OrderedProb(e), Reverse((y, choice)))) = queue.pop() {
+        if settled[y] || current[y * width + choice] != e {
+            continue;
+        }
         let row = &mut joint[y * width..(y + 1) * width];
         row.fill(0.0);
         row[choice] = 1.0;
         settled[y] = true;
         steered.push((y / ns, y % ns));
+        for &(w, c) in &predecessors[y] {
+            if !settled[w] {
+                let e = enter(&settled, w, c);
+                if e != current[w * width + c] {
+                    current[w * width + c] = e;
+                    queue.push((OrderedProb(e), Reverse((w, c))));
+                }
+            }
+        }
     }
     if !steered.is_empty() {
+        let mut was_steered = vec![false; settled.len()];
+        for &(r, s) in &steered {
+            was_steered[r * ns + s] = true;
+        }
         solved
             .uniform
-            .retain(|(r, s)| !r.is_some_and(|r| steered.contains(&(r, *s))));
+            .retain(|(r, s)| !r.is_some_and(|r| was_steered[r * ns + *s]));
         for &(r, s) in &steered {
             let y = r * ns + s;
             let row = &joint[y * width..(y + 1) * width];
@@ -185,4 +244,22 @@ pub fn steer_unvisited(spec: &Spec, solved: &mut SolvedPolicy) -> Vec<(usize, us
         solved.policy = Policy::joint(spec, rows);
     }
     steered
+}
+
+/// A probability ordered by `total_cmp`, for the priority queue.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OrderedProb(f64);
+
+impl Eq for OrderedProb {}
+
+impl PartialOrd for OrderedProb {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for OrderedProb {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
 }
