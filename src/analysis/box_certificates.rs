@@ -12,7 +12,7 @@ use nalgebra::DMatrix;
 use super::chain::rate_state_chain;
 use super::evaluate::EvaluationError;
 use super::stationary::{StationaryError, closed_classes, stationary};
-use crate::model::{Policy, Spec, eigenvalues};
+use crate::model::{Policy, Spec};
 
 /// A closed class of the chain that the initial state reaches, and the contraction it gives.
 #[derive(Debug, Clone, PartialEq)]
@@ -137,14 +137,7 @@ fn spectral_radius(t: &DMatrix<f64>, keep: &[bool], weight: impl Fn(usize) -> f6
     let states: Vec<usize> = (0..t.nrows()).filter(|&y| keep[y]).collect();
     let n = states.len();
     let m = DMatrix::from_fn(n, n, |i, j| weight(states[i]) * t[(states[i], states[j])]);
-    // A nonnegative matrix with entries in [0, 1]: its eigenvalues converge; should they not,
-    // no decay is certified.
-    eigenvalues(&m).map_or(f64::INFINITY, |values| {
-        values
-            .iter()
-            .map(|(re, im)| re.hypot(*im))
-            .fold(0.0, f64::max)
-    })
+    super::perron::spectral_radius(&m)
 }
 
 /// The certificates of `policy` on `spec`, for a loop starting in `initial = (rate, state)` whose

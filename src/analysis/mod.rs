@@ -13,6 +13,7 @@ mod evaluate;
 mod mati;
 mod params;
 mod pbar;
+mod perron;
 mod stationary;
 
 pub use box_certificates::{

@@ -67,7 +67,7 @@ pub fn closed_classes(t: &DMatrix<f64>) -> Vec<Vec<usize>> {
 }
 
 /// Tarjan's algorithm without recursion: the component number of every node.
-fn strongly_connected(succ: &[Vec<usize>]) -> Vec<usize> {
+pub(super) fn strongly_connected(succ: &[Vec<usize>]) -> Vec<usize> {
     const UNSEEN: usize = usize::MAX;
     let n = succ.len();
     let (mut index, mut low, mut component) = (vec![UNSEEN; n], vec![0; n], vec![UNSEEN; n]);
