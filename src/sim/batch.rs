@@ -12,7 +12,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::quantizer::MIN_XI;
 use super::rng::Xoshiro;
-use super::run::{RESCALE_BITS, RunResult, RunSetup, contained_within, next_rate_and_state};
+use super::run::{
+    RESCALE_BITS, RateLaw, RunResult, RunSetup, contained_within, next_rate_and_state,
+};
 
 /// Runs advanced together.
 pub const LANES: usize = 8;
@@ -51,6 +53,84 @@ fn run_batch_avx2(
     stop: &AtomicBool,
 ) -> Option<Vec<RunResult>> {
     run_batch_in(setup, rngs, stop)
+}
+
+/// One xoshiro256++ stream per lane, advanced in lockstep: the same bits as each lane's
+/// [`Xoshiro`], in arrays the compiler keeps in vector registers (the generator needs only
+/// additions, shifts and exclusive ors).
+struct LaneRng {
+    s: [[u64; LANES]; 4],
+}
+
+impl LaneRng {
+    /// The lanes' streams from `rngs` (lanes past them get a stream of zeros, never read).
+    fn new(rngs: &[Xoshiro]) -> Self {
+        let mut s = [[0u64; LANES]; 4];
+        for (l, rng) in rngs.iter().enumerate() {
+            let state = rng.state();
+            for (word, lanes) in state.iter().zip(s.iter_mut()) {
+                lanes[l] = *word;
+            }
+        }
+        Self { s }
+    }
+
+    /// Writes the lanes' streams back to `rngs`.
+    fn store(&self, rngs: &mut [Xoshiro]) {
+        for (l, rng) in rngs.iter_mut().enumerate() {
+            *rng = Xoshiro::from_state(std::array::from_fn(|w| self.s[w][l]));
+        }
+    }
+
+    /// [`Xoshiro::next_u64`] in every lane.
+    #[inline(always)]
+    fn next_u64(&mut self) -> [u64; LANES] {
+        let [s0, s1, s2, s3] = &mut self.s;
+        let mut result = [0u64; LANES];
+        for l in 0..LANES {
+            let sum = s0[l].wrapping_add(s3[l]);
+            result[l] = sum.rotate_left(23).wrapping_add(s0[l]);
+            let t = s1[l] << 17;
+            s2[l] ^= s0[l];
+            s3[l] ^= s1[l];
+            s1[l] ^= s2[l];
+            s0[l] ^= s3[l];
+            s2[l] ^= t;
+            s3[l] = s3[l].rotate_left(45);
+        }
+        result
+    }
+
+    /// [`Xoshiro::uniform`] in every lane. The 53-bit integer is converted in two exact halves
+    /// through the exponent bits (AVX2 has no 64-bit integer conversion), which gives the same
+    /// double as `as f64`.
+    #[inline(always)]
+    fn uniform(&mut self) -> Lanes {
+        let bits = self.next_u64();
+        let two52 = f64::from_bits(0x4330_0000_0000_0000);
+        let two84 = f64::from_bits(0x4530_0000_0000_0000);
+        std::array::from_fn(|l| {
+            let v = bits[l] >> 11;
+            let lo = f64::from_bits(0x4330_0000_0000_0000 | (v & 0xFFFF_FFFF)) - two52;
+            let hi = f64::from_bits(0x4530_0000_0000_0000 | (v >> 32)) - two84;
+            (hi + lo) * (1.0 / (1u64 << 53) as f64)
+        })
+    }
+
+    /// [`Xoshiro::pick`] from the one law `probs` in every lane.
+    #[inline(always)]
+    fn pick(&mut self, probs: &[f64], fallback: usize) -> [usize; LANES] {
+        let u = self.uniform();
+        let mut acc = 0.0;
+        let mut below = [0usize; LANES];
+        for p in probs {
+            acc += p;
+            for l in 0..LANES {
+                below[l] += usize::from(u[l] >= acc);
+            }
+        }
+        below.map(|b| if b < probs.len() { b } else { fallback })
+    }
 }
 
 /// Each lane's powers of two, as `run`'s `Rescale` keeps them for one run.
@@ -109,6 +189,11 @@ fn run_batch_in(
     let mut rate = [setup.initial_rate; LANES];
     let mut state = [setup.initial_state; LANES];
     let mut sample = 0;
+    let mut lanes = LaneRng::new(rngs);
+    let iid_fallback = match &setup.law {
+        RateLaw::Iid(probs) => probs.iter().rposition(|p| *p > 0.0).unwrap_or(0),
+        RateLaw::Channel { .. } => 0,
+    };
     for k in 0..=setup.steps {
         if k % STOP_EVERY == STOP_EVERY - 1 && stop.load(Ordering::Relaxed) {
             return None;
@@ -138,8 +223,23 @@ fn run_batch_in(
             o.rate_counts[rate[l]] += 1;
             o.state_counts[state[l]] += 1;
             o.transmissions += 1;
-            (rate[l], state[l]) =
-                next_rate_and_state(setup, (rate[l], state[l]), &mut rngs[l], &mut o.cost_sum);
+        }
+        match &setup.law {
+            // One law for every lane: the draws in lockstep.
+            RateLaw::Iid(probs) => {
+                // Lanes past `m` draw too, and are never read.
+                rate = lanes.pick(probs, iid_fallback);
+            }
+            RateLaw::Channel { .. } => {
+                for l in 0..m {
+                    (rate[l], state[l]) = next_rate_and_state(
+                        setup,
+                        (rate[l], state[l]),
+                        &mut rngs[l],
+                        &mut out[l].cost_sum,
+                    );
+                }
+            }
         }
         // Between transmissions: (x, e) advance exactly, the box grows.
         advance(&setup.phi, n, &scales.coupling, &z, &mut next);
@@ -164,6 +264,9 @@ fn run_batch_in(
                 }
             }
         }
+    }
+    if matches!(setup.law, RateLaw::Iid(_)) {
+        lanes.store(rngs);
     }
     Some(out)
 }

@@ -19,6 +19,16 @@ impl Xoshiro {
         Self([next(), next(), next(), next()])
     }
 
+    /// The generator's state, for a kernel that advances several streams in lockstep.
+    pub(super) fn state(&self) -> [u64; 4] {
+        self.0
+    }
+
+    /// The generator with state `s`.
+    pub(super) fn from_state(s: [u64; 4]) -> Self {
+        Self(s)
+    }
+
     /// The next 64 random bits.
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
