@@ -52,6 +52,34 @@ async fn status_line(stream: &mut TcpStream, within: Duration) -> Option<String>
     text.lines().next().map(str::to_string)
 }
 
+/// A GET of `/healthz` on a kept-alive connection.
+const HEALTHZ: &[u8] = b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
+
+/// A raw POST of the JSON `body` to `path` that asks the server to close after its answer.
+fn post_request(path: &str, body: &str) -> String {
+    format!(
+        "POST {path} HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
+         content-length: {}\r\nconnection: close\r\n\r\n{body}",
+        body.len()
+    )
+}
+
+/// The worked instance swept over `steps` points: a request that computes for a while.
+fn long_sweep(steps: usize) -> String {
+    let mut long: serde_json::Value =
+        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
+    long["sweep"] = serde_json::json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
+        "from": 0.0, "to": 0.6, "steps": steps});
+    long.to_string()
+}
+
+/// A new connection to `addr` that has sent `bytes`.
+async fn sent(addr: std::net::SocketAddr, bytes: &[u8]) -> TcpStream {
+    let mut stream = TcpStream::connect(addr).await.unwrap();
+    stream.write_all(bytes).await.unwrap();
+    stream
+}
+
 fn quick() -> Settings {
     Settings {
         header_timeout_ms: 200,
@@ -152,31 +180,11 @@ async fn without_tokens_the_peer_address_names_the_client() {
         ..Settings::default()
     })
     .await;
-    let mut long: serde_json::Value =
-        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
-    long["sweep"] = serde_json::json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
-        "from": 0.0, "to": 0.6, "steps": 400});
-    let request = |body: &serde_json::Value, path: &str| {
-        let body = body.to_string();
-        format!(
-            "POST {path} HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
-             content-length: {}\r\nconnection: close\r\n\r\n{body}",
-            body.len()
-        )
-    };
-    let mut first = TcpStream::connect(server.addr).await.unwrap();
-    first
-        .write_all(request(&long, "/v1/sweep").as_bytes())
-        .await
-        .unwrap();
+    let long = long_sweep(400);
+    let mut first = sent(server.addr, post_request("/v1/sweep", &long).as_bytes()).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let mut second = TcpStream::connect(server.addr).await.unwrap();
-    let quick: serde_json::Value =
-        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
-    second
-        .write_all(request(&quick, "/v1/codesign").as_bytes())
-        .await
-        .unwrap();
+    let quick = include_str!("fixtures/worked-instance.json");
+    let mut second = sent(server.addr, post_request("/v1/codesign", quick).as_bytes()).await;
     let refused = status_line(&mut second, Duration::from_secs(5)).await;
     assert_eq!(refused.as_deref(), Some("HTTP/1.1 503 Service Unavailable"));
     let served = status_line(&mut first, Duration::from_secs(60)).await;
@@ -197,20 +205,11 @@ async fn at_the_cap_a_trickler_makes_room_for_healthz() {
     .await;
     let mut tricklers = Vec::new();
     for _ in 0..4 {
-        let mut c = TcpStream::connect(server.addr).await.unwrap();
-        c.write_all(
-            b"POST /v1/mati HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
-              content-length: 100\r\n\r\n{",
-        )
-        .await
-        .unwrap();
-        tricklers.push(c);
+        let head = b"POST /v1/mati HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
+                     content-length: 100\r\n\r\n{";
+        tricklers.push(sent(server.addr, head).await);
     }
-    let mut probe = TcpStream::connect(server.addr).await.unwrap();
-    probe
-        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
-        .await
-        .unwrap();
+    let mut probe = sent(server.addr, HEALTHZ).await;
     assert_eq!(
         status_line(&mut probe, Duration::from_secs(5))
             .await
@@ -241,28 +240,9 @@ async fn past_the_cap_a_request_in_computation_is_never_shed() {
         ..Settings::default()
     })
     .await;
-    let mut long: serde_json::Value =
-        serde_json::from_str(include_str!("fixtures/worked-instance.json")).unwrap();
-    long["sweep"] = serde_json::json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
-        "from": 0.0, "to": 0.6, "steps": 2000});
-    let body = long.to_string();
-    let mut computing = TcpStream::connect(server.addr).await.unwrap();
-    computing
-        .write_all(
-            format!(
-                "POST /v1/sweep HTTP/1.1\r\nHost: x\r\ncontent-type: application/json\r\n\
-                 content-length: {}\r\nconnection: close\r\n\r\n{body}",
-                body.len()
-            )
-            .as_bytes(),
-        )
-        .await
-        .unwrap();
-    let mut waiting = TcpStream::connect(server.addr).await.unwrap();
-    waiting
-        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
-        .await
-        .unwrap();
+    let long = long_sweep(2000);
+    let mut computing = sent(server.addr, post_request("/v1/sweep", &long).as_bytes()).await;
+    let mut waiting = sent(server.addr, HEALTHZ).await;
     assert_eq!(
         status_line(&mut waiting, Duration::from_millis(500)).await,
         None,

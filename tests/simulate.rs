@@ -235,12 +235,13 @@ fn the_step_cap_counts_probes_and_plant_size() {
     );
     // One run of 200,000 transmissions costs what 8 do: 1,600,000, over the cap (it was let
     // through as 200,000, and a lone run at the cap took 8 times the time the cap allows).
-    let lone = batch_reactor(0.01, 2000.0, 1, [0, 2]);
-    let req: SimulateRequest = serde_json::from_value(lone).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), limits).unwrap();
-    let err = sim.run(0.01, &control).unwrap_err();
+    let refusal = |body: Value| {
+        let req: SimulateRequest = serde_json::from_value(body).unwrap();
+        let sim = req.to_simulation(&SizeLimits::default(), limits).unwrap();
+        sim.run(0.01, &control).unwrap_err().message
+    };
     assert_eq!(
-        err.message,
+        refusal(batch_reactor(0.01, 2000.0, 1, [0, 2])),
         "runs x steps = 1 (counted as 8: runs go 8 at a time) x 200000 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
     );
     // A 16-dimensional plant: each transmission costs 16 of a 4-dimensional one.
@@ -251,11 +252,8 @@ fn the_step_cap_counts_probes_and_plant_size() {
     };
     let mut big = batch_reactor(0.01, 5.0, 200, [0, 2]);
     big["plant"] = json!({"A": eye(16, 0.5), "B": eye(16, 1.0), "K": eye(16, -2.0)});
-    let req: SimulateRequest = serde_json::from_value(big).unwrap();
-    let sim = req.to_simulation(&SizeLimits::default(), limits).unwrap();
-    let err = sim.run(0.01, &control).unwrap_err();
     assert_eq!(
-        err.message,
+        refusal(big),
         "runs x steps = 200 x 500, times 16 for a state of dimension 16 exceeds this service's limit of 1000000 simulated transmissions (SDMC_MAX_SIM_STEPS); lengthen the interval, shorten horizon_s or use fewer runs"
     );
 }
