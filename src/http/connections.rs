@@ -58,7 +58,9 @@ impl Phase {
 pub struct Activity {
     epoch: Instant,
     phase: AtomicU8,
-    /// Milliseconds since `epoch` when a byte last arrived (or the connection opened).
+    /// Milliseconds since `epoch` when the client was last heard from or answered: a byte
+    /// arrived, the connection opened, or an answer began or ended (its silence counts from
+    /// then: a request computed for a minute has not kept the server waiting).
     last_read_ms: AtomicU64,
     /// Milliseconds since `epoch`, plus 1, since when writes have been refused; 0 if none is.
     write_blocked_ms: AtomicU64,
@@ -70,8 +72,11 @@ impl Activity {
         self.epoch.elapsed().as_millis() as u64
     }
 
-    /// Sets the phase.
+    /// Sets the phase; an answer beginning or ending restarts the client's silence.
     pub fn set(&self, phase: Phase) {
+        if matches!(phase, Phase::Sending | Phase::Idle) {
+            self.last_read_ms.store(self.now_ms(), Ordering::Relaxed);
+        }
         self.phase.store(phase as u8, Ordering::Relaxed);
     }
 
