@@ -690,8 +690,8 @@ async fn a_job_is_checked_against_the_job_caps_at_submit() {
     assert_eq!(refused.body["field"], "request.interval_s");
     assert_eq!(
         refused.body["detail"],
-        "request.interval_s: runs x steps = 100 x 200000 exceeds this service's limit of \
-         10000000 simulated transmissions (SDMC_MAX_JOB_SIM_STEPS); lengthen the interval, \
+        "request.interval_s: runs x steps = 100 (counted as 104: runs go 8 at a time) x 200000 \
+         exceeds this service's limit of 10000000 simulated transmissions (SDMC_MAX_JOB_SIM_STEPS); lengthen the interval, \
          shorten horizon_s or use fewer runs"
     );
     let job = finished(&app, &id).await;
