@@ -104,6 +104,7 @@ pub struct JobDto {
     /// 128 random bits, hexadecimal.
     pub id: String,
     /// The kind.
+    #[schema(value_type = JobKindDto)]
     pub kind: String,
     /// The state.
     pub state: JobStateDto,
@@ -149,6 +150,7 @@ pub struct JobEventDto {
     /// The job's version: pass the last one seen as `Last-Event-ID` to resume.
     pub id: String,
     /// The job's state.
+    #[schema(value_type = JobStateDto)]
     pub event: String,
     /// The job (a `JobDto`), as JSON.
     pub data: String,
