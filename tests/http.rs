@@ -679,3 +679,23 @@ async fn mati_and_stability_agree_on_random_chains() {
         "only {transient} chains started in a transient rate"
     );
 }
+
+/// `initial_rate` is where a rate chain starts: without `rates` there is no chain, and the
+/// request is a 422 naming the field rather than a silently ignored one.
+#[tokio::test]
+async fn mati_initial_rate_needs_a_rate_chain() {
+    let body = json!({"L": 17.887, "zeta": 26.5415, "lambda_bar": 0.64, "initial_rate": "r1"});
+    let reply = post_json(default_app(), "/v1/mati", &body).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    assert_eq!(reply.body["field"], "initial_rate");
+    assert_eq!(
+        reply.body["detail"],
+        "initial_rate: is used with rates and pbar (or rate_law): it is where the rate chain starts"
+    );
+    // An unknown one with a chain names it too.
+    let (_, mut mati) = one_chain_bodies(&[1.0, 0.25], &[vec![0.5, 0.5], vec![0.5, 0.5]], 0);
+    mati["initial_rate"] = json!("r9");
+    let reply = post_json(default_app(), "/v1/mati", &mati).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    assert_eq!(reply.body["detail"], "initial_rate: unknown rate \"r9\"");
+}
