@@ -50,19 +50,10 @@ impl RateTransitions {
     /// The rows of the rates a chain started in `initial` can reach (itself included); the rest
     /// are dropped, since those rates never occur.
     pub fn from_start(mut self, initial: usize) -> Self {
-        let mut seen = vec![false; self.rows.len()];
-        let mut stack = vec![initial];
-        seen[initial] = true;
-        while let Some(r) = stack.pop() {
-            if let Some(row) = &self.rows[r] {
-                for (to, p) in row.iter().enumerate() {
-                    if *p > 0.0 && !seen[to] {
-                        seen[to] = true;
-                        stack.push(to);
-                    }
-                }
-            }
-        }
+        let m = self.rows.len();
+        let t =
+            nalgebra::DMatrix::from_fn(m, m, |i, j| self.rows[i].as_ref().map_or(0.0, |r| r[j]));
+        let seen = super::reachable_from(&t, initial);
         for (row, seen) in self.rows.iter_mut().zip(seen) {
             if !seen {
                 *row = None;
