@@ -23,5 +23,7 @@ ENV SDMC_ADDR=0.0.0.0:8080 \
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \
     CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+# `serve` by default; any command of `sdmc-codesign --help` otherwise, e.g.
+# `docker run -i --rm IMAGE codesign - < request.json` answers one request without a server.
 ENTRYPOINT ["sdmc-codesign"]
 CMD ["serve"]

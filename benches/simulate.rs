@@ -7,8 +7,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use sdmc_codesign::api::simulate::SimulateRequest;
 use sdmc_codesign::control::Control;
-use sdmc_codesign::http::dto::simulate::SimulateRequest;
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::sim::{SimConfig, simulate};

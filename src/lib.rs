@@ -8,12 +8,15 @@
 //! them, and `config` holds the service settings.
 
 pub mod analysis;
+pub mod api;
 pub mod channel;
+pub mod cli;
 pub mod config;
 pub mod control;
 pub mod http;
 pub mod jobs;
 pub mod model;
+pub mod ops;
 pub mod render;
 pub mod sim;
 pub mod solve;

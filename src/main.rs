@@ -1,48 +1,24 @@
-//! The `sdmc-codesign` binary: `serve` (the default) runs the service, `openapi` prints its spec.
+//! The `sdmc-codesign` binary: `serve` (the default) runs the service, `openapi` prints its spec,
+//! and one command per operation answers a request file without a server (see `--help`).
 
-use anyhow::{Context, bail};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use sdmc_codesign::cli::{self, Command};
 use sdmc_codesign::config::{Settings, parse_addr};
 use sdmc_codesign::http::{self, AppState, openapi};
 use tracing_subscriber::EnvFilter;
 
-const USAGE: &str = "\
-usage: sdmc-codesign [serve] [--addr HOST:PORT]   run the service (default 127.0.0.1:8080, env SDMC_ADDR)
-       sdmc-codesign openapi                      print the OpenAPI document
-       sdmc-codesign --help | --version";
-
-enum Command {
-    Serve(Option<String>),
-    OpenApi,
-    Help,
-    Version,
-}
-
-fn parse_args(args: &[String]) -> anyhow::Result<Command> {
-    let mut rest = args;
-    let sub = rest.first().map(String::as_str);
-    match sub {
-        Some("openapi") if rest.len() == 1 => return Ok(Command::OpenApi),
-        Some("-h" | "--help" | "help") => return Ok(Command::Help),
-        Some("-V" | "--version") => return Ok(Command::Version),
-        Some("serve") => rest = &rest[1..],
-        _ => {}
-    }
-    match rest {
-        [] => Ok(Command::Serve(None)),
-        [flag, addr] if flag == "--addr" => Ok(Command::Serve(Some(addr.clone()))),
-        [flag] if flag.starts_with("--addr=") => {
-            Ok(Command::Serve(Some(flag["--addr=".len()..].to_string())))
-        }
-        _ => bail!("unexpected arguments {rest:?}\n{USAGE}"),
-    }
-}
-
-fn main() -> anyhow::Result<()> {
+fn main() -> anyhow::Result<ExitCode> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    match parse_args(&args)? {
-        Command::Help => println!("{USAGE}"),
+    match cli::parse_args(&args).map_err(anyhow::Error::msg)? {
+        Command::Help => println!("{}", cli::usage()),
         Command::Version => println!("sdmc-codesign {}", env!("CARGO_PKG_VERSION")),
         Command::OpenApi => println!("{}", openapi().to_pretty_json()?),
+        Command::OneShot(one) => {
+            let settings = Settings::from_env().map_err(anyhow::Error::msg)?;
+            return Ok(cli::run_oneshot(&one, &settings));
+        }
         Command::Serve(addr) => {
             let mut settings = Settings::from_env().map_err(anyhow::Error::msg)?;
             if let Some(addr) = addr {
@@ -51,7 +27,7 @@ fn main() -> anyhow::Result<()> {
             run_service(settings)?;
         }
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn run_service(settings: Settings) -> anyhow::Result<()> {

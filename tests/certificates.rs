@@ -6,8 +6,8 @@ mod support;
 use std::time::Duration;
 
 use sdmc_codesign::analysis::{evaluate, mati, policy_certificates, theorem1_linear_mati};
+use sdmc_codesign::api::simulate::{SimulateRequest, SimulateResponse};
 use sdmc_codesign::control::Control;
-use sdmc_codesign::http::dto::simulate::{SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::solve::{
@@ -278,7 +278,7 @@ fn certificate_order_on_random_policies() {
         let (m, ns) = (2 + case % 3, 1 + case % 3);
         let (spec_json, policy_json) = random_instance(&mut rng, m, ns, 2, 2);
         let spec = parse(&spec_json);
-        let policy: sdmc_codesign::http::dto::policy::PolicyDto =
+        let policy: sdmc_codesign::api::policy::PolicyDto =
             serde_json::from_value(policy_json).unwrap();
         let policy = policy.to_policy(&spec).unwrap();
         let growth_rate = 1.0 + 20.0 * rng.uniform();

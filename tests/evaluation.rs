@@ -4,7 +4,7 @@
 mod support;
 
 use sdmc_codesign::analysis::{evaluate, rate_state_chain};
-use sdmc_codesign::http::dto::policy::PolicyDto;
+use sdmc_codesign::api::policy::PolicyDto;
 use serde_json::{Map, Value, json};
 use support::SplitMix;
 use support::instances::{parse, random_instance};

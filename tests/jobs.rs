@@ -875,3 +875,141 @@ async fn a_job_belongs_to_the_token_that_submitted_it(url: String) {
     .await;
     assert_eq!(listed.body["jobs"].as_array().unwrap().len(), 1);
 }
+
+/// One answer as a front door gives it: the status the route would send and the JSON body (an
+/// answer, or a problem), timings aside.
+#[derive(Debug, PartialEq)]
+struct FrontDoor {
+    status: u16,
+    body: Value,
+}
+
+/// The CLI's answer to `body` as a request of the operation `name`: its standard output on
+/// success, else the problem on standard error, whose status must match the exit code.
+fn through_the_cli(name: &str, body: &[u8]) -> FrontDoor {
+    let dir = std::env::temp_dir().join(format!(
+        "sdmc-cli-{}-{}",
+        std::process::id(),
+        sdmc_codesign::jobs::new_id().unwrap()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("request.json");
+    std::fs::write(&file, body).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sdmc-codesign"))
+        .arg(name)
+        .arg(&file)
+        .env("OPENBLAS_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    if out.status.success() {
+        return FrontDoor {
+            status: 200,
+            body: untimed(&serde_json::from_slice(&out.stdout).unwrap()),
+        };
+    }
+    let problem: Value = serde_json::from_slice(&out.stderr)
+        .unwrap_or_else(|e| panic!("{name}: stderr is a problem ({e}): {:?}", out.stderr));
+    let wanted = if problem["type"] == "urn:sdmc-codesign:problem:requirement-not-met" {
+        3
+    } else {
+        2
+    };
+    assert_eq!(out.status.code(), Some(wanted), "{name}: {problem}");
+    FrontDoor {
+        status: problem["status"].as_u64().unwrap() as u16,
+        body: untimed(&problem),
+    }
+}
+
+/// The job's answer to `request`: its result when it succeeds, its problem when it fails; a
+/// request refused at submission is the refusal, its fields named under `request.`.
+async fn through_a_job(app: &Router, kind: &str, request: &Value) -> FrontDoor {
+    let accepted = submit(app, kind, request).await;
+    if accepted.status != 202 {
+        let mut problem = accepted.body.clone();
+        if let Some(field) = problem["field"].as_str() {
+            let own = field.strip_prefix("request.").unwrap_or("");
+            problem["field"] = json!(own);
+            let detail = problem["detail"]
+                .as_str()
+                .unwrap()
+                .replacen("request.", "", 1);
+            // The caps are the route's (see the test's settings), named as the job's.
+            problem["detail"] = json!(detail.replace("SDMC_MAX_JOB_", "SDMC_MAX_"));
+        }
+        return FrontDoor {
+            status: accepted.status.as_u16(),
+            body: untimed(&problem),
+        };
+    }
+    let job = finished(app, accepted.body["id"].as_str().unwrap()).await;
+    match job["state"].as_str().unwrap() {
+        "succeeded" => FrontDoor {
+            status: 200,
+            body: untimed(&job["result"]),
+        },
+        _ => FrontDoor {
+            status: job["problem"]["status"].as_u64().unwrap() as u16,
+            body: untimed(&job["problem"]),
+        },
+    }
+}
+
+/// Every golden request to an operation gets the same answer from its route, from the CLI
+/// and (for the operations that run as jobs) from a job: one table behind three front doors.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_golden_request_answers_alike_through_the_route_the_cli_and_a_job() {
+    use sdmc_codesign::ops::Operation;
+    // Jobs may run longer than requests; here they get the requests' caps, so that a request
+    // over them is refused alike.
+    let sync = Settings::default();
+    let settings = Settings {
+        max_job_time_limit_ms: sync.max_time_limit_ms,
+        max_job_sim_steps: sync.max_sim_steps,
+        ..sync
+    };
+    let app = service(sqlite_url(), settings).await;
+    let mut compared = (0, 0);
+    for (path, case) in support::golden::load_cases() {
+        let req = &case.request;
+        let Some(op) = Operation::from_path(&req.path) else {
+            continue;
+        };
+        if req.method != "POST" || req.content_type().as_deref() != Some("application/json") {
+            continue;
+        }
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let bytes = req.body_bytes();
+        let route = support::send(
+            app.clone(),
+            "POST",
+            &req.path,
+            Some("application/json"),
+            bytes.clone(),
+        )
+        .await;
+        let route = FrontDoor {
+            status: route.status.as_u16(),
+            body: untimed(&route.body),
+        };
+        let cli = through_the_cli(op.name(), &bytes);
+        assert_eq!(
+            cli, route,
+            "{name}: the CLI answers otherwise than the route"
+        );
+        compared.0 += 1;
+        if let (true, Some(body)) = (op.is_job_kind(), &req.body) {
+            let job = through_a_job(&app, op.name(), body).await;
+            assert_eq!(
+                job, route,
+                "{name}: the job answers otherwise than the route"
+            );
+            compared.1 += 1;
+        }
+    }
+    assert!(
+        compared.0 >= 100 && compared.1 >= 60,
+        "compared {compared:?}"
+    );
+}

@@ -5,8 +5,8 @@ mod support;
 
 use std::time::Duration;
 
+use sdmc_codesign::api::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::control::Control;
-use sdmc_codesign::http::dto::simulate::{SimulateMatiRequest, SimulateRequest, SimulateResponse};
 use sdmc_codesign::model::SizeLimits;
 use sdmc_codesign::sim::SimLimits;
 use sdmc_codesign::sim::{SearchStatus, SimReport};

@@ -146,3 +146,36 @@ impl Limit {
         self.deadline.saturating_duration_since(Instant::now())
     }
 }
+
+/// How work learns to stop: a flag, and where its progress goes.
+#[derive(Clone, Default)]
+pub struct Stop {
+    /// Set to stop.
+    pub cancel: Arc<AtomicBool>,
+    /// Whom the controls made report progress to.
+    pub progress: Option<ProgressFn>,
+}
+
+impl Stop {
+    /// A flag nobody has set yet, and no listener.
+    pub fn new() -> Self {
+        Self {
+            cancel: Arc::new(AtomicBool::new(false)),
+            progress: None,
+        }
+    }
+
+    /// A control with this flag and time limit, reporting progress where there is a listener.
+    pub fn control(&self, time_limit: Duration) -> Control {
+        let control = Control::new(self.cancel.clone(), time_limit);
+        match &self.progress {
+            Some(p) => control.with_progress(p.clone()),
+            None => control,
+        }
+    }
+
+    /// The flag.
+    pub fn flag(&self) -> Arc<AtomicBool> {
+        self.cancel.clone()
+    }
+}

@@ -1,287 +1,39 @@
-//! The one place that turns failures into HTTP status codes and problem documents.
+//! Failures as HTTP responses: the status and problem document [`ApiError::problem`] gives,
+//! with the headers that go with them.
 
 use axum::http::StatusCode;
+use axum::http::header::{CONTENT_TYPE, HeaderValue, RETRY_AFTER, WWW_AUTHENTICATE};
 use axum::response::{IntoResponse, Response};
 
-use super::dto::require::{UnmetDto, unmet_problem};
-use super::problem::{ProblemType, problem_response, send_problem};
-use crate::analysis::EvaluationError;
-use crate::model::ValidationError;
-use crate::solve::SolveError;
-
-/// Every way a request can fail. Each variant maps to one status and problem type.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ApiError {
-    /// A value that does not describe a valid model (422), naming the field.
-    InvalidField(ValidationError),
-    /// The body is JSON of the wrong shape: a missing field or a wrong type (422).
-    InvalidBody {
-        /// Path of the offending field, when serde knows it.
-        field: Option<String>,
-        /// serde's description.
-        message: String,
-    },
-    /// A well-formed request that has no answer, e.g. no stationary distribution to pick (422).
-    Unanswerable {
-        /// The kind of problem.
-        kind: ProblemType,
-        /// What is missing, in words.
-        detail: String,
-        /// The field at fault, if one is.
-        field: Option<String>,
-    },
-    /// The body is not valid JSON (400).
-    MalformedJson(String),
-    /// The body is not JSON at all (415).
-    UnsupportedMediaType(String),
-    /// No media type in `Accept` is one the route answers in (406); the text lists those it
-    /// does.
-    NotAcceptable(String),
-    /// The body is larger than the configured limit (413).
-    PayloadTooLarge(usize),
-    /// Every computation slot is taken (503, with `Retry-After`).
-    Busy,
-    /// The client already runs its cap of computations (503, with `Retry-After`).
-    ClientBusy(usize),
-    /// No valid bearer token (401, with `WWW-Authenticate`).
-    Unauthorized,
-    /// The token's rate limit is reached (429, with `Retry-After` seconds).
-    RateLimited(u64),
-    /// No such route (404).
-    NotFound(String),
-    /// No job with this id (404): it never existed, or it ended longer ago than
-    /// `SDMC_JOB_TTL`.
-    JobNotFound(String),
-    /// The job store does not answer (503, with `Retry-After`); the text says why.
-    StoreUnavailable(String),
-    /// As many jobs wait or run as `SDMC_MAX_OPEN_JOBS` allows (503, with `Retry-After`).
-    QueueFull(usize),
-    /// The route exists but not with this method (405).
-    MethodNotAllowed,
-    /// The answer misses requirements of the request's `require` (422); the answer rides along.
-    RequirementNotMet {
-        /// What was missed.
-        unmet: Vec<UnmetDto>,
-        /// The whole answer, as a 200 would have sent it.
-        answer: Box<serde_json::Value>,
-    },
-    /// A bug or a failed computation (500). The text is logged, never sent.
-    Internal(String),
-}
-
-impl From<ValidationError> for ApiError {
-    fn from(err: ValidationError) -> Self {
-        ApiError::InvalidField(err)
-    }
-}
-
-/// A policy without a single long-run behaviour: a 422 on `policy`.
-impl From<EvaluationError> for ApiError {
-    fn from(err: EvaluationError) -> Self {
-        let kind = match err {
-            EvaluationError::MultipleStationary(_) => ProblemType::MultipleStationaryDistributions,
-            EvaluationError::Numerical => ProblemType::NumericalError,
-        };
-        ApiError::Unanswerable {
-            kind,
-            detail: err.to_string(),
-            field: Some("policy".into()),
-        }
-    }
-}
-
-/// A method that does not apply to the instance: a 422 on `method`.
-impl From<SolveError> for ApiError {
-    fn from(err: SolveError) -> Self {
-        ApiError::Unanswerable {
-            kind: ProblemType::UnsupportedMethod,
-            detail: format!("method: {err}"),
-            field: Some("method".into()),
-        }
-    }
-}
+use crate::api::{ApiError, PROBLEM_JSON, Problem};
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        use StatusCode as S;
-        match self {
-            ApiError::InvalidField(e) => problem_response(
-                S::UNPROCESSABLE_ENTITY,
-                ProblemType::InvalidField,
-                "Invalid field",
-                format!("{}: {}", e.field, e.message),
-                Some(e.field),
-                None,
-            ),
-            ApiError::InvalidBody { field, message } => problem_response(
-                S::UNPROCESSABLE_ENTITY,
-                ProblemType::InvalidBody,
-                "Request body does not match the schema",
-                match &field {
-                    Some(f) => format!("{f}: {message}"),
-                    None => message,
-                },
-                field,
-                None,
-            ),
-            ApiError::Unanswerable {
-                kind,
-                detail,
-                field,
-            } => problem_response(
-                S::UNPROCESSABLE_ENTITY,
-                kind,
-                "No answer for this input",
-                detail,
-                field,
-                None,
-            ),
-            ApiError::MalformedJson(message) => problem_response(
-                S::BAD_REQUEST,
-                ProblemType::MalformedJson,
-                "Malformed JSON",
-                message,
-                None,
-                None,
-            ),
-            ApiError::UnsupportedMediaType(found) => problem_response(
-                S::UNSUPPORTED_MEDIA_TYPE,
-                ProblemType::UnsupportedMediaType,
-                "Unsupported media type",
-                format!("send the body as application/json, got content-type {found}"),
-                None,
-                None,
-            ),
-            ApiError::NotAcceptable(offered) => problem_response(
-                S::NOT_ACCEPTABLE,
-                ProblemType::NotAcceptable,
-                "Not acceptable",
-                format!("this route answers in {offered}; ask for one of them in Accept"),
-                None,
-                None,
-            ),
-            ApiError::PayloadTooLarge(limit) => problem_response(
-                S::PAYLOAD_TOO_LARGE,
-                ProblemType::PayloadTooLarge,
-                "Payload too large",
-                format!("the request body exceeds this service's limit of {limit} bytes"),
-                None,
-                None,
-            ),
-            ApiError::Busy => problem_response(
-                S::SERVICE_UNAVAILABLE,
-                ProblemType::Busy,
-                "Service busy",
-                "every computation slot is in use; retry after the number of seconds in \
-                 Retry-After"
-                    .into(),
-                None,
-                Some(1),
-            ),
-            ApiError::ClientBusy(cap) => problem_response(
-                S::SERVICE_UNAVAILABLE,
-                ProblemType::Busy,
-                "Service busy",
-                format!(
-                    "this client already runs {cap} computation(s) at once, this service's cap \
-                     per client (SDMC_MAX_SOLVES_PER_CLIENT); retry after the number of seconds \
-                     in Retry-After"
-                ),
-                None,
-                Some(1),
-            ),
-            ApiError::Unauthorized => {
-                let mut response = problem_response(
-                    S::UNAUTHORIZED,
-                    ProblemType::Unauthorized,
-                    "Unauthorized",
-                    "send a valid token as Authorization: Bearer <token>".into(),
-                    None,
-                    None,
-                );
-                response.headers_mut().insert(
-                    axum::http::header::WWW_AUTHENTICATE,
-                    axum::http::HeaderValue::from_static("Bearer realm=\"sdmc-codesign\""),
-                );
-                response
-            }
-            ApiError::RateLimited(seconds) => problem_response(
-                S::TOO_MANY_REQUESTS,
-                ProblemType::RateLimited,
-                "Too many requests",
-                format!(
-                    "this token's request rate is over the service's limit; retry after {seconds} \
-                     s"
-                ),
-                None,
-                Some(u32::try_from(seconds).unwrap_or(u32::MAX)),
-            ),
-            ApiError::NotFound(path) => problem_response(
-                S::NOT_FOUND,
-                ProblemType::NotFound,
-                "Not found",
-                format!("no route {path}; see /openapi.json or /docs"),
-                None,
-                None,
-            ),
-            ApiError::JobNotFound(id) => problem_response(
-                S::NOT_FOUND,
-                ProblemType::JobNotFound,
-                "Job not found",
-                format!(
-                    "no job {id}: it was never submitted here, or it ended longer ago than this \
-                     service keeps results (SDMC_JOB_TTL)"
-                ),
-                None,
-                None,
-            ),
-            ApiError::StoreUnavailable(why) => problem_response(
-                S::SERVICE_UNAVAILABLE,
-                ProblemType::JobStoreUnavailable,
-                "Job store unavailable",
-                format!(
-                    "{why}; the synchronous routes still answer; retry after the number of \
-                     seconds in Retry-After"
-                ),
-                None,
-                Some(2),
-            ),
-            ApiError::QueueFull(cap) => problem_response(
-                S::SERVICE_UNAVAILABLE,
-                ProblemType::JobQueueFull,
-                "Job queue full",
-                format!(
-                    "{cap} jobs are waiting or running, this service's cap (SDMC_MAX_OPEN_JOBS); \
-                     retry after the number of seconds in Retry-After"
-                ),
-                None,
-                Some(5),
-            ),
-            ApiError::MethodNotAllowed => problem_response(
-                S::METHOD_NOT_ALLOWED,
-                ProblemType::MethodNotAllowed,
-                "Method not allowed",
-                "this route does not accept that method; see /openapi.json".into(),
-                None,
-                None,
-            ),
-            ApiError::RequirementNotMet { unmet, answer } => send_problem(
-                S::UNPROCESSABLE_ENTITY,
-                &unmet_problem(unmet, *answer),
-                None,
-            ),
-            ApiError::Internal(message) => {
-                tracing::error!(%message, "internal error");
-                problem_response(
-                    S::INTERNAL_SERVER_ERROR,
-                    ProblemType::Internal,
-                    "Internal error",
-                    "the service failed on this request; it has been logged with the request id"
-                        .into(),
-                    None,
-                    None,
-                )
-            }
+        if let ApiError::Internal(message) = &self {
+            tracing::error!(%message, "internal error");
         }
+        let unauthorized = matches!(self, ApiError::Unauthorized);
+        let (problem, retry_after_s) = self.problem();
+        let mut response = send_problem(&problem, retry_after_s);
+        if unauthorized {
+            response.headers_mut().insert(
+                WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"sdmc-codesign\""),
+            );
+        }
+        response
     }
+}
+
+/// `problem` as a response with its status.
+pub(crate) fn send_problem(problem: &Problem, retry_after_s: Option<u32>) -> Response {
+    let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    let json = serde_json::to_vec(problem).unwrap_or_default();
+    let mut response = (status, json).into_response();
+    let headers = response.headers_mut();
+    headers.insert(CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    if let Some(seconds) = retry_after_s {
+        headers.insert(RETRY_AFTER, HeaderValue::from(seconds));
+    }
+    response
 }

@@ -5,22 +5,19 @@ pub mod access;
 mod blocking;
 mod compute;
 mod connections;
-pub mod dto;
 mod error;
-pub(crate) mod examples;
 mod extract;
 mod fairness;
 mod format;
 pub mod jobs;
 pub mod metrics;
-mod openapi;
-mod problem;
+pub(crate) mod openapi;
+mod operate;
 pub mod routes;
 mod server;
 mod state;
-mod strict;
-pub mod study;
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use axum::Router;
@@ -39,13 +36,12 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
-pub use blocking::{Stop, run_blocking, run_cancellable};
+pub use crate::api::{ApiError, PROBLEM_JSON, Problem, ProblemType, parse};
+pub use blocking::{run_blocking, run_cancellable};
 pub use compute::{ComputeError, ComputePool};
-pub use error::ApiError;
-pub use extract::{ApiJson, ApiJsonDocument, parse};
+pub use extract::{ApiJson, ApiJsonDocument};
 pub use fairness::PeerAddr;
-pub use format::{Format, Negotiated, PlotQuery, Tabular, bad_query, negotiate, respond};
-pub use problem::{PROBLEM_JSON, Problem, ProblemType};
+pub use format::{Negotiated, respond};
 pub use server::serve;
 pub use state::AppState;
 
@@ -74,18 +70,6 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .split_for_parts()
 }
 
-/// The routes a job's tasks are run on: the service's own, without the access, fairness and
-/// body layers (the job passed them when it was submitted), in a lane of `workers`
-/// computation slots of its own so that jobs and synchronous requests do not starve each
-/// other, under the job caps (`SDMC_MAX_JOB_*`).
-pub fn task_router(state: &AppState, workers: usize) -> Router {
-    let mut settings = state.settings.for_jobs();
-    settings.max_concurrent = workers.max(1);
-    settings.queue_wait_ms = u64::MAX / 2;
-    settings.max_solves_per_client = 0;
-    routes().0.with_state(state.lane(settings))
-}
-
 /// Opens the job store (`SDMC_DATABASE_URL`, else the SQLite file in `SDMC_DATA_DIR`) and
 /// starts this replica's job workers, in the background: the service answers meanwhile, and
 /// the job routes say 503 until the store is open.
@@ -100,9 +84,12 @@ pub fn start_jobs(state: &AppState) -> Result<(), String> {
         poll: Duration::from_millis(250),
         ttl: Duration::from_secs(s.job_ttl_s),
     };
-    state
-        .jobs
-        .start(url, task_router(state, s.job_workers), workers);
+    let runner = jobs::OperationRunner {
+        slots: Arc::new(ComputePool::new(s.job_workers, "sdmc-job-task")),
+        settings: Arc::new(s.for_jobs()),
+        metrics: state.metrics.clone(),
+    };
+    state.jobs.start(url, Arc::new(runner), workers);
     Ok(())
 }
 

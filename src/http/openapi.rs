@@ -27,3 +27,71 @@ struct ApiDoc;
 pub fn base() -> utoipa::openapi::OpenApi {
     ApiDoc::openapi()
 }
+
+/// The problems of every route that reads a JSON body, as the OpenAPI document lists them: one
+/// place for the rows the routes share (each route adds its own 200 and 422).
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+pub enum BodyProblems {
+    /// The body is not valid JSON.
+    #[response(
+        status = 400,
+        description = "Malformed JSON",
+        content_type = "application/problem+json"
+    )]
+    MalformedJson(Problem),
+    /// No valid token.
+    #[response(
+        status = 401,
+        description = "A bearer token is required (when the service has tokens) and was missing or unknown",
+        content_type = "application/problem+json"
+    )]
+    Unauthorized(Problem),
+    /// Over the body limit.
+    #[response(
+        status = 413,
+        description = "Body too large",
+        content_type = "application/problem+json"
+    )]
+    PayloadTooLarge(Problem),
+    /// Not JSON.
+    #[response(
+        status = 415,
+        description = "Not JSON",
+        content_type = "application/problem+json"
+    )]
+    UnsupportedMediaType(Problem),
+    /// The token's rate limit.
+    #[response(
+        status = 429,
+        description = "The token's rate limit is reached; see Retry-After",
+        content_type = "application/problem+json"
+    )]
+    RateLimited(Problem),
+}
+
+/// Every computation slot is taken.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+pub enum BusyProblem {
+    /// Busy.
+    #[response(
+        status = 503,
+        description = "Busy; see Retry-After",
+        content_type = "application/problem+json"
+    )]
+    Busy(Problem),
+}
+
+/// `Accept` names no form the route answers in.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+pub enum NotAcceptableProblem {
+    /// Not acceptable.
+    #[response(
+        status = 406,
+        description = "Accept names no form this route answers in",
+        content_type = "application/problem+json"
+    )]
+    NotAcceptable(Problem),
+}

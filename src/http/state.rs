@@ -69,20 +69,6 @@ impl AppState {
         self.ready.load(Ordering::Relaxed)
     }
 
-    /// The same service with another `settings` and computation slots of its own, sharing
-    /// the jobs and metrics: the lane job tasks run in.
-    pub fn lane(&self, settings: Settings) -> Self {
-        Self(Arc::new(Shared {
-            slots: Arc::new(ComputePool::new(settings.max_concurrent, "sdmc-job-task")),
-            settings: Arc::new(settings),
-            limiter: self.limiter.clone(),
-            client_slots: self.client_slots.clone(),
-            jobs: self.jobs.clone(),
-            metrics: self.metrics.clone(),
-            ready: self.ready.clone(),
-        }))
-    }
-
     /// Marks the service as draining.
     pub fn set_draining(&self) {
         self.ready.store(false, Ordering::Relaxed);

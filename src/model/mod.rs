@@ -1,7 +1,7 @@
 //! Validated domain types: the SD-MC channel, the environment MDP, costs, policies and the linear
 //! plant.
 //!
-//! Everything here is built once from client input (see `crate::http::dto`), with names resolved to
+//! Everything here is built once from client input (see `crate::api`), with names resolved to
 //! indices and every distribution checked. The analysis and solver code trusts these types.
 
 mod distribution;

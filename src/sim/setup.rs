@@ -551,6 +551,29 @@ impl Simulation {
         }
     }
 
+    /// Every certificate's sufficient MATI for this loop, by name, finite ones only: Theorem 1
+    /// at the chain's required level (with `zeta`, when that level is below 1 and `L > 0`),
+    /// and the box-quantizer certificates with the box's own factors.
+    pub fn sufficient_matis(&self, zeta: Option<f64>) -> Vec<(&'static str, f64)> {
+        let mut out = Vec::new();
+        if let (Some(level), Some(zeta)) = (self.required_lambda_bar(), zeta)
+            && level < 1.0
+            && self.l() > 0.0
+        {
+            out.push(("theorem1", crate::analysis::mati(level, self.l(), zeta)));
+        }
+        if let Some(c) = self.certificates() {
+            let boxed = [
+                c.almost_sure_mati_s,
+                c.first_moment_mati_s,
+                c.mean_square_mati_s,
+            ];
+            out.extend(crate::analysis::BOX_CERTIFICATES.into_iter().zip(boxed));
+        }
+        out.retain(|(_, t)| t.is_finite());
+        out
+    }
+
     /// Theorem 1's sufficient MATI, when `zeta` and `lambda_bar` were given.
     pub fn sufficient_mati_s(&self) -> Option<f64> {
         self.sufficient_mati_s

@@ -12,6 +12,7 @@ mod codesign;
 mod conic;
 mod curve;
 mod fixed;
+mod input;
 mod interior;
 mod linearized;
 mod lp;
@@ -35,6 +36,7 @@ pub use codesign::{
     codesign, codesign_almost_sure, design,
 };
 pub use curve::{Curve, MAX_VERTICES, Vertex};
+pub use input::CodesignInput;
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};
 pub use requirement::Requirement;

@@ -25,6 +25,26 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
     front
 }
 
+/// Designs weighted `w` on communication and `1 - w` on control, each with its weighted costs
+/// `(w c, (1 - w) c_m)` (`None` where a design has none): each design's own costs `(c, c_m)`,
+/// and the indices of the non-dominated ones by increasing communication cost.
+pub fn weighted_front(
+    weights: &[f64],
+    weighted: &[Option<(f64, f64)>],
+) -> (Vec<Option<(f64, f64)>>, Vec<usize>) {
+    let own: Vec<Option<(f64, f64)>> = weights
+        .iter()
+        .zip(weighted)
+        .map(|(&w, c)| c.map(|(c, m)| (c / w, m / (1.0 - w))))
+        .collect();
+    let pairs: Vec<(f64, f64)> = own
+        .iter()
+        .map(|c| c.unwrap_or((f64::NAN, f64::NAN)))
+        .collect();
+    let front = pareto_front(&pairs);
+    (own, front)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

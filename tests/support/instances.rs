@@ -1,6 +1,6 @@
 //! Random co-design instances for invariant tests.
 
-use sdmc_codesign::http::dto::codesign::CodesignRequest;
+use sdmc_codesign::api::codesign::CodesignRequest;
 use sdmc_codesign::model::{SizeLimits, Spec};
 use serde_json::{Map, Value, json};
 

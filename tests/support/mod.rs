@@ -179,7 +179,8 @@ pub fn exact_joint(
 /// instance under its optimal joint policy (exact method, `lambda_bar` 0.9), as a client would
 /// paste it from a `/v1/codesign` answer.
 pub fn under_worked_optimal_policy(mut simulation: Value) -> Value {
-    use sdmc_codesign::http::dto::codesign::{CodesignInput, CodesignResponse};
+    use sdmc_codesign::api::codesign::CodesignResponse;
+    use sdmc_codesign::solve::CodesignInput;
     use sdmc_codesign::solve::{DefaultEngine, Method, Model, Requirement, SolveOptions, Status};
     let worked = worked_instance();
     let spec = instances::parse(&worked);
@@ -199,7 +200,7 @@ pub fn under_worked_optimal_policy(mut simulation: Value) -> Value {
         method: Method::Exact,
         options: SolveOptions::default(),
     };
-    let policy = CodesignResponse::new(&input, &solved).policy.unwrap();
+    let policy = CodesignResponse::new(&input, &solved, None).policy.unwrap();
     let obj = simulation.as_object_mut().unwrap();
     obj.remove("rate_law");
     for key in ["rates", "powers", "environment", "channel"] {
@@ -217,7 +218,7 @@ pub fn empirical_mati(
     tolerance: f64,
     probes: usize,
 ) -> sdmc_codesign::sim::MatiSearch {
-    use sdmc_codesign::http::dto::simulate::SimulateMatiRequest;
+    use sdmc_codesign::api::simulate::SimulateMatiRequest;
     let obj = simulation.as_object_mut().unwrap();
     obj.remove("interval_s");
     obj.insert("lo_s".into(), serde_json::json!(lo_s));

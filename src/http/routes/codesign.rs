@@ -1,11 +1,11 @@
-use std::time::Duration;
-
-use axum::Json;
 use axum::extract::State;
+use axum::response::Response;
 
-use crate::http::dto::codesign::{CodesignRequest, CodesignResponse};
-use crate::http::dto::require::gate;
-use crate::http::{ApiError, ApiJson, AppState, Problem};
+use crate::api::codesign::{CodesignRequest, CodesignResponse};
+use crate::http::openapi::{BodyProblems, BusyProblem};
+use crate::http::operate::{JsonBody, operate};
+use crate::http::{ApiError, AppState, Problem};
+use crate::ops::Operation;
 
 /// Co-designs the control and transmission-power policies: the cheapest joint policy whose rate
 /// transitions meet the stability condition at `lambda_bar`.
@@ -17,34 +17,12 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
 #[utoipa::path(post, path = "/v1/codesign", tag = "codesign", request_body = CodesignRequest,
     responses(
         (status = 200, description = "The answer, whatever its status", body = CodesignResponse),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field, or a method this instance does not support; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        BodyProblems, BusyProblem,
     ))]
 pub async fn codesign_handler(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<CodesignRequest>,
-) -> Result<Json<CodesignResponse>, ApiError> {
-    let settings = state.settings.clone();
-    let metrics = state.metrics.clone();
-    let out = crate::http::run_cancellable(&state, move |stop| {
-        let max_time = Duration::from_millis(settings.max_time_limit_ms);
-        let input = req.to_input(&settings.limits, max_time)?;
-        let started = std::time::Instant::now();
-        let solved = input.solve(&stop.control(input.options.time_limit))?;
-        let out = CodesignResponse::new(&input, &solved);
-        metrics.observe_solve(
-            &crate::http::study::wire(out.method),
-            &crate::http::study::wire(out.status),
-            started.elapsed(),
-        );
-        gate(req.require.as_ref(), &out)?;
-        Ok(out)
-    })
-    .await?;
-    Ok(Json(out))
+    body: JsonBody,
+) -> Result<Response, ApiError> {
+    operate(&state, Operation::Codesign, None, body).await
 }

@@ -5,7 +5,7 @@ use axum::response::{IntoResponse, Response};
 
 /// The page, with the worked instance and the batch reactor inlined as JSON.
 static PAGE: LazyLock<String> = LazyLock::new(|| {
-    let reactor = crate::http::examples::simulate();
+    let reactor = crate::api::examples::simulate();
     let reactor = serde_json::json!({
         "plant": reactor["plant"],
         "rate_law": reactor["rate_law"],
@@ -13,7 +13,7 @@ static PAGE: LazyLock<String> = LazyLock::new(|| {
     include_str!("../dashboard/index.html")
         .replace(
             "__WORKED_INSTANCE__",
-            &inline(&crate::http::examples::codesign()),
+            &inline(&crate::api::examples::codesign()),
         )
         .replace("__BATCH_REACTOR__", &inline(&reactor))
 });

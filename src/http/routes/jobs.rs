@@ -11,11 +11,14 @@ use serde_json::Value;
 use tokio_stream::Stream;
 use tokio_stream::wrappers::ReceiverStream;
 
-use crate::http::dto::jobs::{JobDto, JobEventDto, JobListQuery, JobPageDto, SubmitJobRequest};
-use crate::http::jobs::{kind_of_path, new_job};
+use crate::api::jobs::{
+    JobDto, JobEventDto, JobListQuery, JobPageDto, SubmitJobRequest, is_job_id,
+};
+use crate::http::openapi::BodyProblems;
 use crate::http::{ApiError, ApiJson, AppState, Problem, parse};
-use crate::jobs::{JobRecord, JobState, StoreError, new_id};
+use crate::jobs::{JobRecord, StoreError, new_id};
 use crate::model::ValidationError;
+use crate::ops::tasks::{kind_of_path, new_job};
 
 /// The header that makes a submission idempotent.
 const IDEMPOTENCY_KEY: &str = "idempotency-key";
@@ -76,6 +79,12 @@ async fn submit(
         .await
         .map_err(store_error)?;
     worker.wake();
+    accepted(&record, created)
+}
+
+/// The answer to a submission: 202 with the new job, or 200 with the one an idempotency key
+/// already made; its `Location` either way.
+fn accepted(record: &JobRecord, created: bool) -> Result<Response, ApiError> {
     let status = if created {
         StatusCode::ACCEPTED
     } else {
@@ -83,7 +92,7 @@ async fn submit(
     };
     let location = HeaderValue::from_str(&format!("/v1/jobs/{}", record.id))
         .map_err(|e| ApiError::Internal(e.to_string()))?;
-    let mut response = (status, Json(JobDto::from(&record))).into_response();
+    let mut response = (status, Json(JobDto::from(record))).into_response();
     response.headers_mut().insert(header::LOCATION, location);
     Ok(response)
 }
@@ -98,13 +107,9 @@ async fn submit(
     responses(
         (status = 202, description = "Accepted; follow Location", body = JobDto),
         (status = 200, description = "The job this Idempotency-Key and body made before", body = JobDto),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field of the request, an unknown kind, or an Idempotency-Key used with another body", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable or the queue is full; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        BodyProblems,
     ))]
 pub async fn submit_job(
     State(state): State<AppState>,
@@ -177,7 +182,7 @@ pub async fn respond_async(State(state): State<AppState>, req: Request, next: Ne
 }
 
 fn checked_id(id: &str) -> Result<(), ApiError> {
-    if id.len() == 32 && id.bytes().all(|b| b.is_ascii_hexdigit()) {
+    if is_job_id(id) {
         Ok(())
     } else {
         Err(ApiError::JobNotFound(id.to_string()))
@@ -250,51 +255,7 @@ pub async fn list_jobs(
     owner: Owner,
     Query(pairs): Query<Vec<(String, String)>>,
 ) -> Result<Json<JobPageDto>, ApiError> {
-    let mut q = JobListQuery {
-        state: None,
-        limit: None,
-        cursor: None,
-    };
-    for (key, value) in pairs {
-        let slot = match key.as_str() {
-            "state" => &mut q.state,
-            "limit" => &mut q.limit,
-            "cursor" => &mut q.cursor,
-            // Other parameters (a cache buster, say) are not this route's.
-            _ => continue,
-        };
-        if slot.replace(value).is_some() {
-            return Err(ValidationError::new(key, "is given more than once").into());
-        }
-    }
-    let job_state = match q.state.as_deref() {
-        None => None,
-        Some(s) => Some(JobState::parse(s).ok_or_else(|| {
-            ValidationError::new(
-                "state",
-                format!("{s:?} is not one of queued, running, succeeded, failed, cancelled"),
-            )
-        })?),
-    };
-    let limit = match q.limit.as_deref() {
-        None => 20,
-        Some(l) => l
-            .parse::<usize>()
-            .ok()
-            .filter(|n| (1..=100).contains(n))
-            .ok_or_else(|| ValidationError::new("limit", format!("must be 1 to 100, got {l:?}")))?,
-    };
-    let cursor = match q.cursor.as_deref() {
-        None => None,
-        Some(c) => Some(
-            c.split_once('.')
-                .and_then(|(ms, id)| Some((ms.parse::<i64>().ok()?, id.to_string())))
-                .filter(|(_, id)| checked_id(id).is_ok())
-                .ok_or_else(|| {
-                    ValidationError::new("cursor", format!("{c:?} is not a page's next_cursor"))
-                })?,
-        ),
-    };
+    let (job_state, limit, cursor) = JobListQuery::from_pairs(pairs)?.read()?;
     let page = state
         .jobs
         .worker()?
@@ -334,6 +295,34 @@ pub async fn job_events(
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(-1);
     let store = state.jobs.worker()?.store().clone();
+    let rx = job_event_stream(store, id, first, seen);
+    Ok(Sse::new(ReceiverStream::new(rx)).keep_alive(KeepAlive::default()))
+}
+
+/// Prometheus metrics: requests by route and status, latency, co-design solve time by method
+/// and status, computation slots in use, jobs by state, queued tasks and task attempts.
+#[utoipa::path(get, path = "/metrics", tag = "service",
+    responses((status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain")))]
+pub async fn metrics(State(state): State<AppState>) -> Response {
+    let body = state.metrics.render(&state).await;
+    (
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+        )],
+        body,
+    )
+        .into_response()
+}
+
+/// The events of job `id` after version `seen`, starting from its record `first`: each new
+/// version as it is stored, until the job ends, expires or the stream has been open an hour.
+fn job_event_stream(
+    store: crate::jobs::Store,
+    id: String,
+    first: JobRecord,
+    seen: i64,
+) -> tokio::sync::mpsc::Receiver<Result<Event, Infallible>> {
     let (tx, rx) = tokio::sync::mpsc::channel(8);
     tokio::spawn(async move {
         let started = tokio::time::Instant::now();
@@ -367,21 +356,5 @@ pub async fn job_events(
             }
         }
     });
-    Ok(Sse::new(ReceiverStream::new(rx)).keep_alive(KeepAlive::default()))
-}
-
-/// Prometheus metrics: requests by route and status, latency, co-design solve time by method
-/// and status, computation slots in use, jobs by state, queued tasks and task attempts.
-#[utoipa::path(get, path = "/metrics", tag = "service",
-    responses((status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain")))]
-pub async fn metrics(State(state): State<AppState>) -> Response {
-    let body = state.metrics.render(&state).await;
-    (
-        [(
-            header::CONTENT_TYPE,
-            HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
-        )],
-        body,
-    )
-        .into_response()
+    rx
 }

@@ -1,8 +1,11 @@
-use axum::Json;
 use axum::extract::State;
+use axum::response::Response;
 
-use crate::http::dto::mati::{MatiRequest, MatiResponse};
-use crate::http::{ApiError, ApiJson, AppState, Problem};
+use crate::api::mati::{MatiRequest, MatiResponse};
+use crate::http::openapi::BodyProblems;
+use crate::http::operate::{JsonBody, operate};
+use crate::http::{ApiError, AppState, Problem};
+use crate::ops::Operation;
 
 /// MATI bound of Theorem 1, the largest level for a required interval, or the level a `Pbar`
 /// needs.
@@ -13,18 +16,9 @@ use crate::http::{ApiError, ApiJson, AppState, Problem};
 #[utoipa::path(post, path = "/v1/mati", tag = "analysis", request_body = MatiRequest,
     responses(
         (status = 200, description = "The bound", body = MatiResponse),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field, named in `field`", body = Problem, content_type = "application/problem+json"),
+        BodyProblems,
     ))]
-pub async fn mati(
-    State(state): State<AppState>,
-    ApiJson(req): ApiJson<MatiRequest>,
-) -> Result<Json<MatiResponse>, ApiError> {
-    // Microseconds of work: answered on the request's task, without a computation slot, so that
-    // long solves holding every slot do not turn it away.
-    Ok(Json(req.answer(&state.settings.limits)?))
+pub async fn mati(State(state): State<AppState>, body: JsonBody) -> Result<Response, ApiError> {
+    operate(&state, Operation::Mati, None, body).await
 }

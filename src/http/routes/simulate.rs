@@ -1,17 +1,15 @@
-use std::time::Duration;
-
 use axum::extract::State;
-
 use axum::response::Response;
 
-use crate::http::dto::mati_sweep::MatiSweepResponse;
-use crate::http::dto::require::gate;
-use crate::http::dto::simulate::{
+use crate::api::mati_sweep::MatiSweepResponse;
+use crate::api::simulate::{
     SimulateMatiRequest, SimulateMatiResponse, SimulateMatiSweepRequest, SimulateRequest,
     SimulateResponse,
 };
-use crate::http::study::mati_sweep;
-use crate::http::{ApiError, ApiJson, ApiJsonDocument, AppState, Negotiated, Problem, respond};
+use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
+use crate::http::operate::{JsonBody, operate};
+use crate::http::{ApiError, AppState, Negotiated, Problem};
+use crate::ops::Operation;
 
 /// Monte Carlo runs of the loop closed over the channel: a linear plant with a model-based
 /// controller and a box quantizer whose packets carry each rate's `bits`.
@@ -26,30 +24,15 @@ use crate::http::{ApiError, ApiJson, ApiJsonDocument, AppState, Negotiated, Prob
                 (String = "text/csv"),
                 (String = "image/svg+xml"),
             )),
-        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_handler(
     State(state): State<AppState>,
     negotiated: Negotiated,
-    ApiJson(req): ApiJson<SimulateRequest>,
+    body: JsonBody,
 ) -> Result<Response, ApiError> {
-    let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |stop| {
-        let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
-        let (setup, report) = sim.run(req.interval_s, &stop.control(Duration::MAX))?;
-        let out = SimulateResponse::new(&sim, &setup, &report);
-        gate(req.require.as_ref(), &out)?;
-        Ok(out)
-    })
-    .await?;
-    Ok(respond(&negotiated, &out))
+    operate(&state, Operation::Simulate, Some(negotiated), body).await
 }
 
 /// The empirical (necessary) MATI of the paper's Fig. 4: bisection on the interval within
@@ -62,35 +45,15 @@ pub async fn simulate_handler(
                 (String = "text/csv"),
                 (String = "image/svg+xml"),
             )),
-        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_mati_handler(
     State(state): State<AppState>,
     negotiated: Negotiated,
-    ApiJson(req): ApiJson<SimulateMatiRequest>,
+    body: JsonBody,
 ) -> Result<Response, ApiError> {
-    let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |stop| {
-        let sim = req.to_simulation(&settings.limits, settings.sim_limits())?;
-        let search = sim.empirical_mati(
-            (req.lo_s, req.hi_s),
-            req.tolerance,
-            req.probes,
-            &stop.control(Duration::MAX),
-        )?;
-        let out = SimulateMatiResponse::new(&sim, &search);
-        gate(req.require.as_ref(), &out)?;
-        Ok(out)
-    })
-    .await?;
-    Ok(respond(&negotiated, &out))
+    operate(&state, Operation::SimulateMati, Some(negotiated), body).await
 }
 
 /// The empirical MATI search at every value of one parameter, beside every certificate's
@@ -105,24 +68,13 @@ pub async fn simulate_mati_handler(
                 (String = "text/csv"),
                 (String = "image/svg+xml"),
             )),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field: a bad parameter or value, too many points, more work than the service allows", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_mati_sweep_handler(
     State(state): State<AppState>,
     negotiated: Negotiated,
-    ApiJsonDocument(req, doc): ApiJsonDocument<SimulateMatiSweepRequest>,
+    body: JsonBody,
 ) -> Result<Response, ApiError> {
-    let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |stop| {
-        mati_sweep(&req, &doc, &settings, stop.flag())
-    })
-    .await?;
-    Ok(respond(&negotiated, &out))
+    operate(&state, Operation::SimulateMatiSweep, Some(negotiated), body).await
 }

@@ -1,12 +1,11 @@
-use std::time::Instant;
-
 use axum::extract::State;
 use axum::response::Response;
 
-use crate::http::dto::require::gate;
-use crate::http::dto::sweep::{SweepRequest, SweepResponse};
-use crate::http::study::{base_document, run_study, sweep_study};
-use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, respond};
+use crate::api::sweep::{SweepRequest, SweepResponse};
+use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
+use crate::http::operate::{JsonBody, operate};
+use crate::http::{ApiError, AppState, Negotiated, Problem};
+use crate::ops::Operation;
 
 /// Solves a co-design request at every value of one parameter, or on a grid of two, for each
 /// method and certificate of `sweep`: the paper's Figs. 5 and 6 in one request.
@@ -28,37 +27,13 @@ use crate::http::{ApiError, ApiJsonDocument, AppState, Negotiated, Problem, resp
                 (String = "text/csv"),
                 (String = "image/svg+xml"),
             )),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 406, description = "Accept names no form this route answers in", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid field: an unknown pointer, a non-numeric target, a value that breaks a row, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Busy; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn sweep_handler(
     State(state): State<AppState>,
     negotiated: Negotiated,
-    ApiJsonDocument(req, doc): ApiJsonDocument<SweepRequest>,
+    body: JsonBody,
 ) -> Result<Response, ApiError> {
-    let settings = state.settings.clone();
-    let out = crate::http::run_cancellable(&state, move |stop| {
-        let cancel = stop.flag();
-        let started = Instant::now();
-        let base = base_document(&doc, "sweep");
-        let axes = req.axes(&base)?;
-        let solved = run_study(&base, &axes, &sweep_study(&req), &settings, &cancel)?;
-        let out = SweepResponse::new(
-            &axes,
-            &solved.series,
-            &solved.planned,
-            &solved.answers,
-            started.elapsed(),
-        );
-        gate(req.require.as_ref(), &out)?;
-        Ok(out)
-    })
-    .await?;
-    Ok(respond(&negotiated, &out))
+    operate(&state, Operation::Sweep, Some(negotiated), body).await
 }

@@ -9,12 +9,11 @@ use super::policy::PolicyDto;
 use super::spec::{CertificateDto, check_box_rate_dtos, spec_request};
 use super::stability::pbar_table;
 use super::tables::{named, table2, table3, table4};
-use crate::analysis::{BoxCertificates, Certificate, StabilityParams};
-use crate::control::Control;
+use crate::analysis::{BoxCertificates, Certificate};
 use crate::model::{Spec, ValidationError};
 use crate::solve::{
-    AlmostSureVerification, Codesign, DefaultEngine, Method, Model, Requirement, SolveError,
-    SolveOptions, SolvedPolicy, Status, Verification, design,
+    AlmostSureVerification, Codesign, CodesignInput, Method, Model, Requirement, SolveOptions,
+    SolvedPolicy, Status, Verification,
 };
 
 /// Which occupation-measure program to solve.
@@ -123,8 +122,8 @@ spec_request! {
     /// A co-design instance with the model, method and limits of the solve. `stability` must give
     /// `lambda_bar`, or `interval_s` with `L` and `zeta`.
     #[schema(examples(
-        crate::http::examples::codesign,
-        crate::http::examples::codesign_almost_sure
+        crate::api::examples::codesign,
+        crate::api::examples::codesign_almost_sure
     ))]
     pub struct CodesignRequest {
         /// `joint` (default) or `paper`.
@@ -141,39 +140,6 @@ spec_request! {
         /// answer inside.
         #[serde(default)]
         pub require: Option<super::require::CodesignRequireDto>,
-    }
-}
-
-/// A validated co-design request.
-pub struct CodesignInput {
-    /// The instance.
-    pub spec: Spec,
-    /// Its stability parameters, `lambda_bar` resolved.
-    pub params: StabilityParams,
-    /// What the policy must certify.
-    pub requirement: Requirement,
-    /// The `(rate, state)` the loop starts in.
-    pub initial: (usize, usize),
-    /// The model.
-    pub model: Model,
-    /// The method (`lp` for an almost-sure design).
-    pub method: Method,
-    /// The limits.
-    pub options: SolveOptions,
-}
-
-impl CodesignInput {
-    /// Solves the validated request under `control` with the service's engine.
-    pub fn solve(&self, control: &Control) -> Result<Codesign, SolveError> {
-        design(
-            &self.spec,
-            self.model,
-            self.method,
-            self.requirement,
-            &self.options,
-            control,
-            &DefaultEngine::default(),
-        )
     }
 }
 
@@ -438,8 +404,9 @@ pub struct CodesignResponse {
 }
 
 impl CodesignResponse {
-    /// The response for `out`, solved on `input`.
-    pub fn new(input: &CodesignInput, out: &Codesign) -> Self {
+    /// The response for `out`, solved on `input`, whose policy the request's certificate
+    /// gives `mati_s`.
+    pub fn new(input: &CodesignInput, out: &Codesign, mati_s: Option<f64>) -> Self {
         let spec = &input.spec;
         let rates = spec.rate_names();
         let cost = out.cost.map(|(c, m)| c + m);
@@ -451,14 +418,6 @@ impl CodesignResponse {
         if let (Some(v), Some(check)) = (verification.as_mut(), out.almost_sure.as_ref()) {
             v.almost_sure = Some(AlmostSureCheckDto::new(spec, check));
         }
-        let mati_s = match out.lambda_bar {
-            Some(lb) => input.params.certified_mati_at(lb),
-            None => out
-                .almost_sure
-                .as_ref()
-                .and_then(|c| c.certificates.as_ref())
-                .map(|c| c.almost_sure_mati_s),
-        };
         Self {
             status: out.status.into(),
             model,

@@ -42,7 +42,7 @@ pub struct WattsPowerDto {
 /// state, transmit powers in watts, noise, bandwidth, Doppler spread and packet time.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-#[schema(examples(crate::http::examples::rayleigh))]
+#[schema(examples(crate::api::examples::rayleigh))]
 pub struct RayleighRequest {
     /// Rates with their SNR thresholds.
     #[schema(min_items = 1)]

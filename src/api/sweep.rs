@@ -6,14 +6,17 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::ToSchema;
 
-use super::codesign::{CodesignInput, MethodDto, ModelDto, OptionsDto, StatusDto};
+use super::codesign::{MethodDto, ModelDto, OptionsDto, StatusDto};
 use super::spec::{CertificateDto, spec_request};
 use super::tables::{Table2, table2};
-use crate::http::study::{StudyAxis, StudySeries};
-use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
+use crate::analysis::CertifiedMatis;
+use crate::api::series::StudySeries;
+use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::model::ValidationError;
 use crate::render::{Chart, Heatmap, Series, Table, number, render_heatmap};
 use crate::solve::Codesign;
+use crate::solve::CodesignInput;
+use crate::study::StudyAxis;
 use crate::study::{Axis, Edit};
 
 /// One parameter of a grid and its values.
@@ -92,7 +95,7 @@ pub struct SweepDto {
 
 spec_request! {
     /// A co-design request (as for `/v1/codesign`) and the `sweep` to run on it.
-    #[schema(examples(crate::http::examples::sweep))]
+    #[schema(examples(crate::api::examples::sweep))]
     pub struct SweepRequest {
         /// `joint` (default) or `paper`.
         #[serde(default)]
@@ -259,8 +262,8 @@ pub struct StudyResultDto {
 }
 
 impl StudyResultDto {
-    /// The result of `out`, solved on `input`.
-    pub fn new(input: &CodesignInput, out: &Codesign) -> Self {
+    /// The result of `out`, solved on `input`, whose policy each certificate gives `matis`.
+    pub fn new(input: &CodesignInput, out: &Codesign, matis: Option<&CertifiedMatis>) -> Self {
         let spec = &input.spec;
         let (rates, states, actions, powers) = spec.names();
         Self {
@@ -273,7 +276,14 @@ impl StudyResultDto {
             lambda_bar: out.lambda_bar,
             interval_s: out.interval_s.or(input.params.interval_s),
             required_lambda_bar: out.required_lambda_bar,
-            mati_s: crate::http::study::certified_matis(input, out),
+            mati_s: matis
+                .map(|m| {
+                    m.named()
+                        .into_iter()
+                        .map(|(n, t)| (n.to_string(), t))
+                        .collect()
+                })
+                .unwrap_or_default(),
             policy: out.policy.as_ref().map(|p| KeyPolicyDto {
                 control: table2(states, actions, &p.control),
                 power: table2(rates, powers, &p.power),
@@ -309,11 +319,12 @@ impl SweepResponse {
     pub fn new(
         axes: &[StudyAxis],
         series: &[StudySeries],
-        planned: &crate::http::study::Planned,
+        planned: &crate::study::Planned,
         solved: &[Codesign],
+        matis: &[Option<CertifiedMatis>],
         elapsed: std::time::Duration,
     ) -> Self {
-        let points = study_points(axes, series, planned, solved);
+        let points = study_points(axes, series, planned, solved, matis);
         Self {
             parameters: axes.iter().map(|a| a.name.clone()).collect(),
             series: series.iter().map(SeriesDto::from).collect(),
@@ -327,8 +338,9 @@ impl SweepResponse {
 pub fn study_points(
     axes: &[StudyAxis],
     series: &[StudySeries],
-    planned: &crate::http::study::Planned,
+    planned: &crate::study::Planned,
     solved: &[Codesign],
+    matis: &[Option<CertifiedMatis>],
 ) -> Vec<SweepPointDto> {
     let n = series.len();
     planned
@@ -342,7 +354,7 @@ pub fn study_points(
                 .map(|(&j, a)| a.axis.values()[j])
                 .collect(),
             results: (p * n..(p + 1) * n)
-                .map(|i| StudyResultDto::new(&planned.inputs[i], &solved[i]))
+                .map(|i| StudyResultDto::new(&planned.inputs[i], &solved[i], matis[i].as_ref()))
                 .collect(),
         })
         .collect()
@@ -398,7 +410,7 @@ pub fn result_columns(
                 .map(|(t, r, c)| format!("{}.policy.{t}.{r}.{c}", s.name)),
         );
         for (row, r) in cells.iter_mut().zip(&results) {
-            row.push(super::super::study::wire(r.status));
+            row.push(crate::api::series::wire(r.status));
             for v in [
                 r.cost,
                 r.communication,

@@ -2,8 +2,11 @@
 
 use std::net::SocketAddr;
 
-use crate::http::access::Tokens;
 use crate::model::SizeLimits;
+
+mod tokens;
+
+pub use tokens::Tokens;
 
 /// Everything the service can be configured with. Each field documents its default and the
 /// environment variable that sets it.

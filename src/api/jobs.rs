@@ -5,6 +5,7 @@ use serde_json::Value;
 use utoipa::{IntoParams, ToSchema};
 
 use crate::jobs::{JobRecord, JobState};
+use crate::model::ValidationError;
 
 /// The kinds of job: the synchronous route each one's request is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -41,7 +42,7 @@ impl JobKindDto {
 /// A job to run: the kind, and the body its synchronous route would take.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-#[schema(examples(crate::http::examples::job))]
+#[schema(examples(crate::api::examples::job))]
 pub struct SubmitJobRequest {
     /// Which route's work.
     pub kind: JobKindDto,
@@ -170,6 +171,73 @@ pub struct JobListQuery {
     /// Where to start: a previous page's `next_cursor`.
     #[param(pattern = "^-?[0-9]+\\.[0-9a-f]{32}$")]
     pub cursor: Option<String>,
+}
+
+/// What `GET /v1/jobs` asks for: a state, a page size and where to start.
+pub type JobListing = (Option<JobState>, usize, Option<(i64, String)>);
+
+impl JobListQuery {
+    /// The filters of a query string's `pairs`; other parameters (a cache buster, say) are not
+    /// this route's. A filter given twice is a 422.
+    pub fn from_pairs(pairs: Vec<(String, String)>) -> Result<Self, ValidationError> {
+        let mut q = JobListQuery {
+            state: None,
+            limit: None,
+            cursor: None,
+        };
+        for (key, value) in pairs {
+            let slot = match key.as_str() {
+                "state" => &mut q.state,
+                "limit" => &mut q.limit,
+                "cursor" => &mut q.cursor,
+                _ => continue,
+            };
+            if slot.replace(value).is_some() {
+                return Err(ValidationError::new(key, "is given more than once"));
+            }
+        }
+        Ok(q)
+    }
+
+    /// The filters read: the state, the page size (default 20) and the cursor.
+    pub fn read(&self) -> Result<JobListing, ValidationError> {
+        let state = match self.state.as_deref() {
+            None => None,
+            Some(s) => Some(JobState::parse(s).ok_or_else(|| {
+                ValidationError::new(
+                    "state",
+                    format!("{s:?} is not one of queued, running, succeeded, failed, cancelled"),
+                )
+            })?),
+        };
+        let limit = match self.limit.as_deref() {
+            None => 20,
+            Some(l) => l
+                .parse::<usize>()
+                .ok()
+                .filter(|n| (1..=100).contains(n))
+                .ok_or_else(|| {
+                    ValidationError::new("limit", format!("must be 1 to 100, got {l:?}"))
+                })?,
+        };
+        let cursor = match self.cursor.as_deref() {
+            None => None,
+            Some(c) => Some(
+                c.split_once('.')
+                    .and_then(|(ms, id)| Some((ms.parse::<i64>().ok()?, id.to_string())))
+                    .filter(|(_, id)| is_job_id(id))
+                    .ok_or_else(|| {
+                        ValidationError::new("cursor", format!("{c:?} is not a page's next_cursor"))
+                    })?,
+            ),
+        };
+        Ok((state, limit, cursor))
+    }
+}
+
+/// Whether `id` has the shape of a job id: 32 hexadecimal digits.
+pub fn is_job_id(id: &str) -> bool {
+    id.len() == 32 && id.bytes().all(|b| b.is_ascii_hexdigit())
 }
 
 /// A time in ms since the epoch as RFC 3339 (UTC, milliseconds).

@@ -11,8 +11,8 @@ use super::spec::{CertificateDto, spec_request};
 use super::sweep::{
     SeriesDto, StudyResultDto, SweepPointDto, axis_label, mati_chart, pick_series, result_columns,
 };
-use crate::http::study::{StudySeries, wire};
-use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
+use crate::api::series::{StudySeries, wire};
+use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::render::{Chart, Marker, Series, Table, number};
 use crate::solve::{Codesign, Curve};
 
@@ -77,7 +77,7 @@ pub struct TradeoffDto {
 
 spec_request! {
     /// A co-design request (as for `/v1/codesign`) and the `tradeoff` to compute on it.
-    #[schema(examples(crate::http::examples::tradeoff))]
+    #[schema(examples(crate::api::examples::tradeoff))]
     pub struct TradeoffRequest {
         /// `joint` (default) or `paper`.
         #[serde(default)]
@@ -176,30 +176,29 @@ pub struct ParetoDto {
 }
 
 impl ParetoDto {
-    /// The front of the designs `solved` at `weights`.
-    pub fn new(series: &StudySeries, weights: &[f64], solved: &[Codesign]) -> Self {
-        let points: Vec<ParetoPointDto> = weights
+    /// The designs `solved` at `weights`, with their own costs `own` and the indices of the
+    /// non-dominated ones `front` ([`crate::study::weighted_front`]).
+    pub fn new(
+        series: &StudySeries,
+        weights: &[f64],
+        solved: &[Codesign],
+        own: &[Option<(f64, f64)>],
+        front: Vec<usize>,
+    ) -> Self {
+        let points = weights
             .iter()
             .zip(solved)
-            .map(|(&w, out)| ParetoPointDto {
+            .zip(own)
+            .map(|((&w, out), c)| ParetoPointDto {
                 weight: w,
                 status: out.status.into(),
-                communication: out.cost.map(|c| c.0 / w),
-                control: out.cost.map(|c| c.1 / (1.0 - w)),
-            })
-            .collect();
-        let pairs: Vec<(f64, f64)> = points
-            .iter()
-            .map(|p| {
-                (
-                    p.communication.unwrap_or(f64::NAN),
-                    p.control.unwrap_or(f64::NAN),
-                )
+                communication: c.map(|c| c.0),
+                control: c.map(|c| c.1),
             })
             .collect();
         Self {
             series: series.into(),
-            front: crate::study::pareto_front(&pairs),
+            front,
             points,
         }
     }

@@ -7,153 +7,29 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use indexmap::IndexMap;
 use rayon::prelude::*;
 use serde_json::Value;
 
-use super::ApiError;
-use super::dto::codesign::{CodesignInput, CodesignRequest, MethodDto};
-use super::dto::mati_sweep::{MAX_MATI_POINTS, MatiSweepPointDto, MatiSweepResponse};
-use super::dto::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest};
-use super::dto::spec::CertificateDto;
-use super::dto::sweep::{SweepRequest, study_axis};
-use super::dto::tradeoff::{BreakpointsDto, ParetoDto, TradeoffRequest};
-use crate::analysis::policy_certificates;
+use crate::analysis::CertifiedMatis;
+use crate::api::ApiError;
+use crate::api::codesign::{CodesignRequest, MethodDto};
+use crate::api::mati_sweep::{MAX_MATI_POINTS, MatiSweepPointDto, MatiSweepResponse};
+use crate::api::series::{StudySeries, study_series, wire};
+use crate::api::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest};
+use crate::api::spec::CertificateDto;
+use crate::api::sweep::{SweepRequest, study_axis};
+use crate::api::tradeoff::{BreakpointsDto, ParetoDto, TradeoffRequest};
 use crate::config::Settings;
 use crate::control::Control;
 use crate::model::ValidationError;
 use crate::model::positive;
 use crate::sim::DEFAULT_PROBES;
-use crate::solve::{Codesign, DefaultEngine, almost_sure_tradeoff};
+use crate::solve::{Codesign, CodesignInput, DefaultEngine, almost_sure_tradeoff};
 use crate::study::{Axis, Edit};
+use crate::study::{Planned, StudyAxis, grid};
 
 /// Most co-design solves (points times series) one study may ask for.
 pub const MAX_SOLVES: usize = 10_000;
-
-/// One curve of a study: a method under a certificate.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StudySeries {
-    /// `exact`, or `exact/theorem1_linear` when the study has several certificates.
-    pub name: String,
-    /// The method.
-    pub method: MethodDto,
-    /// The certificate designed under.
-    pub certificate: CertificateDto,
-}
-
-/// A parameter of a study with its values.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StudyAxis {
-    /// The parameter as the request names it.
-    pub name: String,
-    /// Where the request gives it (`sweep`, `sweep.parameters[1]`).
-    pub field: String,
-    /// What it changes.
-    pub edit: Edit,
-    /// Its values.
-    pub axis: Axis,
-}
-
-/// The name `value` has on the wire (a snake_case enum's string).
-pub fn wire<T: serde::Serialize>(value: T) -> String {
-    serde_json::to_value(value)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
-}
-
-/// The series of a study: every method under every certificate, the methods and certificates
-/// defaulting to the request's own. An almost-sure design is one LP whatever the method, so it
-/// is one series.
-pub fn study_series(
-    field: &str,
-    methods: Option<&[MethodDto]>,
-    certificates: Option<&[CertificateDto]>,
-    base: &CodesignRequest,
-) -> Result<Vec<StudySeries>, ValidationError> {
-    let base_certificate = base
-        .stability
-        .as_ref()
-        .and_then(|s| s.certificate)
-        .unwrap_or_default();
-    let methods = match methods {
-        Some([]) => return Err(ValidationError::new(format!("{field}.methods"), "is empty")),
-        Some(m) => m.to_vec(),
-        None => vec![base.method.unwrap_or_default()],
-    };
-    let certificates = match certificates {
-        Some([]) => {
-            return Err(ValidationError::new(
-                format!("{field}.certificates"),
-                "is empty",
-            ));
-        }
-        Some(c) => c.to_vec(),
-        None => vec![base_certificate],
-    };
-    for (i, c) in certificates.iter().enumerate() {
-        if matches!(c, CertificateDto::FirstMoment | CertificateDto::MeanSquare) {
-            return Err(ValidationError::new(
-                format!("{field}.certificates[{i}]"),
-                format!(
-                    "{} certifies a policy but cannot be designed under: give theorem1, \
-                     theorem1_linear or almost_sure (every result reports its MATI anyway)",
-                    wire(c)
-                ),
-            ));
-        }
-    }
-    let several = certificates.len() > 1;
-    let mut out: Vec<StudySeries> = Vec::new();
-    for &certificate in &certificates {
-        let methods = if certificate == CertificateDto::AlmostSure {
-            vec![MethodDto::Lp]
-        } else {
-            methods.clone()
-        };
-        for method in methods {
-            let name = match (certificate, several) {
-                (CertificateDto::AlmostSure, _) => wire(certificate),
-                (_, false) => wire(method),
-                (_, true) => format!("{}/{}", wire(method), wire(certificate)),
-            };
-            if !out.iter().any(|s| s.name == name) {
-                out.push(StudySeries {
-                    name,
-                    method,
-                    certificate,
-                });
-            }
-        }
-    }
-    Ok(out)
-}
-
-/// Every point of the grid of `axes` (the first outermost), as indices into each axis.
-pub fn grid(axes: &[StudyAxis]) -> Vec<Vec<usize>> {
-    let mut points = vec![vec![]];
-    for a in axes {
-        points = points
-            .into_iter()
-            .flat_map(|p| {
-                (0..a.axis.len()).map(move |j| {
-                    let mut q = p.clone();
-                    q.push(j);
-                    q
-                })
-            })
-            .collect();
-    }
-    points
-}
-
-/// The validated requests of a study.
-pub struct Planned {
-    /// Each point's indices into the axes.
-    pub points: Vec<Vec<usize>>,
-    /// The inputs, point by point, series by series within a point.
-    pub inputs: Vec<CodesignInput>,
-}
 
 /// The study's request document without the study itself and its `require` (a point is a
 /// co-design request, judged with the study).
@@ -209,7 +85,7 @@ fn edited<T: serde::de::DeserializeOwned>(
             .map_err(|e| (Some(k), e.to_string()))?;
     }
     let bytes = serde_json::to_vec(&doc).map_err(|e| (None, e.to_string()))?;
-    super::parse(&bytes).map_err(|e| (None, error_text(&e)))
+    crate::api::parse(&bytes).map_err(|e| (None, error_text(&e)))
 }
 
 /// A problem as one line of text, for the message of a point that fails.
@@ -307,7 +183,7 @@ pub fn solve_all(
             let left = deadline.saturating_duration_since(Instant::now());
             let control = Control::new(cancel.clone(), input.options.time_limit.min(left));
             input.solve(&control).map_err(|e| ApiError::Unanswerable {
-                kind: super::ProblemType::UnsupportedMethod,
+                kind: crate::api::ProblemType::UnsupportedMethod,
                 detail: format!("{field}.methods: {e}"),
                 field: Some(format!("{field}.methods")),
             })
@@ -319,7 +195,7 @@ pub fn solve_all(
 /// to.
 pub fn base_request(base: &Value) -> Result<CodesignRequest, ApiError> {
     let bytes = serde_json::to_vec(base).map_err(|e| ApiError::Internal(e.to_string()))?;
-    super::parse(&bytes)
+    crate::api::parse(&bytes)
 }
 
 /// What a co-design study asks for besides its axes.
@@ -343,6 +219,8 @@ pub struct Solved {
     pub planned: Planned,
     /// Their answers, in the order of `planned.inputs`.
     pub answers: Vec<Codesign>,
+    /// The MATI each certificate gives each answer's policy.
+    pub matis: Vec<Option<CertifiedMatis>>,
     /// The study's deadline.
     pub deadline: Instant,
 }
@@ -377,10 +255,17 @@ pub fn run_study(
 ) -> Result<Solved, ApiError> {
     let (series, deadline, planned) = plan_study(base, axes, study, settings)?;
     let answers = solve_all(&planned, cancel, deadline, study.field)?;
+    let matis = planned
+        .inputs
+        .par_iter()
+        .zip(&answers)
+        .map(|(input, out)| input.certified(out))
+        .collect();
     Ok(Solved {
         series,
         planned,
         answers,
+        matis,
         deadline,
     })
 }
@@ -443,22 +328,6 @@ pub fn study_deadline(
     ))
 }
 
-/// The MATI every certificate gives the returned policy, seconds: `theorem1` (with `L` and
-/// `zeta`), and with a plant `theorem1_linear`, `almost_sure`, `first_moment`, `mean_square`.
-pub fn certified_matis(input: &CodesignInput, out: &Codesign) -> IndexMap<String, f64> {
-    let Some(level) = out.required_lambda_bar else {
-        return IndexMap::new();
-    };
-    let certificates = input
-        .params
-        .linear
-        .zip(out.policy.as_ref())
-        .and_then(|(l, p)| {
-            policy_certificates(&input.spec, &p.policy, input.initial, l.growth_rate).ok()
-        });
-    super::dto::certificates::certified_matis(&input.params, level, certificates.as_ref())
-}
-
 /// The almost-sure LP's exact trade-off curve for the first planned input, when its request has a
 /// plant; within `deadline`.
 pub fn breakpoints(
@@ -492,7 +361,15 @@ pub fn pareto(
     let own = study_series("tradeoff", None, None, &base_request(base)?)?;
     let weights: Vec<f64> = pareto_weights(steps);
     let weighted = solve_all(&planned, cancel, deadline, "tradeoff")?;
-    Ok(ParetoDto::new(&own[0], &weights, &weighted))
+    let costs: Vec<Option<(f64, f64)>> = weighted.iter().map(|out| out.cost).collect();
+    let (unweighted, front) = crate::study::weighted_front(&weights, &costs);
+    Ok(ParetoDto::new(
+        &own[0],
+        &weights,
+        &weighted,
+        &unweighted,
+        front,
+    ))
 }
 
 fn pareto_weights(steps: usize) -> Vec<f64> {
@@ -602,7 +479,15 @@ pub fn mati_sweep(
     for (v, one, sim) in &runs {
         let search =
             sim.empirical_mati((one.lo_s, one.hi_s), one.tolerance, one.probes, &control)?;
-        points.push(MatiSweepPointDto::new(*v, sim, &search, one.zeta));
+        let sufficient = sim.sufficient_matis(one.zeta);
+        let required = sim.required_lambda_bar();
+        points.push(MatiSweepPointDto::new(
+            *v,
+            sim,
+            &search,
+            required,
+            &sufficient,
+        ));
     }
     Ok(MatiSweepResponse {
         parameter: axis.name.clone(),

@@ -8,13 +8,15 @@ use super::certificates::CertificatesDto;
 use super::policy::PolicyDto;
 use super::spec::spec_request;
 use super::tables::{Table2, named, table2};
-use crate::analysis::{BoxCertificates, Evaluation, RateTransitions, StabilityParams};
+use crate::analysis::{
+    BoxCertificates, CertificateReport, Evaluation, LevelVerdict, RateTransitions, StabilityParams,
+};
 use crate::model::Spec;
 
 spec_request! {
     /// A co-design instance and the policy to evaluate. A `/v1/codesign` request with a
     /// `policy` added is one: its `model`, `method` and `options` are accepted and not used.
-    #[schema(examples(crate::http::examples::stability))]
+    #[schema(examples(crate::api::examples::stability))]
     pub struct StabilityRequest {
         /// The policy to evaluate.
         pub policy: PolicyDto,
@@ -96,7 +98,8 @@ impl StabilityResponse {
         spec: &Spec,
         params: &StabilityParams,
         eval: &Evaluation,
-        certificates: Option<&BoxCertificates>,
+        verdict: &LevelVerdict,
+        certificates: Option<(&BoxCertificates, &CertificateReport)>,
     ) -> Self {
         let (rates, states) = (spec.rate_names(), spec.environment().states());
         let stationary = table2(rates, states, &eval.stationary);
@@ -116,17 +119,18 @@ impl StabilityResponse {
             required_lambda_bar: eval.required_lambda_bar,
             required_lambda_bar_one_norm: eval.required_lambda_bar_one_norm,
             lambda_bar,
-            satisfied: lambda_bar.map(|lb| eval.satisfies(lb)),
-            satisfied_one_norm: lambda_bar.map(|lb| eval.satisfies_one_norm(lb)),
-            mati_s: lambda_bar.and_then(|lb| params.mati_at(lb)),
-            mati_at_required_s: params.mati_at(eval.required_lambda_bar),
+            satisfied: verdict.satisfied,
+            satisfied_one_norm: verdict.satisfied_one_norm,
+            mati_s: verdict.mati_s,
+            mati_at_required_s: verdict.mati_at_required_s,
             cost: CostDto {
                 communication: eval.communication_cost,
                 control: eval.control_cost,
                 total: eval.total_cost(),
             },
-            certificates: certificates
-                .and_then(|c| CertificatesDto::for_spec(spec, params, eval.required_lambda_bar, c)),
+            certificates: certificates.and_then(|(c, report)| {
+                CertificatesDto::new(params, c, report, (rates, Some(states)))
+            }),
         }
     }
 }

@@ -226,12 +226,12 @@ macro_rules! spec_request {
         pub struct $name {
             /// Channel data rates, ascending.
             #[schema(min_items = 1)]
-            pub rates: Vec<$crate::http::dto::spec::RateDto>,
+            pub rates: Vec<$crate::api::spec::RateDto>,
             /// Transmission power levels.
             #[schema(min_items = 1)]
-            pub powers: Vec<$crate::http::dto::spec::PowerDto>,
+            pub powers: Vec<$crate::api::spec::PowerDto>,
             /// The environment MDP.
-            pub environment: $crate::http::dto::spec::EnvironmentDto,
+            pub environment: $crate::api::spec::EnvironmentDto,
             /// `channel[from][state][power][to]` = `P(to | from, state, power)`; every row sums to
             /// 1, absent entries are 0.
             pub channel: indexmap::IndexMap<String, indexmap::IndexMap<String, indexmap::IndexMap<String, indexmap::IndexMap<String, f64>>>>,
@@ -241,11 +241,11 @@ macro_rules! spec_request {
             pub comm_cost: Option<indexmap::IndexMap<String, indexmap::IndexMap<String, indexmap::IndexMap<String, f64>>>>,
             /// Stability parameters.
             #[serde(default)]
-            pub stability: Option<$crate::http::dto::spec::StabilityDto>,
+            pub stability: Option<$crate::api::spec::StabilityDto>,
             /// The linear plant `x' = A x + B u`, `u = K xhat`, for the certificates of a linear
             /// plant (`stability.certificate`); its `||A||_inf` is `L` when `L` is not given.
             #[serde(default)]
-            pub plant: Option<$crate::http::dto::spec::PlantDto>,
+            pub plant: Option<$crate::api::spec::PlantDto>,
             /// The rate the loop starts in (default the first), for the certificates of a linear
             /// plant: they hold on the closed classes reachable from the initial rate and state.
             #[serde(default)]
@@ -262,7 +262,7 @@ macro_rules! spec_request {
                 &self,
                 limits: &$crate::model::SizeLimits,
             ) -> Result<$crate::model::Spec, $crate::model::ValidationError> {
-                $crate::http::dto::spec::spec_from_parts(
+                $crate::api::spec::spec_from_parts(
                     limits,
                     &self.rates,
                     &self.powers,
@@ -287,7 +287,7 @@ macro_rules! spec_request {
                 &self,
                 spec: &$crate::model::Spec,
             ) -> Result<(usize, usize), $crate::model::ValidationError> {
-                $crate::http::dto::spec::initial_indices(
+                $crate::api::spec::initial_indices(
                     spec,
                     self.initial_rate.as_deref(),
                     self.initial_state.as_deref(),

@@ -5,12 +5,10 @@ use indexmap::IndexMap;
 use serde::Serialize;
 use utoipa::ToSchema;
 
-use super::certificates::box_matis;
 use super::simulate::SimulateMatiResponse;
 use super::sweep::axis_label;
-use crate::analysis::mati;
-use crate::http::study::wire;
-use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
+use crate::api::series::wire;
+use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::render::{Chart, Marker, Series, Table, number};
 use crate::sim::{MatiSearch, Simulation};
 
@@ -34,24 +32,22 @@ pub struct MatiSweepPointDto {
 }
 
 impl MatiSweepPointDto {
-    /// The point at `value` of `sim`, searched as `search`.
-    pub fn new(value: f64, sim: &Simulation, search: &MatiSearch, zeta: Option<f64>) -> Self {
-        let required = sim.required_lambda_bar();
-        let mut sufficient = IndexMap::new();
-        if let (Some(level), Some(zeta)) = (required, zeta)
-            && level < 1.0
-            && sim.l() > 0.0
-        {
-            sufficient.insert("theorem1".to_string(), mati(level, sim.l(), zeta));
-        }
-        if let Some(c) = sim.certificates() {
-            sufficient.extend(box_matis(&c).map(|(name, t)| (name.to_string(), t)));
-        }
-        sufficient.retain(|_, t| t.is_finite());
+    /// The point at `value` of `sim`, searched as `search`, with the chain's required level and
+    /// every certificate's sufficient MATI.
+    pub fn new(
+        value: f64,
+        sim: &Simulation,
+        search: &MatiSearch,
+        required_lambda_bar: Option<f64>,
+        sufficient: &[(&str, f64)],
+    ) -> Self {
         Self {
             value,
-            required_lambda_bar: required,
-            sufficient_mati_s: sufficient,
+            required_lambda_bar,
+            sufficient_mati_s: sufficient
+                .iter()
+                .map(|&(n, t)| (n.to_string(), t))
+                .collect(),
             search: SimulateMatiResponse::new(sim, search),
         }
     }

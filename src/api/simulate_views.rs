@@ -2,7 +2,7 @@
 //! paper's Fig. 3) and `/v1/simulate/mati`'s probes.
 
 use super::simulate::{SimulateMatiResponse, SimulateResponse};
-use crate::http::{ApiError, PlotQuery, Tabular, bad_query};
+use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::render::{Chart, Marker, Series, Table, number};
 
 fn only_plot(query: &PlotQuery, name: &str, route: &str) -> Result<(), ApiError> {

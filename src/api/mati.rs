@@ -8,19 +8,15 @@ use super::certificates::CertificatesDto;
 use super::simulate::RateLawDto;
 use super::spec::{GrowthDto, PlantDto, RateDto, check_box_rate_dtos};
 use super::tables::{Table2, by_name, distribution};
-use nalgebra::DMatrix;
 
-use crate::analysis::{
-    LinearLoop, RateTransitions, Regime, StabilityParams, box_certificates, check_lambda_bar,
-    lambda_bar_for_interval, mati, regime, required_lambda_bar, required_lambda_bar_one_norm,
-};
+use crate::analysis::{LinearLoop, MatiAnswer, MatiQuestion, RateTransitions, Regime};
 use crate::model::{Names, Rate, SizeLimits, ValidationError, positive};
 
 /// `L` (or a `plant`, whose `||A||_inf` it is) and `zeta`, plus exactly one question:
 /// `lambda_bar`, `interval_s`, or `rates` with `pbar`.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-#[schema(examples(crate::http::examples::mati, crate::http::examples::mati_certificates))]
+#[schema(examples(crate::api::examples::mati, crate::api::examples::mati_certificates))]
 pub struct MatiRequest {
     /// Assumption 1 constant `L > 0`; with a `plant` and no `L`, the plant's `||A||_inf`.
     #[serde(default, rename = "L")]
@@ -117,8 +113,12 @@ pub struct MatiResponse {
 }
 
 impl MatiRequest {
-    /// Answers the question the request asks.
-    pub fn answer(&self, limits: &SizeLimits) -> Result<MatiResponse, ValidationError> {
+    /// The question the request asks: the constants `L` and `zeta`, the question, and the
+    /// names of its rates (for a rate chain).
+    pub fn question(
+        &self,
+        limits: &SizeLimits,
+    ) -> Result<(f64, f64, MatiQuestion, Option<Names>), ValidationError> {
         let growth = self.growth.unwrap_or_default().into();
         let linear = self
             .plant
@@ -136,15 +136,6 @@ impl MatiRequest {
             }
         };
         let zeta = positive("zeta", self.zeta)?;
-        let mut out = MatiResponse {
-            mati_s: None,
-            lambda_bar: None,
-            interval_s: None,
-            required_lambda_bar: None,
-            required_lambda_bar_one_norm: None,
-            regime: regime(l, zeta).into(),
-            certificates: None,
-        };
         if self.plant.is_some()
             && (self.rates.is_none() || (self.pbar.is_none() && self.rate_law.is_none()))
         {
@@ -171,57 +162,28 @@ impl MatiRequest {
             (None, Some(law)) => Some(Chain::Iid(&law.iid)),
             (None, None) => None,
         };
-        match (self.lambda_bar, self.interval_s, &self.rates, pbar) {
-            (Some(lb), None, None, None) => {
-                let lb = check_lambda_bar("lambda_bar", lb)?;
-                out.lambda_bar = Some(lb);
-                out.mati_s = Some(mati(lb, l, zeta));
-            }
-            (None, Some(t), None, None) => {
-                positive("interval_s", t)?;
-                let lb = lambda_bar_for_interval("interval_s", t, l, zeta)?;
-                out.interval_s = Some(t);
-                out.lambda_bar = Some(lb);
-                out.mati_s = Some(mati(lb, l, zeta));
-            }
+        let mut names = None;
+        let question = match (self.lambda_bar, self.interval_s, &self.rates, pbar) {
+            (Some(lb), None, None, None) => MatiQuestion::Level(lb),
+            (None, Some(t), None, None) => MatiQuestion::Interval(positive("interval_s", t)?),
             (None, None, Some(rates), Some(chain)) => {
                 limits.check(rates.len(), 1, 1, 1)?;
-                let (parsed, names, pbar) = rates_and_pbar(rates, chain)?;
+                let (parsed, rate_names, pbar) = rates_and_pbar(rates, chain)?;
                 let initial = match &self.initial_rate {
                     None => 0,
-                    Some(name) => names.index_of(name).ok_or_else(|| {
+                    Some(name) => rate_names.index_of(name).ok_or_else(|| {
                         ValidationError::new("initial_rate", format!("unknown rate {name:?}"))
                     })?,
                 };
-                let full = pbar;
-                let pbar = full.clone().from_start(initial);
-                let lambdas: Vec<f64> = parsed.iter().map(|r| r.lambda).collect();
-                let inf = required_lambda_bar(&lambdas, &pbar);
-                out.required_lambda_bar = Some(inf);
-                out.required_lambda_bar_one_norm =
-                    Some(required_lambda_bar_one_norm(&lambdas, &pbar));
-                out.mati_s = (inf < 1.0).then(|| mati(inf, l, zeta));
-                if let Some(linear) = linear {
+                if linear.is_some() {
                     check_box_rate_dtos(rates, &parsed)?;
-                    let m = lambdas.len();
-                    let t = DMatrix::from_fn(m, m, |i, j| full.row(i).map_or(0.0, |row| row[j]));
-                    let rate_of: Vec<usize> = (0..m).collect();
-                    let certificates =
-                        box_certificates(&t, &rate_of, &lambdas, initial, linear.growth_rate)
-                            .map_err(|_| {
-                                ValidationError::new(
-                                    "pbar",
-                                    "the stationary equations of this rate chain could not be \
-                                     solved accurately",
-                                )
-                            })?;
-                    let params = StabilityParams {
-                        growth: Some((l, zeta)),
-                        linear: Some(linear),
-                        ..StabilityParams::default()
-                    };
-                    out.certificates =
-                        CertificatesDto::new(&params, inf, &certificates, (&names, None));
+                }
+                names = Some(rate_names);
+                MatiQuestion::Chain {
+                    lambdas: parsed.iter().map(|r| r.lambda).collect(),
+                    pbar,
+                    initial,
+                    linear,
                 }
             }
             (None, None, Some(_), None) => {
@@ -236,14 +198,27 @@ impl MatiRequest {
                     "give exactly one of lambda_bar, interval_s, or rates with pbar",
                 ));
             }
+        };
+        Ok((l, zeta, question, names))
+    }
+}
+
+impl MatiResponse {
+    /// The answer `a`, its rates named `names` (for a rate chain).
+    pub fn new(a: &MatiAnswer, names: Option<&Names>) -> Self {
+        Self {
+            mati_s: a.mati_s,
+            lambda_bar: a.lambda_bar,
+            interval_s: a.interval_s,
+            required_lambda_bar: a.required_lambda_bar,
+            required_lambda_bar_one_norm: a.required_lambda_bar_one_norm,
+            regime: a.regime.into(),
+            certificates: a.certificates.as_ref().zip(names).and_then(
+                |((params, certificates, report), names)| {
+                    CertificatesDto::new(params, certificates, report, (names, None))
+                },
+            ),
         }
-        if out.mati_s.is_some_and(|t| !t.is_finite()) {
-            return Err(ValidationError::new(
-                "L",
-                format!("with L = {l} and zeta = {zeta} the MATI bound overflows"),
-            ));
-        }
-        Ok(out)
     }
 }
 

@@ -6,10 +6,7 @@ use utoipa::ToSchema;
 
 use super::spec::GrowthDto;
 use super::tables::named;
-use crate::analysis::{
-    BoxCertificates, LinearLoop, StabilityParams, certifies, theorem1_linear_mati,
-};
-use crate::model::Spec;
+use crate::analysis::{BoxCertificates, CertificateReport, LinearLoop, StabilityParams};
 
 /// The MATI each certificate gives the policy, seconds; absent where a certificate does not
 /// apply (`theorem1` without `zeta`) or certifies no positive interval.
@@ -90,45 +87,6 @@ impl From<LinearLoop> for PlantSummaryDto {
     }
 }
 
-/// Theorem 1's MATIs at `level`: with `L` and `zeta`, and for the linear plant (`zeta -> 0`),
-/// where the parameters have them and `level < 1`.
-fn theorem1_matis(params: &StabilityParams, level: f64) -> (Option<f64>, Option<f64>) {
-    let linear = params
-        .linear
-        .filter(|_| level < 1.0)
-        .map(|l| theorem1_linear_mati(level, l.growth_rate));
-    (params.mati_at(level), linear)
-}
-
-/// The box-quantizer certificates' MATIs, by name.
-pub fn box_matis(c: &BoxCertificates) -> [(&'static str, f64); 3] {
-    [
-        ("almost_sure", c.almost_sure_mati_s),
-        ("first_moment", c.first_moment_mati_s),
-        ("mean_square", c.mean_square_mati_s),
-    ]
-}
-
-/// Every applicable certificate's MATI for a policy that needs level `level`, by name, finite
-/// ones only: Theorem 1's two forms, and the box-quantizer certificates of its chain when
-/// `certificates` are known.
-pub fn certified_matis(
-    params: &StabilityParams,
-    level: f64,
-    certificates: Option<&BoxCertificates>,
-) -> IndexMap<String, f64> {
-    let (theorem1, linear) = theorem1_matis(params, level);
-    let named = [("theorem1", theorem1), ("theorem1_linear", linear)];
-    let boxed = certificates
-        .into_iter()
-        .flat_map(|c| box_matis(c).map(|(n, t)| (n, Some(t))));
-    named
-        .into_iter()
-        .chain(boxed)
-        .filter_map(|(name, t)| t.filter(|t| t.is_finite()).map(|t| (name.to_string(), t)))
-        .collect()
-}
-
 /// The certificates of a linear plant's box-quantizer loop for one policy.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct CertificatesDto {
@@ -147,39 +105,38 @@ pub struct CertificatesDto {
 }
 
 impl CertificatesDto {
-    /// The block for `certificates` of a policy that needs level `required_lambda_bar`, under
-    /// `params` (which hold the plant's constants); `spec_names` names the chain's rates and, for
-    /// a (rate, state) chain, its states.
+    /// The block for `certificates` of a policy under `params` (which hold the plant's
+    /// constants), with their verdicts `report`; `spec_names` names the chain's rates and, for a
+    /// (rate, state) chain, its states.
     pub fn new(
         params: &StabilityParams,
-        required_lambda_bar: f64,
         certificates: &BoxCertificates,
+        report: &CertificateReport,
         spec_names: (&crate::model::Names, Option<&crate::model::Names>),
     ) -> Option<Self> {
         let linear = params.linear?;
-        let l_b = linear.growth_rate;
-        let (theorem1, theorem1_linear) = theorem1_matis(params, required_lambda_bar);
-        let [almost_sure, first_moment, mean_square] = box_matis(certificates).map(|(_, t)| t);
+        let [almost_sure, first_moment, mean_square] = report.boxed;
         let mati_s = CertifiedMatiDto {
-            theorem1,
-            theorem1_linear,
+            theorem1: report.matis.theorem1,
+            theorem1_linear: report.matis.theorem1_linear,
             almost_sure,
             first_moment,
             mean_square,
         };
-        let certified = params.interval_s.map(|t| CertifiedAtDto {
-            theorem1: mati_s.theorem1.map(|m| certifies(m, t)),
-            theorem1_linear: mati_s.theorem1_linear.is_some_and(|m| certifies(m, t)),
-            almost_sure: certifies(mati_s.almost_sure, t),
-            first_moment: certifies(mati_s.first_moment, t),
-            mean_square: certifies(mati_s.mean_square, t),
+        let certified = report.certified.map(|c| CertifiedAtDto {
+            theorem1: c.theorem1,
+            theorem1_linear: c.theorem1_linear,
+            almost_sure: c.almost_sure,
+            first_moment: c.first_moment,
+            mean_square: c.mean_square,
         });
         let (rates, states) = spec_names;
         let ns = states.map_or(1, |s| s.len());
         let classes = certificates
             .classes
             .iter()
-            .map(|c| ClassExponentDto {
+            .zip(&report.classes)
+            .map(|(c, verdict)| ClassExponentDto {
                 states: c
                     .states
                     .iter()
@@ -189,8 +146,8 @@ impl CertificatesDto {
                     })
                     .collect(),
                 rate_frequency: named(rates, c.rate_frequency.clone()),
-                mati_s: c.mati_s(l_b),
-                lyapunov_exponent: params.interval_s.map(|t| c.exponent(l_b, t)),
+                mati_s: verdict.mati_s,
+                lyapunov_exponent: verdict.lyapunov_exponent,
             })
             .collect();
         Some(Self {
@@ -200,20 +157,5 @@ impl CertificatesDto {
             certified,
             classes,
         })
-    }
-
-    /// The block for a policy on `spec`.
-    pub fn for_spec(
-        spec: &Spec,
-        params: &StabilityParams,
-        required_lambda_bar: f64,
-        certificates: &BoxCertificates,
-    ) -> Option<Self> {
-        Self::new(
-            params,
-            required_lambda_bar,
-            certificates,
-            (spec.rate_names(), Some(spec.environment().states())),
-        )
     }
 }

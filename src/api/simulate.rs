@@ -152,7 +152,7 @@ macro_rules! simulation_request {
 simulation_request! {
     /// A simulation of the loop at one transmission interval. Give `policy` (with `powers`,
     /// `environment` and `channel`) or `rate_law`.
-    #[schema(examples(crate::http::examples::simulate))]
+    #[schema(examples(crate::api::examples::simulate))]
     pub struct SimulateRequest {
         /// Transmission interval `T` in seconds.
         #[schema(exclusive_minimum = 0)]
@@ -167,7 +167,7 @@ simulation_request! {
 simulation_request! {
     /// A search for the empirical (necessary) MATI: simulations at intervals bisected within
     /// `[lo_s, hi_s]`. Give `policy` (with `powers`, `environment` and `channel`) or `rate_law`.
-    #[schema(examples(crate::http::examples::simulate_mati))]
+    #[schema(examples(crate::api::examples::simulate_mati))]
     pub struct SimulateMatiRequest {
         /// Smallest interval to probe, seconds.
         #[schema(exclusive_minimum = 0)]
@@ -193,7 +193,7 @@ simulation_request! {
 simulation_request! {
     /// The empirical MATI search at every value of one parameter (the paper's Fig. 4): a
     /// `/v1/simulate/mati` request and the `sweep` to run on it.
-    #[schema(examples(crate::http::examples::simulate_mati_sweep))]
+    #[schema(examples(crate::api::examples::simulate_mati_sweep))]
     pub struct SimulateMatiSweepRequest {
         /// Smallest interval to probe, seconds.
         #[schema(exclusive_minimum = 0)]

@@ -1,12 +1,9 @@
 //! RFC 9457 problem details, the body of every error response.
 
-use axum::http::StatusCode;
-use axum::http::header::{CONTENT_TYPE, HeaderValue, RETRY_AFTER};
-use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
 
-use super::dto::require::UnmetDto;
+use super::require::UnmetDto;
 
 /// The kind of a problem, as the URN in its `type`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
@@ -99,40 +96,3 @@ pub struct Problem {
 
 /// The media type of problem documents.
 pub const PROBLEM_JSON: &str = "application/problem+json";
-
-/// A problem with its status, ready to be a response.
-pub(crate) fn problem_response(
-    status: StatusCode,
-    kind: ProblemType,
-    title: &str,
-    detail: String,
-    field: Option<String>,
-    retry_after_s: Option<u32>,
-) -> Response {
-    let body = Problem {
-        kind,
-        title: title.to_string(),
-        status: status.as_u16(),
-        detail,
-        field,
-        unmet: None,
-        answer: None,
-    };
-    send_problem(status, &body, retry_after_s)
-}
-
-/// `body` as a response with `status`.
-pub(crate) fn send_problem(
-    status: StatusCode,
-    body: &Problem,
-    retry_after_s: Option<u32>,
-) -> Response {
-    let json = serde_json::to_vec(body).unwrap_or_default();
-    let mut response = (status, json).into_response();
-    let headers = response.headers_mut();
-    headers.insert(CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
-    if let Some(seconds) = retry_after_s {
-        headers.insert(RETRY_AFTER, HeaderValue::from(seconds));
-    }
-    response
-}
