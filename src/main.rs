@@ -16,11 +16,11 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Version => println!("sdmc-codesign {}", env!("CARGO_PKG_VERSION")),
         Command::OpenApi => println!("{}", openapi().to_pretty_json()?),
         Command::OneShot(one) => {
-            let settings = Settings::from_env().map_err(anyhow::Error::msg)?;
+            let settings = Settings::from_env()?;
             return Ok(cli::run_oneshot(&one, &settings));
         }
         Command::Serve(addr) => {
-            let mut settings = Settings::from_env().map_err(anyhow::Error::msg)?;
+            let mut settings = Settings::from_env()?;
             if let Some(addr) = addr {
                 settings.addr = parse_addr(&addr).map_err(anyhow::Error::msg)?;
             }

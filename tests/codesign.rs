@@ -174,9 +174,10 @@ fn one_norm_is_infeasible_at_0_64_while_exact_is_not() {
         assert_eq!(exact.status, Status::Optimal);
         assert!(exact.required_lambda_bar.unwrap() <= 0.64 + 1e-9);
     }
-    // The one-norm LP needs lambda_bar >= 0.851469 here (HiGHS agrees). mathematics section 8 says
-    // 0.806, which is the level if the vehicle could be kept in s2 for ever; it cannot, since
-    // either action leaves s2 for s1 with probability 0.1 at least.
+    // The one-norm LP needs lambda_bar >= 0.851469 here (HiGHS agrees; SPEC section 8 and
+    // mathematics section 8 give the same), not the 0.806 it would need if the vehicle could be
+    // kept in s2 for ever: it cannot, since either action leaves s2 for s1 with probability 0.1
+    // at least.
     for model in [Model::Paper, Model::Joint] {
         assert_eq!(
             solve(&spec, model, Method::Lp, 0.8514).status,
@@ -205,10 +206,8 @@ fn sdp_bounds_the_exact_optimum_and_reports_theorem_3() {
         let diag = sdp.sdp.as_ref().unwrap();
         // mathematics section 5: on the paper instance Q1, Q2 are not PSD.
         assert_eq!(diag.q_psd, vec![false, false]);
-        assert!(matches!(
-            sdp.status,
-            Status::Optimal | Status::Feasible | Status::BoundOnly
-        ));
+        // Its rounded policy is feasible but not proven optimal (the golden answers agree).
+        assert_eq!(sdp.status, Status::Feasible, "{model:?}");
     }
 }
 
@@ -309,7 +308,8 @@ fn separation_follows_the_fading_sweep() {
     assert!(joint.lower_bound.unwrap() <= total(&separated) + 1e-9);
     // The separated control policy is the cheapest one: always towards s1.
     let control = &separated.policy.as_ref().unwrap().control;
-    assert!(control[0] > 0.99 || control[1] < 0.01, "{control:?}");
+    // `stay` sends the vehicle to s1 from either state: [stay, go] in s1, then in s2.
+    assert_eq!(control, &vec![1.0, 0.0, 1.0, 0.0]);
 }
 
 /// Where stability binds on a many-rate channel, the marginals of the root's relaxation admit no
@@ -662,12 +662,10 @@ fn extreme_costs_are_outcomes() {
                     assert!(rel(c / scale, r) < 1e-5, "{what}: {c} vs {r}");
                 }
             }
+            // Costs twelve orders of magnitude apart change no status: separation's cheap
+            // control still parks the vehicle in the shadow (as in the base instance).
             let out = solve(&spec_with(1.0, 1e12), model, method, 0.9);
-            assert!(
-                matches!(out.status, Status::Optimal | Status::Infeasible),
-                "{model:?} {method:?}: {:?}",
-                out.status
-            );
+            assert_eq!(out.status, reference.status, "{model:?} {method:?}");
         }
     }
 }

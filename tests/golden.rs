@@ -119,3 +119,120 @@ fn tolerances_catch_a_change_ten_times_larger() {
     let far = diff(&exact, &perturbed(&exact, "lower_bound", step(EXACT, 10.0)));
     assert_eq!(far.len(), 1, "{far:?}");
 }
+
+/// The recorded answers that SPEC states a number for hold that number, computed
+/// independently (SCIP and a reference branch-and-bound for the optima, HiGHS for the LPs, the
+/// closed forms of sections 2 and 9 for the bounds and certificates), each at the digits SPEC
+/// gives (1e-5 relative for the optima, SPEC's own tolerance). The replay holds the live answers to the
+/// recorded ones, so this anchors both.
+#[test]
+fn recorded_answers_agree_with_the_specs_reference_numbers() {
+    use serde_json::json;
+    let anchors: [(&str, &str, serde_json::Value, f64); 19] = [
+        // Section 8: the worked instance's optima at lambda_bar 0.9.
+        ("codesign-paper-exact.json", "/cost", json!(1.4922440), 1e-5),
+        ("codesign-paper-lp.json", "/cost", json!(1.5782815), 1e-5),
+        ("codesign-joint-exact.json", "/cost", json!(1.5023279), 1e-5),
+        ("codesign-joint-lp.json", "/cost", json!(1.5816527), 1e-5),
+        // At 0.64 the one-norm LP is infeasible and exact is not.
+        (
+            "codesign-lp-infeasible-0.64.json",
+            "/status",
+            json!("infeasible"),
+            0.0,
+        ),
+        ("codesign-exact-0.64.json", "/status", json!("optimal"), 0.0),
+        // Section 9: the almost-sure LP with lambda = (1, 0.5), then with 2^-bits.
+        (
+            "codesign-almost-sure-0.01.json",
+            "/cost",
+            json!(1.4048101),
+            1e-6,
+        ),
+        (
+            "codesign-almost-sure-0.02.json",
+            "/cost",
+            json!(1.4719206),
+            1e-6,
+        ),
+        (
+            "codesign-almost-sure-0.03.json",
+            "/cost",
+            json!(1.5694490),
+            1e-6,
+        ),
+        (
+            "codesign-almost-sure-largest.json",
+            "/interval_s",
+            json!(0.0329387),
+            1e-5,
+        ),
+        (
+            "codesign-almost-sure-box-0.01.json",
+            "/cost",
+            json!(1.3873913),
+            1e-6,
+        ),
+        (
+            "codesign-almost-sure-box-0.02.json",
+            "/cost",
+            json!(1.4048101),
+            1e-6,
+        ),
+        (
+            "codesign-almost-sure-box-0.03.json",
+            "/cost",
+            json!(1.4319256),
+            1e-6,
+        ),
+        // Section 9's i.i.d. check: P(r1) = 0.2, bits (0, 2), L_b = 17.887.
+        (
+            "mati-certificates-iid.json",
+            "/certificates/mati_s/almost_sure",
+            json!(0.0620023),
+            1e-5,
+        ),
+        (
+            "mati-certificates-iid.json",
+            "/certificates/mati_s/first_moment",
+            json!(0.0512266),
+            1e-5,
+        ),
+        (
+            "mati-certificates-iid.json",
+            "/certificates/mati_s/mean_square",
+            json!(0.0387514),
+            1e-5,
+        ),
+        (
+            "mati-certificates-iid-log-norm.json",
+            "/certificates/mati_s/almost_sure",
+            json!(0.0793375),
+            1e-5,
+        ),
+        // Section 2's check values of Theorem 1 (L = 17.887, zeta = 26.5415).
+        ("mati-lambda-bar.json", "/mati_s", json!(0.00985085), 1e-6),
+        ("mati-interval.json", "/lambda_bar", json!(0.6325), 1e-4),
+    ];
+    let cases = load_cases();
+    for (name, pointer, want, rel) in anchors {
+        let case = cases
+            .iter()
+            .find(|(path, _)| path.file_name().is_some_and(|f| f == name))
+            .unwrap_or_else(|| panic!("{name} is a golden case"));
+        let body = &case.1.response.as_ref().expect("recorded").body;
+        let got = body
+            .pointer(pointer)
+            .unwrap_or_else(|| panic!("{name}{pointer}"));
+        match want.as_f64() {
+            Some(w) => {
+                let g = got.as_f64().unwrap();
+                assert!(
+                    (g - w).abs() <= rel * w.abs(),
+                    "{name}{pointer}: {g}, SPEC {w}"
+                );
+            }
+            None => assert_eq!(got, &want, "{name}{pointer}"),
+        }
+    }
+}

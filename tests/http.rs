@@ -74,10 +74,11 @@ async fn a_full_pool_queues_briefly_before_the_503() {
         ..Settings::default()
     });
     let held = support::hold_slot(&state).await;
-    // The slot frees 100 ms after the request arrives: shed at once it would be a 503; queued,
-    // it is served.
+    // The slot frees once the request waits for it: shed at once it would be a 503; queued, it
+    // is served.
+    let watched = state.clone();
     tokio::spawn(async move {
-        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        support::until("the request queueing", || watched.slots.queued() == 1).await;
         drop(held);
     });
     let reply = post_json(app(state), "/v1/codesign", &support::worked_instance()).await;
@@ -447,7 +448,8 @@ async fn one_client_cannot_take_every_slot() {
         queue_wait_ms: 0,
         ..Settings::default()
     };
-    let app = app(AppState::new(settings));
+    let state = AppState::new(settings);
+    let app = app(state.clone());
     let post = |app: axum::Router,
                 token: &'static str,
                 path: &'static str,
@@ -468,7 +470,7 @@ async fn one_client_cannot_take_every_slot() {
     long["sweep"] = json!({"parameter": "/channel/r1/s1/H/r1", "complement": "r2",
         "from": 0.0, "to": 0.6, "steps": 400});
     let running = tokio::spawn(post(app.clone(), "Bearer token-a", "/v1/sweep", long));
-    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    support::until("the sweep taking a slot", || state.slots.busy() == 1).await;
     assert!(
         !running.is_finished(),
         "the long sweep ended too soon to test the cap"

@@ -1,6 +1,8 @@
 //! The server loop against real sockets on port 0: slow and half-open clients, a declared
 //! oversized body, the connection cap, and a shutdown that ends whatever the clients do.
 
+mod support;
+
 use std::time::Duration;
 
 use sdmc_codesign::config::Settings;
@@ -182,7 +184,7 @@ async fn without_tokens_the_peer_address_names_the_client() {
     .await;
     let long = long_sweep(400);
     let mut first = sent(server.addr, post_request("/v1/sweep", &long).as_bytes()).await;
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    support::until("the sweep taking a slot", || server.state.slots.busy() == 1).await;
     let quick = include_str!("fixtures/worked-instance.json");
     let mut second = sent(server.addr, post_request("/v1/codesign", quick).as_bytes()).await;
     let refused = status_line(&mut second, Duration::from_secs(5)).await;
@@ -297,7 +299,7 @@ async fn the_drain_shows_readyz_503_before_the_listener_closes() {
     })
     .await;
     server.stop.send(()).unwrap();
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    support::until("the drain starting", || !server.state.is_ready()).await;
     let mut probe = TcpStream::connect(server.addr).await.unwrap();
     probe
         .write_all(b"GET /readyz HTTP/1.1\r\nHost: x\r\nconnection: close\r\n\r\n")

@@ -409,7 +409,7 @@ impl CodesignResponse {
     pub fn new(input: &CodesignInput, out: &Codesign, mati_s: Option<f64>) -> Self {
         let spec = &input.spec;
         let rates = spec.rate_names();
-        let cost = out.cost.map(|(c, m)| c + m);
+        let cost = out.total_cost();
         let model = match input.model {
             Model::Joint => ModelDto::Joint,
             Model::Paper => ModelDto::Paper,

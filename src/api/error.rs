@@ -88,6 +88,13 @@ impl From<EvaluationError> for ApiError {
     }
 }
 
+/// A chart that could not be drawn: a failure of the service (500).
+impl From<crate::render::RenderError> for ApiError {
+    fn from(err: crate::render::RenderError) -> Self {
+        ApiError::Internal(err.to_string())
+    }
+}
+
 /// A method that does not apply to the instance: a 422 on `method`.
 impl From<SolveError> for ApiError {
     fn from(err: SolveError) -> Self {

@@ -144,6 +144,6 @@ impl Tabular for MatiSweepResponse {
             series,
         }
         .to_svg()
-        .map_err(ApiError::Internal)
+        .map_err(ApiError::from)
     }
 }

@@ -69,7 +69,7 @@ impl Tabular for SimulateResponse {
             ],
         }
         .to_svg()
-        .map_err(ApiError::Internal)
+        .map_err(ApiError::from)
     }
 }
 
@@ -122,6 +122,6 @@ impl Tabular for SimulateMatiResponse {
             series,
         }
         .to_svg()
-        .map_err(ApiError::Internal)
+        .map_err(ApiError::from)
     }
 }

@@ -268,7 +268,7 @@ impl StudyResultDto {
         let (rates, states, actions, powers) = spec.names();
         Self {
             status: out.status.into(),
-            cost: out.cost.map(|(c, m)| c + m),
+            cost: out.total_cost(),
             communication: out.cost.map(|c| c.0),
             control: out.cost.map(|c| c.1),
             lower_bound: out.lower_bound,
@@ -528,7 +528,7 @@ pub fn policy_lines(prefix: &str, x: &[f64], tables: &[Option<&Table2>]) -> Vec<
 }
 
 fn svg(chart: Chart) -> Result<String, ApiError> {
-    chart.to_svg().map_err(ApiError::Internal)
+    Ok(chart.to_svg()?)
 }
 
 impl Tabular for SweepResponse {
@@ -649,6 +649,6 @@ impl SweepResponse {
             y: ys,
             z,
         })
-        .map_err(ApiError::Internal)
+        .map_err(ApiError::from)
     }
 }

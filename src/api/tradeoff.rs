@@ -140,7 +140,7 @@ impl From<&Curve> for BreakpointsDto {
                 .iter()
                 .map(|v| VertexDto {
                     interval_s: v.interval_s,
-                    cost: v.cost.0 + v.cost.1,
+                    cost: v.total_cost(),
                     communication: v.cost.0,
                     control: v.cost.1,
                 })
@@ -365,7 +365,7 @@ impl Tabular for TradeoffResponse {
             ),
             other => return Err(unknown_plot(other)),
         };
-        chart.to_svg().map_err(ApiError::Internal)
+        Ok(chart.to_svg()?)
     }
 }
 

@@ -8,6 +8,27 @@ mod tokens;
 
 pub use tokens::Tokens;
 
+/// A setting the service cannot run with: the variable at fault and what is wrong, in words
+/// that name it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct SettingsError {
+    /// The environment variable (`SDMC_MAX_CONCURRENT`; `SDMC_MAX_*` for the size limits).
+    pub variable: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl SettingsError {
+    /// An error of `variable`.
+    pub fn new(variable: &str, message: impl Into<String>) -> Self {
+        Self {
+            variable: variable.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
 /// Everything the service can be configured with. Each field documents its default and the
 /// environment variable that sets it.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,19 +168,21 @@ impl Default for Settings {
 
 impl Settings {
     /// Defaults overridden by the `SDMC_*` variables that `var` returns.
-    pub fn from_env_with(var: impl Fn(&str) -> Option<String>) -> Result<Self, String> {
+    pub fn from_env_with(var: impl Fn(&str) -> Option<String>) -> Result<Self, SettingsError> {
         let mut s = Self::default();
-        let number = |name: &str, default: usize| -> Result<usize, String> {
+        let number = |name: &str, default: usize| -> Result<usize, SettingsError> {
             match var(name) {
                 None => Ok(default),
-                Some(v) => v
-                    .trim()
-                    .parse()
-                    .map_err(|_| format!("{name} must be a non-negative integer, got {v:?}")),
+                Some(v) => v.trim().parse().map_err(|_| {
+                    SettingsError::new(
+                        name,
+                        format!("{name} must be a non-negative integer, got {v:?}"),
+                    )
+                }),
             }
         };
         if let Some(addr) = var("SDMC_ADDR") {
-            s.addr = parse_addr(&addr)?;
+            s.addr = parse_addr(&addr).map_err(|e| SettingsError::new("SDMC_ADDR", e))?;
         }
         s.body_limit_bytes = number("SDMC_BODY_LIMIT_BYTES", s.body_limit_bytes)?;
         s.max_concurrent = number("SDMC_MAX_CONCURRENT", s.max_concurrent)?;
@@ -194,20 +217,33 @@ impl Settings {
             number("SDMC_SHUTDOWN_GRACE_MS", s.shutdown_grace_ms as usize)? as u64;
         s.api_tokens = match (var("SDMC_API_TOKENS_FILE"), var("SDMC_API_TOKENS")) {
             (Some(_), Some(_)) => {
-                return Err("give SDMC_API_TOKENS_FILE or SDMC_API_TOKENS, not both".into());
+                return Err(SettingsError::new(
+                    "SDMC_API_TOKENS",
+                    "give SDMC_API_TOKENS_FILE or SDMC_API_TOKENS, not both",
+                ));
             }
             (Some(path), None) => {
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| format!("SDMC_API_TOKENS_FILE {path}: {e}"))?;
-                Tokens::parse(&text, "SDMC_API_TOKENS_FILE")?
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    SettingsError::new(
+                        "SDMC_API_TOKENS_FILE",
+                        format!("SDMC_API_TOKENS_FILE {path}: {e}"),
+                    )
+                })?;
+                Tokens::parse(&text, "SDMC_API_TOKENS_FILE")
+                    .map_err(|e| SettingsError::new("SDMC_API_TOKENS_FILE", e))?
             }
-            (None, Some(value)) => Tokens::parse(&value, "SDMC_API_TOKENS")?,
+            (None, Some(value)) => Tokens::parse(&value, "SDMC_API_TOKENS")
+                .map_err(|e| SettingsError::new("SDMC_API_TOKENS", e))?,
             (None, None) => Tokens::default(),
         };
-        s.rate_limit_per_s = u32::try_from(number("SDMC_RATE_LIMIT_PER_S", 0)?)
-            .map_err(|_| "SDMC_RATE_LIMIT_PER_S is too large".to_string())?;
+        s.rate_limit_per_s = u32::try_from(number("SDMC_RATE_LIMIT_PER_S", 0)?).map_err(|_| {
+            SettingsError::new(
+                "SDMC_RATE_LIMIT_PER_S",
+                "SDMC_RATE_LIMIT_PER_S is too large",
+            )
+        })?;
         s.rate_burst = u32::try_from(number("SDMC_RATE_BURST", s.rate_limit_per_s as usize)?)
-            .map_err(|_| "SDMC_RATE_BURST is too large".to_string())?;
+            .map_err(|_| SettingsError::new("SDMC_RATE_BURST", "SDMC_RATE_BURST is too large"))?;
         if let Some(origins) = var("SDMC_CORS_ORIGINS") {
             s.cors_origins = origins
                 .split(',')
@@ -229,7 +265,12 @@ impl Settings {
             "SDMC_JOB_MAX_ATTEMPTS",
             s.job_max_attempts as usize,
         )?)
-        .map_err(|_| "SDMC_JOB_MAX_ATTEMPTS is too large".to_string())?;
+        .map_err(|_| {
+            SettingsError::new(
+                "SDMC_JOB_MAX_ATTEMPTS",
+                "SDMC_JOB_MAX_ATTEMPTS is too large",
+            )
+        })?;
         if let Some(id) = var("SDMC_REPLICA_ID") {
             s.replica_id = id;
         }
@@ -271,20 +312,29 @@ impl Settings {
     }
 
     /// Defaults overridden by the process environment.
-    pub fn from_env() -> Result<Self, String> {
+    pub fn from_env() -> Result<Self, SettingsError> {
         Self::from_env_with(|name| std::env::var(name).ok())
     }
 
     /// Checks the settings for values the service cannot run with.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingsError> {
         if self.body_limit_bytes == 0 {
-            return Err("SDMC_BODY_LIMIT_BYTES must be at least 1".into());
+            return Err(SettingsError::new(
+                "SDMC_BODY_LIMIT_BYTES",
+                "SDMC_BODY_LIMIT_BYTES must be at least 1",
+            ));
         }
         if self.max_sim_steps == 0 {
-            return Err("SDMC_MAX_SIM_STEPS must be at least 1".into());
+            return Err(SettingsError::new(
+                "SDMC_MAX_SIM_STEPS",
+                "SDMC_MAX_SIM_STEPS must be at least 1",
+            ));
         }
         if self.max_sim_runs == 0 {
-            return Err("SDMC_MAX_RUNS must be at least 1".into());
+            return Err(SettingsError::new(
+                "SDMC_MAX_RUNS",
+                "SDMC_MAX_RUNS must be at least 1",
+            ));
         }
         for (value, name) in [
             (self.max_connections as u64, "SDMC_MAX_CONNECTIONS"),
@@ -293,22 +343,35 @@ impl Settings {
             (self.write_timeout_ms, "SDMC_WRITE_TIMEOUT_MS"),
         ] {
             if value == 0 {
-                return Err(format!("{name} must be at least 1"));
+                return Err(SettingsError::new(
+                    name,
+                    format!("{name} must be at least 1"),
+                ));
             }
         }
         if self.max_time_limit_ms == 0 {
-            return Err("SDMC_MAX_TIME_LIMIT_MS must be at least 1".into());
+            return Err(SettingsError::new(
+                "SDMC_MAX_TIME_LIMIT_MS",
+                "SDMC_MAX_TIME_LIMIT_MS must be at least 1",
+            ));
         }
         if self.max_job_time_limit_ms < self.max_time_limit_ms {
-            return Err(
-                "SDMC_MAX_JOB_TIME_LIMIT_MS must be at least SDMC_MAX_TIME_LIMIT_MS".into(),
-            );
+            return Err(SettingsError::new(
+                "SDMC_MAX_JOB_TIME_LIMIT_MS",
+                "SDMC_MAX_JOB_TIME_LIMIT_MS must be at least SDMC_MAX_TIME_LIMIT_MS",
+            ));
         }
         if self.max_job_sim_steps < self.max_sim_steps {
-            return Err("SDMC_MAX_JOB_SIM_STEPS must be at least SDMC_MAX_SIM_STEPS".into());
+            return Err(SettingsError::new(
+                "SDMC_MAX_JOB_SIM_STEPS",
+                "SDMC_MAX_JOB_SIM_STEPS must be at least SDMC_MAX_SIM_STEPS",
+            ));
         }
         if self.max_concurrent == 0 {
-            return Err("SDMC_MAX_CONCURRENT must be at least 1".into());
+            return Err(SettingsError::new(
+                "SDMC_MAX_CONCURRENT",
+                "SDMC_MAX_CONCURRENT must be at least 1",
+            ));
         }
         for (value, name) in [
             (self.job_workers as u64, "SDMC_JOB_WORKERS"),
@@ -317,34 +380,47 @@ impl Settings {
             (self.job_ttl_s, "SDMC_JOB_TTL"),
         ] {
             if value == 0 {
-                return Err(format!("{name} must be at least 1"));
-            }
-        }
-        if self.job_lease_ms < 200 {
-            return Err(
-                "SDMC_JOB_LEASE_MS must be at least 200 (leases are renewed every 40 ms)".into(),
-            );
-        }
-        for origin in &self.cors_origins {
-            if !origin.bytes().all(|b| b.is_ascii_graphic()) || !origin.contains("://") {
-                return Err(format!(
-                    "SDMC_CORS_ORIGINS: {origin:?} is not an origin like https://host:port"
+                return Err(SettingsError::new(
+                    name,
+                    format!("{name} must be at least 1"),
                 ));
             }
         }
-        self.limits.validate()
+        if self.job_lease_ms < 200 {
+            return Err(SettingsError::new(
+                "SDMC_JOB_LEASE_MS",
+                "SDMC_JOB_LEASE_MS must be at least 200 (leases are renewed every 40 ms)",
+            ));
+        }
+        for origin in &self.cors_origins {
+            if !origin.bytes().all(|b| b.is_ascii_graphic()) || !origin.contains("://") {
+                return Err(SettingsError::new(
+                    "SDMC_CORS_ORIGINS",
+                    format!(
+                        "SDMC_CORS_ORIGINS: {origin:?} is not an origin like https://host:port"
+                    ),
+                ));
+            }
+        }
+        self.limits
+            .validate()
+            .map_err(|e| SettingsError::new("SDMC_MAX_*", e))
     }
 }
 
 impl Settings {
     /// The job store's URL: `SDMC_DATABASE_URL`, else the SQLite file in `SDMC_DATA_DIR`
     /// (the folder is created here).
-    pub fn job_store_url(&self) -> Result<String, String> {
+    pub fn job_store_url(&self) -> Result<String, SettingsError> {
         if let Some(url) = &self.database_url {
             return Ok(url.clone());
         }
-        std::fs::create_dir_all(&self.data_dir)
-            .map_err(|e| format!("SDMC_DATA_DIR {}: {e}", self.data_dir))?;
+        std::fs::create_dir_all(&self.data_dir).map_err(|e| {
+            SettingsError::new(
+                "SDMC_DATA_DIR",
+                format!("SDMC_DATA_DIR {}: {e}", self.data_dir),
+            )
+        })?;
         Ok(format!(
             "sqlite://{}/jobs.db",
             self.data_dir.trim_end_matches('/')
@@ -396,8 +472,16 @@ mod tests {
     #[test]
     fn bad_values_are_named() {
         let err = Settings::from_env_with(|n| (n == "SDMC_MAX_CONCURRENT").then(|| "0".into()));
-        assert_eq!(err.unwrap_err(), "SDMC_MAX_CONCURRENT must be at least 1");
+        assert_eq!(
+            err.unwrap_err(),
+            SettingsError::new(
+                "SDMC_MAX_CONCURRENT",
+                "SDMC_MAX_CONCURRENT must be at least 1"
+            )
+        );
         let err = Settings::from_env_with(|n| (n == "SDMC_MAX_RATES").then(|| "x".into()));
-        assert!(err.unwrap_err().starts_with("SDMC_MAX_RATES must be"));
+        let err = err.unwrap_err();
+        assert_eq!(err.variable, "SDMC_MAX_RATES");
+        assert!(err.to_string().starts_with("SDMC_MAX_RATES must be"));
     }
 }

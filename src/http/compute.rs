@@ -94,6 +94,11 @@ impl ComputePool {
         self.threads - self.shared.lock().free
     }
 
+    /// Computations waiting for a slot now.
+    pub fn queued(&self) -> usize {
+        self.shared.lock().tasks.len()
+    }
+
     /// Runs `work` on a free slot, waiting for one at most `wait`. Once started, the work runs
     /// to its end; a caller that goes away while its task is still queued withdraws it.
     pub async fn run<T, F>(&self, wait: Duration, work: F) -> Result<T, ComputeError>

@@ -73,7 +73,7 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
 /// Opens the job store (`SDMC_DATABASE_URL`, else the SQLite file in `SDMC_DATA_DIR`) and
 /// starts this replica's job workers, in the background: the service answers meanwhile, and
 /// the job routes say 503 until the store is open.
-pub fn start_jobs(state: &AppState) -> Result<(), String> {
+pub fn start_jobs(state: &AppState) -> Result<(), crate::config::SettingsError> {
     let s = &state.settings;
     let url = s.job_store_url()?;
     let workers = crate::jobs::WorkerSettings {

@@ -91,10 +91,15 @@ pub struct Heatmap {
     pub z: Vec<Vec<Option<f64>>>,
 }
 
-type DrawResult<T> = Result<T, String>;
+/// A chart the drawing backend could not draw; the backend's own words.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the chart could not be drawn: {0}")]
+pub struct RenderError(pub String);
 
-fn failed<E: std::fmt::Debug>(e: E) -> String {
-    format!("the chart could not be drawn: {e:?}")
+type DrawResult<T> = Result<T, RenderError>;
+
+fn failed<E: std::fmt::Debug>(e: E) -> RenderError {
+    RenderError(format!("{e:?}"))
 }
 
 /// The visible points of `series` on the chart's axes.

@@ -6,5 +6,5 @@
 mod chart;
 mod csv;
 
-pub use chart::{Chart, Heatmap, Marker, Series, render_chart, render_heatmap};
+pub use chart::{Chart, Heatmap, Marker, RenderError, Series, render_chart, render_heatmap};
 pub use csv::{Table, number};

@@ -90,6 +90,11 @@ pub struct Codesign {
 }
 
 impl Codesign {
+    /// The long-run total cost, communication plus control, when there is a policy.
+    pub fn total_cost(&self) -> Option<f64> {
+        self.cost.map(|(c, m)| c + m)
+    }
+
     /// The answer of a solve never started: its control was cancelled or past its deadline
     /// before it began (a study's later points), so nothing was built or solved.
     pub fn unstarted(status: Status, model: Model, lambda_bar: Option<f64>) -> Self {

@@ -27,6 +27,13 @@ pub struct Vertex {
     pub cost: (f64, f64),
 }
 
+impl Vertex {
+    /// The total cost there, communication plus control.
+    pub fn total_cost(&self) -> f64 {
+        self.cost.0 + self.cost.1
+    }
+}
+
 /// The curve from interval 0 to the largest certified one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {

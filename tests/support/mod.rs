@@ -32,6 +32,19 @@ pub async fn hold_slot(state: &AppState) -> std::sync::mpsc::Sender<()> {
     release
 }
 
+/// Waits until `ready` holds, looking every millisecond for at most 10 s: a handshake with
+/// the service's own state instead of a sleep that hopes it is long enough.
+pub async fn until(what: &str, ready: impl Fn() -> bool) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while !ready() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{what} did not happen within 10 s"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+    }
+}
+
 /// The app with default settings.
 pub fn default_app() -> Router {
     app(AppState::new(Settings::default()))
