@@ -21,6 +21,7 @@ fn every_endpoint_documents_its_problem_responses() {
     for (path, can_be_busy) in [
         ("/v1/mati", false),
         ("/v1/channels/rayleigh", false),
+        ("/v1/channels/estimate", true),
         ("/v1/stability", true),
         ("/v1/codesign", true),
         ("/v1/simulate", true),

@@ -48,6 +48,11 @@ pub fn rayleigh() -> Value {
     parse(include_str!("../../examples/requests/rayleigh.json"))
 }
 
+/// `/v1/channels/estimate`: two short traces of the worked instance's link, actions logged.
+pub fn estimate() -> Value {
+    parse(include_str!("../../examples/requests/estimate.json"))
+}
+
 /// `/v1/simulate`: the batch reactor with the i.i.d. law of the paper's Fig. 3.
 pub fn simulate() -> Value {
     parse(include_str!(

@@ -101,7 +101,7 @@ impl PlotQuery {
 }
 
 /// `%XX` escapes and `+` (a space) of a query value; a malformed escape is kept as written.
-fn percent_decode(s: &str) -> String {
+pub(crate) fn percent_decode(s: &str) -> String {
     let bytes = s.as_bytes();
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;

@@ -10,9 +10,11 @@
 pub mod certificates;
 pub mod codesign;
 mod error;
+pub mod estimate;
 pub(crate) mod examples;
 mod format;
 pub mod jobs;
+pub mod link_log;
 pub mod mati;
 pub mod mati_sweep;
 mod parse;

@@ -1,5 +1,12 @@
-//! Channels derived from radio physics.
+//! Channels: derived from radio physics, or estimated from link logs.
 
+mod beta;
+mod estimate;
 mod rayleigh;
 
+pub use beta::{beta_cdf, beta_quantile};
+pub use estimate::{
+    BIC_MARGIN, Fit, LinkCounts, LogPosterior, LogShape, OrderCheck, RowEstimate, Slot,
+    TraceCursor, row_posterior,
+};
 pub use rayleigh::{RayleighChannel, RayleighParams, rayleigh_channel};

@@ -31,6 +31,9 @@ pub struct OneShot {
     pub query: PlotQuery,
     /// Where the answer goes; standard output when `None` or `-`.
     pub output: Option<String>,
+    /// `estimate` only: the input is a CSV link log, named by this query string (as the
+    /// route's: `rates=r1,r2&powers=L,H&states=s1,s2`).
+    pub csv_query: Option<String>,
 }
 
 /// The usage text: the commands, the operations with what each does, and the exit codes.
@@ -52,6 +55,8 @@ pub fn usage() -> String {
         "\n\
          --format csv|svg works where the route answers in those forms (sweep, tradeoff, simulate...);\n\
          --plot and --series pick the chart as the route's ?plot= and ?series= do.\n\
+         estimate LOG.csv --csv 'rates=r1,r2&powers=L,H&states=s1,s2' reads a CSV link log, named as\n\
+         the route's query names it.\n\
          Limits come from the same SDMC_* variables as the service's.\n\
          \n\
          exit status: 0 answered (whatever the solve's status); 2 bad input (the problem document\n\
@@ -91,6 +96,7 @@ fn one_shot(operation: Operation, args: &[String]) -> Result<OneShot, String> {
     let mut format = Format::Json;
     let mut query = PlotQuery::default();
     let mut output = None;
+    let mut csv_query = None;
     let mut it = args.iter();
     while let Some(arg) = it.next() {
         let (flag, inline) = match arg.split_once('=') {
@@ -115,6 +121,7 @@ fn one_shot(operation: Operation, args: &[String]) -> Result<OneShot, String> {
             "--plot" => query.plot = Some(value(flag)?),
             "--series" => query.series = Some(value(flag)?),
             "--output" | "-o" => output = Some(value(flag)?),
+            "--csv" if operation == Operation::Estimate => csv_query = Some(value(flag)?),
             _ if input.is_none() && (arg == "-" || !arg.starts_with('-')) => {
                 input = Some(arg.clone())
             }
@@ -133,6 +140,7 @@ fn one_shot(operation: Operation, args: &[String]) -> Result<OneShot, String> {
         format,
         query,
         output,
+        csv_query,
     })
 }
 
@@ -161,6 +169,12 @@ mod tests {
         };
         assert_eq!(one.operation, Operation::SimulateMati);
         assert_eq!(one.input, "-");
+        let Ok(Command::OneShot(one)) = parse_args(&args("estimate log.csv --csv rates=r1,r2"))
+        else {
+            panic!("a one-shot command");
+        };
+        assert_eq!(one.csv_query.as_deref(), Some("rates=r1,r2"));
+        assert!(parse_args(&args("codesign a.json --csv rates=r1")).is_err());
     }
 
     #[test]

@@ -8,7 +8,8 @@ use super::OneShot;
 use crate::api::{ApiError, Problem};
 use crate::config::Settings;
 use crate::control::Stop;
-use crate::ops::{Context, Request};
+use crate::ops::estimate::CsvEstimate;
+use crate::ops::{Answer, Context, Rendered, Request};
 
 /// Exit status of a request that could not be answered: bad input, a problem document on
 /// standard error (the status in it is the one the route gives).
@@ -21,6 +22,11 @@ pub const EXIT_FAILED: u8 = 1;
 /// Answers `one` under `settings`: the answer on standard output (or in `one.output`), a
 /// problem on standard error.
 pub fn run_oneshot(one: &OneShot, settings: &Settings) -> ExitCode {
+    if let Some(query) = &one.csv_query {
+        let answered = estimate_csv(&one.input, query, settings)
+            .and_then(|a| Answer::json(a).render(one.format, &one.query));
+        return finish(one, answered);
+    }
     let body = match read_input(&one.input) {
         Ok(body) => body,
         Err(e) => {
@@ -37,6 +43,11 @@ pub fn run_oneshot(one: &OneShot, settings: &Settings) -> ExitCode {
     let rendered = Request::parse(one.operation, &body)
         .and_then(|request| request.answer(&cx))
         .and_then(|answer| answer.render(one.format, &one.query));
+    finish(one, rendered)
+}
+
+/// Writes the answer, or the problem, and says how the command ended.
+fn finish(one: &OneShot, rendered: Result<Rendered, ApiError>) -> ExitCode {
     match rendered {
         Ok(rendered) => match write_output(one.output.as_deref(), &rendered.body) {
             Ok(()) => ExitCode::SUCCESS,
@@ -52,6 +63,28 @@ pub fn run_oneshot(one: &OneShot, settings: &Settings) -> ExitCode {
             ExitCode::from(code)
         }
     }
+}
+
+/// The estimate of the CSV link log at `path` (`-`: standard input), read line by line.
+fn estimate_csv(
+    path: &str,
+    query: &str,
+    settings: &Settings,
+) -> Result<crate::api::estimate::EstimateResponse, ApiError> {
+    use std::io::BufRead;
+    let mut log = CsvEstimate::new(query, &settings.limits)?;
+    let reader: Box<dyn BufRead> = if path == "-" {
+        Box::new(std::io::stdin().lock())
+    } else {
+        let file = std::fs::File::open(path)
+            .map_err(|e| ApiError::MalformedJson(format!("reading {path}: {e}")))?;
+        Box::new(std::io::BufReader::new(file))
+    };
+    for line in reader.split(b'\n') {
+        let line = line.map_err(|e| ApiError::MalformedJson(format!("reading {path}: {e}")))?;
+        log.line(line.strip_suffix(b"\r").unwrap_or(&line))?;
+    }
+    log.finish()
 }
 
 /// The exit status of a failure.

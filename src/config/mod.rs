@@ -37,6 +37,9 @@ pub struct Settings {
     pub addr: SocketAddr,
     /// Largest accepted request body, in bytes. Default 1 MiB; `SDMC_BODY_LIMIT_BYTES`.
     pub body_limit_bytes: usize,
+    /// Largest link log streamed to `/v1/channels/estimate` as CSV, bytes: it is read line by
+    /// line, never held whole. Default 1 GiB; `SDMC_LOG_LIMIT_BYTES`.
+    pub log_limit_bytes: usize,
     /// Computations run at once, each on a thread of its own; more wait `queue_wait_ms`, then
     /// are answered 503. Default: the number of cores; `SDMC_MAX_CONCURRENT`.
     pub max_concurrent: usize,
@@ -133,6 +136,7 @@ impl Default for Settings {
         Self {
             addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
             body_limit_bytes: 1 << 20,
+            log_limit_bytes: 1 << 30,
             max_concurrent: std::thread::available_parallelism().map_or(2, |n| n.get()),
             cors_origins: Vec::new(),
             limits: SizeLimits::default(),
@@ -185,6 +189,7 @@ impl Settings {
             s.addr = parse_addr(&addr).map_err(|e| SettingsError::new("SDMC_ADDR", e))?;
         }
         s.body_limit_bytes = number("SDMC_BODY_LIMIT_BYTES", s.body_limit_bytes)?;
+        s.log_limit_bytes = number("SDMC_LOG_LIMIT_BYTES", s.log_limit_bytes)?;
         s.max_concurrent = number("SDMC_MAX_CONCURRENT", s.max_concurrent)?;
         s.limits = SizeLimits {
             max_rates: number("SDMC_MAX_RATES", s.limits.max_rates)?,

@@ -10,6 +10,7 @@ mod extract;
 mod fairness;
 mod format;
 pub mod jobs;
+mod log_upload;
 pub mod metrics;
 pub(crate) mod openapi;
 mod operate;
@@ -38,6 +39,8 @@ use utoipa_swagger_ui::SwaggerUi;
 
 pub use crate::api::{ApiError, PROBLEM_JSON, Problem, ProblemType, parse};
 pub use blocking::{run_blocking, run_cancellable};
+
+use crate::ops::Operation;
 pub use compute::{ComputeError, ComputePool};
 pub use extract::{ApiJson, ApiJsonDocument};
 pub use fairness::PeerAddr;
@@ -57,6 +60,7 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::mati::mati))
         .routes(routes!(routes::stability::stability))
         .routes(routes!(routes::channels::rayleigh))
+        .routes(routes!(routes::channels::estimate))
         .routes(routes!(routes::codesign::codesign_handler))
         .routes(routes!(routes::simulate::simulate_handler))
         .routes(routes!(routes::simulate::simulate_mati_handler))
@@ -137,7 +141,7 @@ pub fn app(state: AppState) -> Router {
             settings.body_timeout_ms,
         )))
         .layer(middleware::from_fn_with_state(
-            settings.body_limit_bytes,
+            (settings.body_limit_bytes, settings.log_limit_bytes),
             refuse_declared_oversize,
         ))
         .layer(middleware::from_fn_with_state(
@@ -168,10 +172,17 @@ pub fn app(state: AppState) -> Router {
 
 /// A 413 before reading a byte of a body whose declared `Content-Length` is over the limit.
 async fn refuse_declared_oversize(
-    State(limit): State<usize>,
+    State((limit, log_limit)): State<(usize, usize)>,
     req: Request<axum::body::Body>,
     next: Next,
 ) -> axum::response::Response {
+    // A link log streamed as CSV is read line by line, never held: it has a limit of its own.
+    let limit =
+        if req.uri().path() == Operation::Estimate.path() && log_upload::is_csv(req.headers()) {
+            log_limit
+        } else {
+            limit
+        };
     let declared = req
         .headers()
         .get(axum::http::header::CONTENT_LENGTH)

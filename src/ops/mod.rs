@@ -8,6 +8,7 @@
 //! - [`tasks`]: how a job of each kind splits into tasks and how their answers join.
 
 mod answer;
+pub mod estimate;
 mod operation;
 mod require;
 mod run;

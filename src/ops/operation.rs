@@ -8,6 +8,7 @@ use serde_json::Value;
 
 use super::{Answer, run};
 use crate::api::codesign::CodesignRequest;
+use crate::api::estimate::EstimateRequest;
 use crate::api::mati::MatiRequest;
 use crate::api::rayleigh::RayleighRequest;
 use crate::api::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest, SimulateRequest};
@@ -29,6 +30,8 @@ pub enum Operation {
     Mati,
     /// A channel from Rayleigh-fading radio physics.
     Rayleigh,
+    /// A channel (and the environment's transitions) estimated from link logs.
+    Estimate,
     /// Monte Carlo runs of the loop.
     Simulate,
     /// The empirical MATI.
@@ -42,11 +45,12 @@ pub enum Operation {
 }
 
 /// Every operation, in the order `--help` lists them.
-pub const OPERATIONS: [Operation; 9] = [
+pub const OPERATIONS: [Operation; 10] = [
     Operation::Codesign,
     Operation::Stability,
     Operation::Mati,
     Operation::Rayleigh,
+    Operation::Estimate,
     Operation::Simulate,
     Operation::SimulateMati,
     Operation::SimulateMatiSweep,
@@ -62,6 +66,7 @@ impl Operation {
             Operation::Stability => "stability",
             Operation::Mati => "mati",
             Operation::Rayleigh => "rayleigh",
+            Operation::Estimate => "estimate",
             Operation::Simulate => "simulate",
             Operation::SimulateMati => "simulate_mati",
             Operation::SimulateMatiSweep => "simulate_mati_sweep",
@@ -77,6 +82,7 @@ impl Operation {
             Operation::Stability => "/v1/stability",
             Operation::Mati => "/v1/mati",
             Operation::Rayleigh => "/v1/channels/rayleigh",
+            Operation::Estimate => "/v1/channels/estimate",
             Operation::Simulate => "/v1/simulate",
             Operation::SimulateMati => "/v1/simulate/mati",
             Operation::SimulateMatiSweep => "/v1/simulate/mati/sweep",
@@ -92,6 +98,7 @@ impl Operation {
             Operation::Stability => "evaluate a policy: levels, MATI, certificates, costs",
             Operation::Mati => "Theorem 1's MATI, or the level an interval or rate chain needs",
             Operation::Rayleigh => "a channel from Rayleigh-fading radio physics",
+            Operation::Estimate => "a channel estimated from link logs, with credible intervals",
             Operation::Simulate => "Monte Carlo runs of the loop",
             Operation::SimulateMati => "the empirical MATI by bisection",
             Operation::SimulateMatiSweep => "the empirical MATI at every value of a parameter",
@@ -114,7 +121,7 @@ impl Operation {
     pub fn is_job_kind(self) -> bool {
         !matches!(
             self,
-            Operation::Stability | Operation::Mati | Operation::Rayleigh
+            Operation::Stability | Operation::Mati | Operation::Rayleigh | Operation::Estimate
         )
     }
 
@@ -149,6 +156,8 @@ pub enum Request {
     Mati(Box<MatiRequest>),
     /// `rayleigh`.
     Rayleigh(Box<RayleighRequest>),
+    /// `estimate` from JSON traces.
+    Estimate(Box<EstimateRequest>),
     /// `simulate`.
     Simulate(Box<SimulateRequest>),
     /// `simulate_mati`.
@@ -175,6 +184,7 @@ impl Request {
             Operation::Stability => Request::Stability(parse(bytes)?),
             Operation::Mati => Request::Mati(parse(bytes)?),
             Operation::Rayleigh => Request::Rayleigh(parse(bytes)?),
+            Operation::Estimate => Request::Estimate(parse(bytes)?),
             Operation::Simulate => Request::Simulate(parse(bytes)?),
             Operation::SimulateMati => Request::SimulateMati(parse(bytes)?),
             Operation::SimulateMatiSweep => {
@@ -192,6 +202,7 @@ impl Request {
             Request::Stability(_) => Operation::Stability,
             Request::Mati(_) => Operation::Mati,
             Request::Rayleigh(_) => Operation::Rayleigh,
+            Request::Estimate(_) => Operation::Estimate,
             Request::Simulate(_) => Operation::Simulate,
             Request::SimulateMati(_) => Operation::SimulateMati,
             Request::SimulateMatiSweep(..) => Operation::SimulateMatiSweep,
@@ -208,6 +219,9 @@ impl Request {
             Request::Stability(req) => run::stability(*req, cx).map(Answer::json),
             Request::Mati(req) => run::mati(*req, cx).map(Answer::json),
             Request::Rayleigh(req) => run::rayleigh(*req, cx).map(Answer::json),
+            Request::Estimate(req) => {
+                super::estimate::estimate(&req, &cx.settings.limits).map(Answer::json)
+            }
             Request::Simulate(req) => run::simulate(*req, cx).map(Answer::tabular),
             Request::SimulateMati(req) => run::simulate_mati(*req, cx).map(Answer::tabular),
             Request::SimulateMatiSweep(req, doc) => {

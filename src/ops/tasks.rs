@@ -125,7 +125,9 @@ pub fn plan_job(
             one()
         }
         Request::Sweep(req, _) => sweep_tasks(&req, request, settings),
-        Request::Stability(_) | Request::Mati(_) | Request::Rayleigh(_) => one(),
+        Request::Stability(_) | Request::Mati(_) | Request::Rayleigh(_) | Request::Estimate(_) => {
+            one()
+        }
     })();
     checked.map_err(|e| under(prefix, e))
 }

@@ -14,7 +14,7 @@ sys.path.insert(0, client_parent)
 
 from client import Client  # noqa: E402
 from client.api.analysis import mati, stability  # noqa: E402
-from client.api.channels import rayleigh  # noqa: E402
+from client.api.channels import estimate, rayleigh  # noqa: E402
 from client.api.codesign import codesign_handler  # noqa: E402
 from client.api.service import healthz, readyz  # noqa: E402
 from client.api.simulation import (  # noqa: E402
@@ -58,6 +58,14 @@ CASES = [
         models.StabilityResponse,
     ),
     ("rayleigh", rayleigh, models.RayleighRequest, load("examples/requests/rayleigh.json"), 200, models.RayleighResponse),
+    (
+        "estimate",
+        estimate,
+        models.EstimateRequest,
+        load("examples/requests/estimate.json"),
+        200,
+        models.EstimateResponse,
+    ),
     (
         "codesign joint exact",
         codesign_handler,
