@@ -144,3 +144,154 @@ fn the_environment_is_estimated_from_the_logged_actions() {
     // A first-order chain: no order check warns.
     assert!(posterior.order.iter().all(|c| !c.first_order_worse));
 }
+
+/// The worked policy on the channel estimated from `examples/link-log.csv`, with its posterior.
+fn posterior_request() -> sdmc_codesign::api::stability::StabilityRequest {
+    let text = include_str!("../examples/requests/stability-posterior.json");
+    serde_json::from_str(text).unwrap()
+}
+
+fn posterior_of(
+    req: &sdmc_codesign::api::stability::StabilityRequest,
+    threads: usize,
+) -> sdmc_codesign::analysis::PosteriorCertificates {
+    use sdmc_codesign::model::SizeLimits;
+    let spec = req.to_spec(&SizeLimits::default()).unwrap();
+    let params = req.stability_params().unwrap();
+    let policy = req.policy.to_policy(&spec).unwrap();
+    let initial = req.initial(&spec).unwrap();
+    let (posterior, samples, seed) = req
+        .channel_posterior
+        .as_ref()
+        .unwrap()
+        .to_posterior(&spec, 1)
+        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        sdmc_codesign::analysis::posterior_certificates(
+            &spec,
+            &policy,
+            initial,
+            &params,
+            &posterior,
+            (samples, seed),
+        )
+    })
+}
+
+/// The same seed gives the same posterior certificates on one thread and on several; with a
+/// thousand times the data the posterior concentrates on the estimate, and the certificates'
+/// quantiles on the point answer's MATIs.
+#[test]
+fn posterior_certificates_depend_on_the_seed_alone_and_concentrate_with_data() {
+    let req = posterior_request();
+    let one = posterior_of(&req, 1);
+    assert_eq!(one, posterior_of(&req, 2));
+    let names: Vec<&str> = one.certificates.iter().map(|c| c.certificate).collect();
+    assert_eq!(names, ["almost_sure", "first_moment", "mean_square"]);
+    for c in &one.certificates {
+        let [q05, q50, q95] = c.quantiles;
+        assert!(q05 < q50 && q50 < q95, "{c:?}");
+    }
+    // The point answer: the policy's certificates on the estimated channel itself.
+    let mut more = req.clone();
+    let counts = &mut more.channel_posterior.as_mut().unwrap().counts;
+    for row in counts
+        .values_mut()
+        .flat_map(|s| s.values_mut())
+        .flat_map(|p| p.values_mut())
+    {
+        for c in row.values_mut() {
+            *c *= 1000;
+        }
+    }
+    let point = [0.016_408_324, 0.013_671_011, 0.011_286_063];
+    let wide = posterior_of(&req, 2);
+    let narrow = posterior_of(&more, 2);
+    for ((w, n), t) in wide
+        .certificates
+        .iter()
+        .zip(&narrow.certificates)
+        .zip(point)
+    {
+        let spread = |q: [f64; 3]| q[2] - q[0];
+        assert!(
+            spread(n.quantiles) < 0.1 * spread(w.quantiles),
+            "{w:?} {n:?}"
+        );
+        assert!((n.quantiles[1] / t - 1.0).abs() < 2e-3, "{n:?} vs {t}");
+    }
+}
+
+/// The worked instance's almost-sure co-design at 20 ms with the batch reactor, as a request.
+fn almost_sure_request() -> sdmc_codesign::api::codesign::CodesignRequest {
+    let text = std::fs::read_to_string("tests/golden/codesign-almost-sure-0.02.json").unwrap();
+    let case: serde_json::Value = serde_json::from_str(&text).unwrap();
+    serde_json::from_value(case["request"]["body"].clone()).unwrap()
+}
+
+/// Over 100 replications, each a 2,000-slot log of the worked instance: the credible design at
+/// 0.95 (its design interval picked on 100 posterior draws) certifies 20 ms under the true
+/// channel in 87 of them, where the posterior-mean design at 20 ms fails in 66. The Bayesian
+/// credibility is not a frequentist guarantee for a policy tuned to its own estimate (it favours
+/// the rows whose estimates happen to be good), so 87%, not 95%: the bounds below hold what is
+/// reached, with a margin for other CPUs.
+#[test]
+fn a_credible_design_holds_on_the_true_channel_at_its_credibility() {
+    use sdmc_codesign::analysis::{certifies, policy_certificates};
+    use sdmc_codesign::channel::ChannelPosterior;
+    use sdmc_codesign::control::Control;
+    use sdmc_codesign::model::SizeLimits;
+    use sdmc_codesign::solve::{Credibility, Requirement, credible_codesign};
+    let req = almost_sure_request();
+    let truth = req
+        .to_input(&SizeLimits::default(), std::time::Duration::from_secs(60))
+        .unwrap();
+    let Requirement::AlmostSure { growth_rate, .. } = truth.requirement else {
+        panic!("an almost-sure design");
+    };
+    let holds = |design: &sdmc_codesign::solve::Codesign| {
+        // No policy (an infeasible design) holds nothing.
+        design.policy.as_ref().is_some_and(|p| {
+            policy_certificates(&truth.spec, &p.policy, truth.initial, growth_rate)
+                .is_ok_and(|c| certifies(c.almost_sure_mati_s, 0.02))
+        })
+    };
+    let mut rng = SplitMix(2026);
+    let control = Control::with_time_limit(std::time::Duration::from_secs(60));
+    let reps = 100;
+    let (mut credible_holds, mut mean_fails) = (0, 0);
+    for rep in 0..reps {
+        let counts = logged(&truth.spec, 2000, &mut rng);
+        let (m, s, p) = (
+            truth.spec.n_rates(),
+            truth.spec.n_states(),
+            truth.spec.n_powers(),
+        );
+        let posterior = ChannelPosterior::new((m, s, p), &counts.channel, 0.5);
+        let mut input = truth.clone();
+        input.spec = truth.spec.with_channel(posterior.mean());
+        let credibility = Credibility {
+            level: 0.95,
+            samples: 100,
+            seed: rep,
+        };
+        let design = credible_codesign(&input, &posterior, credibility, &control).unwrap();
+        assert!(
+            design.met,
+            "replication {rep}: {:?}",
+            design.design_interval_s
+        );
+        credible_holds += usize::from(holds(&design.design));
+        mean_fails += usize::from(!holds(&input.solve(&control).unwrap()));
+    }
+    eprintln!(
+        "credible design holds in {credible_holds} of {reps}; the posterior-mean design fails in \
+         {mean_fails}"
+    );
+    assert!(credible_holds >= 84, "{credible_holds} of {reps}");
+    assert!(mean_fails >= 60, "{mean_fails} of {reps}");
+}

@@ -16,6 +16,7 @@ mod mati_question;
 mod params;
 mod pbar;
 mod perron;
+mod posterior;
 mod stationary;
 
 pub use box_certificates::{
@@ -37,4 +38,5 @@ pub use params::{
     lambda_bar_for_interval,
 };
 pub use pbar::RateTransitions;
+pub use posterior::{MatiQuantiles, PosteriorCertificates, posterior_certificates};
 pub use stationary::{StationaryError, closed_classes, stationary};

@@ -140,6 +140,11 @@ spec_request! {
         /// answer inside.
         #[serde(default)]
         pub require: Option<super::require::CodesignRequireDto>,
+        /// The channel's posterior (the counts `/v1/channels/estimate` returns) with a
+        /// `credibility`: the cheapest almost-sure design whose policy certifies
+        /// `stability.interval_s` in at least that share of the posterior's draws.
+        #[serde(default)]
+        pub channel_posterior: Option<super::posterior::ChannelPosteriorDto>,
     }
 }
 
@@ -401,6 +406,10 @@ pub struct CodesignResponse {
     /// `sdp` diagnostics.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sdp: Option<SdpDto>,
+    /// With `channel_posterior`: the design interval the credibility needed, and the
+    /// credibility reached on fresh posterior draws.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub credible: Option<super::posterior::CredibleDto>,
 }
 
 impl CodesignResponse {
@@ -464,6 +473,7 @@ impl CodesignResponse {
                 moment_eigenvalue_ratio: d.eigenvalue_ratio,
                 extracted: d.extracted,
             }),
+            credible: None,
         }
     }
 }

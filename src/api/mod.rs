@@ -19,6 +19,7 @@ pub mod mati;
 pub mod mati_sweep;
 mod parse;
 pub mod policy;
+pub mod posterior;
 mod problem;
 pub mod rayleigh;
 pub mod require;

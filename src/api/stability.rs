@@ -33,6 +33,11 @@ spec_request! {
         /// the answer inside.
         #[serde(default)]
         pub require: Option<super::require::StabilityRequireDto>,
+        /// The channel's posterior (the counts `/v1/channels/estimate` returns): the answer
+        /// then also gives each certificate's MATI over posterior draws, and with
+        /// `stability.interval_s` the share of draws that certify it.
+        #[serde(default)]
+        pub channel_posterior: Option<super::posterior::ChannelPosteriorDto>,
     }
 }
 
@@ -90,6 +95,9 @@ pub struct StabilityResponse {
     /// from the initial rate and state.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certificates: Option<CertificatesDto>,
+    /// With `channel_posterior`: the certificates over the channel's posterior draws.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub posterior: Option<super::posterior::PosteriorDto>,
 }
 
 impl StabilityResponse {
@@ -131,6 +139,7 @@ impl StabilityResponse {
             certificates: certificates.and_then(|(c, report)| {
                 CertificatesDto::new(params, c, report, (rates, Some(states)))
             }),
+            posterior: None,
         }
     }
 }

@@ -2,6 +2,7 @@
 
 mod beta;
 mod estimate;
+mod posterior;
 mod rayleigh;
 
 pub use beta::{beta_cdf, beta_quantile};
@@ -9,4 +10,5 @@ pub use estimate::{
     BIC_MARGIN, Fit, LinkCounts, LogPosterior, LogShape, OrderCheck, RowEstimate, Slot,
     TraceCursor, row_posterior,
 };
+pub use posterior::ChannelPosterior;
 pub use rayleigh::{RayleighChannel, RayleighParams, rayleigh_channel};

@@ -140,6 +140,26 @@ impl Spec {
         }
     }
 
+    /// The same instance over another channel of the same sizes (a posterior draw, say).
+    ///
+    /// # Panics
+    /// When the channel's sizes differ.
+    pub fn with_channel(&self, channel: Channel) -> Self {
+        assert_eq!(
+            (channel.n_rates, channel.n_states, channel.n_powers),
+            (
+                self.channel.n_rates,
+                self.channel.n_states,
+                self.channel.n_powers
+            ),
+            "channel sizes"
+        );
+        Self {
+            channel,
+            ..self.clone()
+        }
+    }
+
     /// `(rates, states, actions, powers)`: the sizes every occupation index is built from.
     pub fn dims(&self) -> (usize, usize, usize, usize) {
         (

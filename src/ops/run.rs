@@ -13,11 +13,13 @@ use super::study::{
 };
 use crate::analysis::{
     CertificateReport, LevelVerdict, answer_mati, evaluate, policy_certificates,
+    posterior_certificates,
 };
 use crate::api::ApiError;
 use crate::api::codesign::{CodesignRequest, CodesignResponse};
 use crate::api::mati::{MatiRequest, MatiResponse};
 use crate::api::mati_sweep::MatiSweepResponse;
+use crate::api::posterior::{CredibleDto, PosteriorDto};
 use crate::api::rayleigh::{RayleighRequest, RayleighResponse};
 use crate::api::series::wire;
 use crate::api::simulate::{
@@ -28,21 +30,81 @@ use crate::api::spec::check_box_rate_dtos;
 use crate::api::stability::{StabilityRequest, StabilityResponse};
 use crate::api::sweep::{SweepResponse, study_points};
 use crate::api::tradeoff::{TradeoffRequest, TradeoffResponse};
+use crate::channel::ChannelPosterior;
 use crate::channel::rayleigh_channel;
+use crate::model::ValidationError;
+use crate::solve::{CodesignInput, Credibility, IntervalTarget, Requirement, credible_codesign};
 
 /// `codesign`.
 pub fn codesign(req: CodesignRequest, cx: &Context) -> Result<CodesignResponse, ApiError> {
     let settings = cx.settings;
     let max_time = Duration::from_millis(settings.max_time_limit_ms);
     let input = req.to_input(&settings.limits, max_time)?;
+    let credible = credible_request(&req, &input)?;
     let started = Instant::now();
-    let solved = input.solve(&cx.stop.control(input.options.time_limit))?;
-    let out = CodesignResponse::new(&input, &solved, input.mati_s(&solved));
+    let control = cx.stop.control(input.options.time_limit);
+    let out = match credible {
+        None => {
+            let solved = input.solve(&control)?;
+            CodesignResponse::new(&input, &solved, input.mati_s(&solved))
+        }
+        Some((posterior, credibility, interval_s)) => {
+            let d = credible_codesign(&input, &posterior, credibility, &control)?;
+            let mut out = CodesignResponse::new(&input, &d.design, input.mati_s(&d.design));
+            out.credible = Some(CredibleDto::new(&d, interval_s, &credibility));
+            out
+        }
+    };
     if let Some(observe) = cx.on_solve {
         observe(&wire(out.method), &wire(out.status), started.elapsed());
     }
     gate(req.require.as_ref(), &out)?;
     Ok(out)
+}
+
+/// The posterior, credibility and interval of a credible co-design request, checked: `None`
+/// without `channel_posterior`.
+pub fn credible_request(
+    req: &CodesignRequest,
+    input: &CodesignInput,
+) -> Result<Option<(ChannelPosterior, Credibility, f64)>, ValidationError> {
+    let Some(dto) = &req.channel_posterior else {
+        return Ok(None);
+    };
+    let level = dto.credibility.ok_or_else(|| {
+        ValidationError::new(
+            "channel_posterior.credibility",
+            "is required in a co-design: the share of posterior draws in which the policy must \
+             certify stability.interval_s",
+        )
+    })?;
+    if !(level > 0.0 && level < 1.0) {
+        return Err(ValidationError::new(
+            "channel_posterior.credibility",
+            format!("must lie strictly between 0 and 1, got {level}"),
+        ));
+    }
+    let interval_s = match input.requirement {
+        Requirement::AlmostSure {
+            target: IntervalTarget::Interval(t),
+            ..
+        } => t,
+        _ => {
+            return Err(ValidationError::new(
+                "channel_posterior",
+                "a credible co-design is an almost-sure design for an interval: give \
+                 stability.certificate almost_sure with interval_s",
+            ));
+        }
+    };
+    // The bisection judges up to 42 designs on the draws.
+    let (posterior, samples, seed) = dto.to_posterior(&input.spec, 42)?;
+    let credibility = Credibility {
+        level,
+        samples,
+        seed,
+    };
+    Ok(Some((posterior, credibility, interval_s)))
 }
 
 /// `stability`.
@@ -67,13 +129,27 @@ pub fn stability(req: StabilityRequest, cx: &Context) -> Result<StabilityRespons
         None => None,
     };
     let verdict = LevelVerdict::new(&params, &eval);
-    let out = StabilityResponse::new(
+    let mut out = StabilityResponse::new(
         &spec,
         &params,
         &eval,
         &verdict,
         certificates.as_ref().map(|(c, r)| (c, r)),
     );
+    if let Some(dto) = &req.channel_posterior {
+        if dto.credibility.is_some() {
+            return Err(ValidationError::new(
+                "channel_posterior.credibility",
+                "is used by /v1/codesign; /v1/stability answers each certificate's \
+                 probability_certified at stability.interval_s",
+            )
+            .into());
+        }
+        let (posterior, samples, seed) = dto.to_posterior(&spec, 1)?;
+        let draws = (samples, seed);
+        let p = posterior_certificates(&spec, &policy, initial, &params, &posterior, draws);
+        out.posterior = Some(PosteriorDto::new(&p, seed, params.interval_s));
+    }
     gate(req.require.as_ref(), &out)?;
     Ok(out)
 }

@@ -195,7 +195,15 @@ pub fn solve_all(
 /// to.
 pub fn base_request(base: &Value) -> Result<CodesignRequest, ApiError> {
     let bytes = serde_json::to_vec(base).map_err(|e| ApiError::Internal(e.to_string()))?;
-    crate::api::parse(&bytes)
+    let req: CodesignRequest = crate::api::parse(&bytes)?;
+    if req.channel_posterior.is_some() {
+        return Err(ValidationError::new(
+            "channel_posterior",
+            "is used by /v1/codesign alone: a study solves each point at the request's channel",
+        )
+        .into());
+    }
+    Ok(req)
 }
 
 /// What a co-design study asks for besides its axes.

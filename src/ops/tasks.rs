@@ -98,7 +98,8 @@ pub fn plan_job(
     let one = || Ok(vec![json!({"path": operation.path(), "body": request})]);
     let checked: Result<Vec<Value>, ApiError> = (|| match Request::parse(operation, &bytes)? {
         Request::Codesign(req) => {
-            req.to_input(&settings.limits, max_time)?;
+            let input = req.to_input(&settings.limits, max_time)?;
+            super::run::credible_request(&req, &input)?;
             one()
         }
         Request::Simulate(req) => {

@@ -9,6 +9,7 @@ use crate::control::Control;
 use crate::model::Spec;
 
 /// A validated co-design request.
+#[derive(Debug, Clone)]
 pub struct CodesignInput {
     /// The instance.
     pub spec: Spec,

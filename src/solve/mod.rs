@@ -10,6 +10,7 @@ mod boxed_simplex;
 mod branch;
 mod codesign;
 mod conic;
+mod credible;
 mod curve;
 mod fixed;
 mod input;
@@ -35,6 +36,7 @@ pub use codesign::{
     AlmostSureVerification, Codesign, INTERVAL_TOLERANCE, Method, SolveError, almost_sure_tradeoff,
     codesign, codesign_almost_sure, design,
 };
+pub use credible::{Credibility, CredibleDesign, credible_codesign};
 pub use curve::{Curve, MAX_VERTICES, Vertex};
 pub use input::CodesignInput;
 pub use interior::InteriorPoint;
