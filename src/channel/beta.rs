@@ -29,42 +29,30 @@ fn ln_gamma(x: f64) -> f64 {
     0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + sum.ln()
 }
 
+/// One step of the modified Lentz method with numerator `aa`: the updated `c` and `d`, and the
+/// factor the fraction's value is multiplied by.
+fn lentz_step(c: f64, d: f64, aa: f64) -> (f64, f64, f64) {
+    const TINY: f64 = 1e-300;
+    let guard = |x: f64| if x.abs() < TINY { TINY } else { x };
+    let d = 1.0 / guard(1.0 + aa * d);
+    let c = guard(1.0 + aa / c);
+    (c, d, c * d)
+}
+
 /// The continued fraction of the incomplete beta function (modified Lentz).
 fn beta_fraction(a: f64, b: f64, x: f64) -> f64 {
-    const TINY: f64 = 1e-300;
     let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < TINY {
-        d = TINY;
-    }
-    d = 1.0 / d;
-    let mut h = d;
+    // The first step, from c = infinity and d = 1: c = 1, d = 1 / (1 - qab x / qap).
+    let (mut c, mut d, mut h) = lentz_step(f64::INFINITY, 1.0, -qab * x / qap);
     for m in 1..=500 {
         let m = m as f64;
         let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        let step = d * c;
+        let even = m * (b - m) * x / ((qam + m2) * (a + m2));
+        let (c1, d1, step) = lentz_step(c, d, even);
+        h *= step;
+        let odd = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+        let (c2, d2, step) = lentz_step(c1, d1, odd);
+        (c, d) = (c2, d2);
         h *= step;
         if (step - 1.0).abs() < 1e-15 {
             break;
