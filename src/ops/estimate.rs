@@ -142,6 +142,22 @@ mod tests {
     }
 
     #[test]
+    fn an_snr_column_gives_the_fastest_rate_it_meets() {
+        let query = format!("{NAMES}&min_snr_db=0,6");
+        let text = "trace,state,power,snr_db\na,s1,L,2.5\na,s1,L,6\na,s1,L,11\na,s1,L,0\n";
+        let out = read(&query, text).unwrap();
+        // 2.5 dB is r1, 6 and 11 dB are r2, 0 dB is r1 again.
+        assert_eq!(out.counts.channel["r1"]["s1"]["L"]["r2"], 1);
+        assert_eq!(out.counts.channel["r2"]["s1"]["L"]["r2"], 1);
+        assert_eq!(out.counts.channel["r2"]["s1"]["L"]["r1"], 1);
+        let below = read(&query, "trace,state,power,snr_db\na,s1,L,-3\na,s1,L,1\n");
+        match below {
+            Err(ApiError::InvalidField(v)) => assert_eq!(v.field, "line 2: snr_db"),
+            other => panic!("{:?}", other.map(|o| o.traces)),
+        }
+    }
+
+    #[test]
     fn refusals_name_the_line_and_column() {
         let field = |query: &str, text: &str| match read(query, text) {
             Err(ApiError::InvalidField(v)) => (v.field, v.message),
