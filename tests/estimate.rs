@@ -233,12 +233,10 @@ fn almost_sure_request() -> sdmc_codesign::api::codesign::CodesignRequest {
     serde_json::from_value(case["request"]["body"].clone()).unwrap()
 }
 
-/// Over 100 replications, each a 2,000-slot log of the worked instance: the credible design at
-/// 0.95 (its design interval picked on 100 posterior draws) certifies 20 ms under the true
-/// channel in 87 of them, where the posterior-mean design at 20 ms fails in 66. The Bayesian
-/// credibility is not a frequentist guarantee for a policy tuned to its own estimate (it favours
-/// the rows whose estimates happen to be good), so 87%, not 95%: the bounds below hold what is
-/// reached, with a margin for other CPUs.
+/// Over 200 replications, each a 2,000-slot log of the worked instance: the credible design at
+/// 0.95 (its design interval picked on 100 draws of the widened posterior) certifies 20 ms under
+/// the true channel in at least 95% of them, where the posterior-mean design at 20 ms fails in
+/// about two thirds.
 #[test]
 fn a_credible_design_holds_on_the_true_channel_at_its_credibility() {
     use sdmc_codesign::analysis::{certifies, policy_certificates};
@@ -261,8 +259,7 @@ fn a_credible_design_holds_on_the_true_channel_at_its_credibility() {
         })
     };
     let mut rng = SplitMix(2026);
-    let control = Control::with_time_limit(std::time::Duration::from_secs(60));
-    let reps = 100;
+    let reps = 200;
     let (mut credible_holds, mut mean_fails) = (0, 0);
     for rep in 0..reps {
         let counts = logged(&truth.spec, 2000, &mut rng);
@@ -279,6 +276,8 @@ fn a_credible_design_holds_on_the_true_channel_at_its_credibility() {
             samples: 100,
             seed: rep,
         };
+        // A deadline of its own for each replication.
+        let control = Control::with_time_limit(std::time::Duration::from_secs(60));
         let design = credible_codesign(&input, &posterior, credibility, &control).unwrap();
         assert!(
             design.met,
@@ -292,6 +291,6 @@ fn a_credible_design_holds_on_the_true_channel_at_its_credibility() {
         "credible design holds in {credible_holds} of {reps}; the posterior-mean design fails in \
          {mean_fails}"
     );
-    assert!(credible_holds >= 84, "{credible_holds} of {reps}");
-    assert!(mean_fails >= 60, "{mean_fails} of {reps}");
+    assert!(credible_holds >= 190, "{credible_holds} of {reps}");
+    assert!(mean_fails >= 120, "{mean_fails} of {reps}");
 }

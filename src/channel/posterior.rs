@@ -13,6 +13,8 @@ pub struct ChannelPosterior {
     n_powers: usize,
     /// `alpha[row * n_rates + j]`, rows in the order `(r, s, p)`.
     alpha: Vec<f64>,
+    /// The prior's parameter per entry.
+    prior: f64,
 }
 
 /// A standard normal draw (Box-Muller; one of the pair).
@@ -57,6 +59,20 @@ impl ChannelPosterior {
             n_states,
             n_powers,
             alpha: counts.iter().map(|&c| prior + c as f64).collect(),
+            prior,
+        }
+    }
+
+    /// The posterior of a `1/factor` share of the same log (every count divided by `factor`):
+    /// the same mean, `factor` times the spread.
+    pub fn widened(&self, factor: f64) -> Self {
+        Self {
+            alpha: self
+                .alpha
+                .iter()
+                .map(|a| self.prior + (a - self.prior) / factor)
+                .collect(),
+            ..self.clone()
         }
     }
 

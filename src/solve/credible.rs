@@ -1,7 +1,12 @@
 //! A co-design that holds on the real link with a stated credibility, when the channel is known
 //! only through its posterior: the cheapest almost-sure design, at the posterior mean, for the
 //! shortest design interval `T' >= T` whose policy certifies `T` on at least that share of the
-//! posterior's draws.
+//! draws of the posterior widened [`JUDGING_WIDENING`] times.
+//!
+//! Judged on the posterior itself, a policy designed at its mean is over-trusted: the design
+//! leans on the rows whose estimates happen to look good, and the draws are centred on those
+//! same estimates. On the worked instance such a design at 0.95 held on the true link in 88.5%
+//! of 200 logs; judged on the posterior of half the log (twice its spread), in 98%.
 
 use rayon::prelude::*;
 
@@ -41,6 +46,11 @@ pub struct CredibleDesign {
     pub met: bool,
 }
 
+/// The judging draws come from the posterior of `1 / JUDGING_WIDENING` of the log: 2 is the
+/// posterior of half the log, with twice the spread (an empirical correction for the design's
+/// tuning to its own estimate, checked on the worked instance in `tests/estimate.rs`).
+pub const JUDGING_WIDENING: f64 = 2.0;
+
 /// Most bisection steps on the design interval (it stops at 0.1% of the interval).
 const STEPS: usize = 40;
 
@@ -68,7 +78,8 @@ fn share(
     certified as f64 / n
 }
 
-/// The credible design of `input` (an almost-sure design for an interval), under `posterior`.
+/// The credible design of `input` (an almost-sure design for an interval, at the posterior mean),
+/// under `posterior`, judged on its widened draws.
 pub fn credible_codesign(
     input: &CodesignInput,
     posterior: &ChannelPosterior,
@@ -94,6 +105,7 @@ pub fn credible_codesign(
         };
         one.solve(control)
     };
+    let posterior = &posterior.widened(JUDGING_WIDENING);
     let samples = credibility.samples as u64;
     let design_draws = (credibility.seed, 0..samples);
     let fresh = || (credibility.seed, samples..2 * samples);
