@@ -52,14 +52,12 @@ pub struct LoggedEnvironmentDto {
     /// then estimated too.
     #[serde(default)]
     pub actions: Option<Vec<String>>,
-    /// Accepted and not used.
+    /// A spec's `transitions[s][a][s']`: accepted and not used.
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
-    pub transitions: Option<serde_json::Value>,
-    /// Accepted and not used.
+    pub transitions: Option<IndexMap<String, IndexMap<String, IndexMap<String, f64>>>>,
+    /// A spec's `cost[s][a]`: accepted and not used.
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
-    pub cost: Option<serde_json::Value>,
+    pub cost: Option<IndexMap<String, IndexMap<String, f64>>>,
 }
 
 /// One logged transmission slot.

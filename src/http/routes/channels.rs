@@ -43,8 +43,8 @@ pub async fn rayleigh(State(state): State<AppState>, body: JsonBody) -> Result<R
         ("states" = Option<String>, Query, description = "CSV only: the environment's state names"),
         ("actions" = Option<String>, Query, description = "CSV only: the action names, when the log has an action column"),
         ("min_snr_db" = Option<String>, Query, description = "CSV only: each rate's SNR threshold in dB, for an snr_db column"),
-        ("prior" = Option<f64>, Query, description = "CSV only: the Dirichlet prior per entry (default 0.5)"),
-        ("credibility" = Option<f64>, Query, description = "CSV only: the intervals' probability (default 0.95)"),
+        ("prior" = Option<String>, Query, description = "CSV only: the Dirichlet prior per entry, a positive number (default 0.5)"),
+        ("credibility" = Option<String>, Query, description = "CSV only: the intervals' probability, a number in (0, 1) (default 0.95)"),
     ),
     responses(
         (status = 200, description = "The estimate", body = EstimateResponse),
