@@ -487,8 +487,7 @@ pub fn mati_sweep(
     for (v, one, sim) in &runs {
         let search =
             sim.empirical_mati((one.lo_s, one.hi_s), one.tolerance, one.probes, &control)?;
-        let sufficient = sim.sufficient_matis(one.zeta);
-        let required = sim.required_lambda_bar();
+        let (required, sufficient) = sim.sufficient_matis(one.zeta);
         points.push(MatiSweepPointDto::new(
             *v,
             sim,

@@ -261,7 +261,8 @@ pub fn run_task(
 ) -> TaskOutcome {
     let path = task["path"].as_str().unwrap_or_default();
     let Some(operation) = Operation::from_path(path) else {
-        return TaskOutcome::Failed(internal(&format!("a task names no operation: {path:?}")));
+        let e = ApiError::Internal(format!("a task names no operation: {path:?}"));
+        return task_outcome(Err(e), false);
     };
     let body = task["body"].to_string();
     let sink = run.progress.clone();
@@ -296,17 +297,6 @@ pub fn task_outcome(answered: Result<Value, ApiError>, cancelled: bool) -> TaskO
             let (problem, _) = e.problem();
             TaskOutcome::Failed(serde_json::to_value(problem).unwrap_or_default())
         }
-    }
-}
-
-fn internal(detail: &str) -> Value {
-    task_outcome_problem(ApiError::Internal(detail.to_string()))
-}
-
-fn task_outcome_problem(e: ApiError) -> Value {
-    match task_outcome(Err(e), false) {
-        TaskOutcome::Failed(v) => v,
-        _ => Value::Null,
     }
 }
 

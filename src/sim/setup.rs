@@ -554,9 +554,11 @@ impl Simulation {
     /// Every certificate's sufficient MATI for this loop, by name, finite ones only: Theorem 1
     /// at the chain's required level (with `zeta`, when that level is below 1 and `L > 0`),
     /// and the box-quantizer certificates with the box's own factors.
-    pub fn sufficient_matis(&self, zeta: Option<f64>) -> Vec<(&'static str, f64)> {
+    /// Returns them with the chain's required level, which Theorem 1's is taken at.
+    pub fn sufficient_matis(&self, zeta: Option<f64>) -> (Option<f64>, Vec<(&'static str, f64)>) {
+        let required = self.required_lambda_bar();
         let mut out = Vec::new();
-        if let (Some(level), Some(zeta)) = (self.required_lambda_bar(), zeta)
+        if let (Some(level), Some(zeta)) = (required, zeta)
             && level < 1.0
             && self.l() > 0.0
         {
@@ -571,7 +573,7 @@ impl Simulation {
             out.extend(crate::analysis::BOX_CERTIFICATES.into_iter().zip(boxed));
         }
         out.retain(|(_, t)| t.is_finite());
-        out
+        (required, out)
     }
 
     /// Theorem 1's sufficient MATI, when `zeta` and `lambda_bar` were given.
