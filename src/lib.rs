@@ -15,6 +15,7 @@ pub mod config;
 pub mod control;
 pub mod http;
 pub mod jobs;
+pub mod linalg;
 pub mod model;
 pub mod ops;
 pub mod render;

@@ -407,9 +407,9 @@ fn steer_by_rescan(
                         .flat_map(|(r2, pr)| {
                             let settled = &settled;
                             spec.environment()
-                                .next_state(s, a)
+                                .successors(s, a)
                                 .iter()
-                                .enumerate()
+                                .copied()
                                 .filter(move |(s2, _)| settled[r2 * ns + s2])
                                 .map(move |(_, ps)| pr * ps)
                         })

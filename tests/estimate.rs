@@ -48,7 +48,7 @@ fn logged(spec: &Spec, slots: usize, rng: &mut SplitMix) -> LinkCounts {
             },
         );
         r = pick(rng, spec.channel().next_rate(r, s, p));
-        s = pick(rng, spec.environment().next_state(s, a));
+        s = pick(rng, &spec.environment().transition(s, a).to_dense());
     }
     counts
 }
@@ -136,7 +136,11 @@ fn the_environment_is_estimated_from_the_logged_actions() {
     for s in 0..spec.n_states() {
         for a in 0..spec.n_actions() {
             let row = &env[s * spec.n_actions() + a];
-            for (m, t) in row.mean.iter().zip(spec.environment().next_state(s, a)) {
+            for (m, t) in row
+                .mean
+                .iter()
+                .zip(&spec.environment().transition(s, a).to_dense())
+            {
                 assert!((m - t).abs() < 0.01, "s{s} a{a}: {m} vs {t}");
             }
         }

@@ -53,7 +53,7 @@ fn evaluation_agrees_with_independent_computations() {
         let eval = evaluate(&spec, &policy, (0, 0)).unwrap();
 
         // Stationary distribution: a fixed point of the chain, as power iteration finds it.
-        let t = rate_state_chain(&spec, &policy);
+        let t = rate_state_chain(&spec, &policy).to_dense();
         let n = t.nrows();
         let mut pi = nalgebra::DVector::from_element(n, 1.0 / n as f64);
         for _ in 0..5000 {

@@ -7,9 +7,7 @@
 //! - the `m`-th moment of `xi` decays iff `exp(m L_b T) rho(D_m P) < 1`, with `D_m` the diagonal of
 //!   `lambda_r^m` over the chain's states, which gives `T_m = ln(1 / rho(D_m P)) / (m L_b)`.
 
-use nalgebra::DMatrix;
-
-use super::chain::rate_state_chain;
+use super::chain::{Chain, rate_state_chain};
 use super::evaluate::EvaluationError;
 use super::stationary::{StationaryError, closed_classes, stationary};
 use crate::model::{Policy, Spec};
@@ -58,7 +56,7 @@ pub struct BoxCertificates {
 /// `rate_of[y]`, started in `initial`; `lambdas[r]` is the box's factor at a transmission with
 /// rate `r` and `growth_rate` is `L_b > 0`.
 pub fn box_certificates(
-    t: &DMatrix<f64>,
+    t: &Chain,
     rate_of: &[usize],
     lambdas: &[f64],
     initial: usize,
@@ -92,13 +90,12 @@ pub fn box_certificates(
 }
 
 fn class_certificate(
-    t: &DMatrix<f64>,
+    t: &Chain,
     states: Vec<usize>,
     rate_of: &[usize],
     lambdas: &[f64],
 ) -> Result<ClassCertificate, StationaryError> {
-    let sub = DMatrix::from_fn(states.len(), states.len(), |i, j| t[(states[i], states[j])]);
-    let pi = stationary(&sub)?;
+    let pi = stationary(&t.restrict(&states, |_| 1.0))?;
     let mut rate_frequency = vec![0.0; lambdas.len()];
     for (y, p) in states.iter().zip(&pi) {
         rate_frequency[rate_of[*y]] += p;
@@ -116,14 +113,13 @@ fn class_certificate(
 }
 
 /// Which states the chain can reach from `initial` (itself included).
-pub fn reachable_from(t: &DMatrix<f64>, initial: usize) -> Vec<bool> {
-    let n = t.nrows();
-    let mut seen = vec![false; n];
+pub fn reachable_from(t: &Chain, initial: usize) -> Vec<bool> {
+    let mut seen = vec![false; t.n()];
     let mut stack = vec![initial];
     seen[initial] = true;
     while let Some(y) = stack.pop() {
-        for z in 0..n {
-            if t[(y, z)] > 0.0 && !seen[z] {
+        for z in t.successors(y) {
+            if !seen[z] {
                 seen[z] = true;
                 stack.push(z);
             }
@@ -133,11 +129,9 @@ pub fn reachable_from(t: &DMatrix<f64>, initial: usize) -> Vec<bool> {
 }
 
 /// `rho(D P)` restricted to the states in `keep`, with `D = diag(weight(y))`.
-fn spectral_radius(t: &DMatrix<f64>, keep: &[bool], weight: impl Fn(usize) -> f64) -> f64 {
-    let states: Vec<usize> = (0..t.nrows()).filter(|&y| keep[y]).collect();
-    let n = states.len();
-    let m = DMatrix::from_fn(n, n, |i, j| weight(states[i]) * t[(states[i], states[j])]);
-    super::perron::spectral_radius(&m)
+fn spectral_radius(t: &Chain, keep: &[bool], weight: impl Fn(usize) -> f64) -> f64 {
+    let states: Vec<usize> = (0..t.n()).filter(|&y| keep[y]).collect();
+    super::perron::spectral_radius(&t.restrict(&states, weight))
 }
 
 /// The certificates of `policy` on `spec`, for a loop starting in `initial = (rate, state)` whose
@@ -150,7 +144,7 @@ pub fn policy_certificates(
 ) -> Result<BoxCertificates, EvaluationError> {
     let ns = spec.n_states();
     let chain = rate_state_chain(spec, policy);
-    let rate_of: Vec<usize> = (0..chain.nrows()).map(|y| y / ns).collect();
+    let rate_of: Vec<usize> = (0..chain.n()).map(|y| y / ns).collect();
     let start = initial.0 * ns + initial.1;
     box_certificates(&chain, &rate_of, &spec.lambdas(), start, growth_rate)
         .map_err(|_| EvaluationError::Numerical)
@@ -176,10 +170,11 @@ pub fn theorem1_linear_level(interval_s: f64, l: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DMatrix;
 
     /// The i.i.d. law `P(r1) = 0.2`, bits (0, 2): a chain on the two rates whose rows are the law.
-    fn iid() -> (DMatrix<f64>, Vec<usize>, Vec<f64>) {
-        let t = DMatrix::from_row_slice(2, 2, &[0.2, 0.8, 0.2, 0.8]);
+    fn iid() -> (Chain, Vec<usize>, Vec<f64>) {
+        let t = Chain::from_dense(&DMatrix::from_row_slice(2, 2, &[0.2, 0.8, 0.2, 0.8]));
         (t, vec![0, 1], vec![1.0, 0.25])
     }
 
@@ -208,7 +203,11 @@ mod tests {
     fn only_reachable_classes_count() {
         // State 0 is transient and leads to 1 (rate r2, absorbing) or 2 (rate r1, absorbing);
         // from state 1 only the first class is reachable.
-        let t = DMatrix::from_row_slice(3, 3, &[0.0, 0.5, 0.5, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        let t = Chain::from_dense(&DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.0, 0.5, 0.5, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        ));
         let (rate_of, lambdas) = (vec![0, 1, 0], vec![1.0, 0.5]);
         let from0 = box_certificates(&t, &rate_of, &lambdas, 0, 10.0).unwrap();
         assert_eq!(from0.classes.len(), 2);

@@ -140,9 +140,11 @@ pub fn evaluate(
     for &r in &transient_rates {
         let mut worst = vec![0.0; m];
         for s in (0..ns).filter(|&s| reached[r * ns + s]) {
-            let row = chain.row(r * ns + s);
-            for (to, w) in worst.iter_mut().enumerate() {
-                let into: f64 = (0..ns).map(|s2| row[to * ns + s2]).sum();
+            let mut into = vec![0.0; m];
+            for &(z, p) in chain.row(r * ns + s) {
+                into[z / ns] += p;
+            }
+            for (w, into) in worst.iter_mut().zip(into) {
                 *w = f64::max(*w, into);
             }
         }

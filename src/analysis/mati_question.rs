@@ -4,6 +4,8 @@
 
 use nalgebra::DMatrix;
 
+use super::chain::Chain;
+
 use super::{
     BoxCertificates, CertificateReport, LinearLoop, RateTransitions, Regime, StabilityParams,
     StationaryError, box_certificates, check_lambda_bar, lambda_bar_for_interval, mati, regime,
@@ -126,7 +128,9 @@ fn chain_certificates(
     growth_rate: f64,
 ) -> Result<BoxCertificates, StationaryError> {
     let m = factors.len();
-    let t = DMatrix::from_fn(m, m, |i, j| pbar.row(i).map_or(0.0, |row| row[j]));
+    let t = Chain::from_dense(&DMatrix::from_fn(m, m, |i, j| {
+        pbar.row(i).map_or(0.0, |row| row[j])
+    }));
     let rate_of: Vec<usize> = (0..m).collect();
     box_certificates(&t, &rate_of, factors, initial, growth_rate)
 }

@@ -26,7 +26,7 @@ pub use box_certificates::{
 pub use certified::{
     BOX_CERTIFICATES, CertificateReport, CertifiedAt, CertifiedMatis, ClassVerdict, LevelVerdict,
 };
-pub use chain::rate_state_chain;
+pub use chain::{Chain, rate_state_chain};
 pub use conditions::{
     LEVEL_TOLERANCE, meets_level, required_lambda_bar, required_lambda_bar_one_norm,
 };

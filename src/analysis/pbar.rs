@@ -51,8 +51,16 @@ impl RateTransitions {
     /// are dropped, since those rates never occur.
     pub fn from_start(mut self, initial: usize) -> Self {
         let m = self.rows.len();
-        let t =
-            nalgebra::DMatrix::from_fn(m, m, |i, j| self.rows[i].as_ref().map_or(0.0, |r| r[j]));
+        let t = super::Chain::from_rows(
+            m,
+            self.rows.iter().map(|row| {
+                row.iter()
+                    .flatten()
+                    .copied()
+                    .enumerate()
+                    .collect::<Vec<_>>()
+            }),
+        );
         let seen = super::reachable_from(&t, initial);
         for (row, seen) in self.rows.iter_mut().zip(seen) {
             if !seen {

@@ -11,6 +11,7 @@
 
 use nalgebra::DMatrix;
 
+use super::chain::Chain;
 use super::stationary::strongly_connected;
 use crate::model::eigenvalues;
 
@@ -23,23 +24,21 @@ const WIDTH: f64 = 1e-14;
 /// Most matrix-vector products one block's iteration may take.
 const MAX_PRODUCTS: usize = 200_000;
 
-/// `rho(m)` of the nonnegative square matrix `m`; infinite if `m` has a non-finite entry (no
-/// decay is certified then). Where the eigenvalues of a small block do not converge (a cycle,
-/// say), its Perron root is found by the iteration instead.
-pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
-    let n = m.nrows();
-    if m.iter().any(|v| !v.is_finite()) {
+/// `rho(m)` of the nonnegative square matrix `m` (stored by rows); infinite if `m` has a
+/// non-finite entry (no decay is certified then). Where the eigenvalues of a small block do not
+/// converge (a cycle, say), its Perron root is found by the iteration instead.
+pub fn spectral_radius(m: &Chain) -> f64 {
+    let n = m.n();
+    if m.has_non_finite() {
         return f64::INFINITY;
     }
     if n <= DENSE_UP_TO {
-        let rho = dense_radius(m);
+        let rho = dense_radius(&m.to_dense());
         if rho.is_finite() {
             return rho;
         }
     }
-    let succ: Vec<Vec<usize>> = (0..n)
-        .map(|i| (0..n).filter(|&j| m[(i, j)] > 0.0).collect())
-        .collect();
+    let succ: Vec<Vec<usize>> = (0..n).map(|i| m.successors(i).collect()).collect();
     let component = strongly_connected(&succ);
     let count = component.iter().max().map_or(0, |c| c + 1);
     let mut blocks: Vec<Vec<usize>> = vec![Vec::new(); count];
@@ -49,17 +48,21 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
     blocks
         .iter()
         .map(|block| match block.len() {
-            1 => m[(block[0], block[0])],
-            len if len <= DENSE_UP_TO => {
-                let rho = dense_radius(&DMatrix::from_fn(len, len, |i, j| m[(block[i], block[j])]));
+            1 => m.get(block[0], block[0]),
+            len => {
+                let sub = m.restrict(block, |_| 1.0);
                 // The eigenvalues of a cyclic block may not converge; its Perron root does.
+                let rho = if len <= DENSE_UP_TO {
+                    dense_radius(&sub.to_dense())
+                } else {
+                    f64::INFINITY
+                };
                 if rho.is_finite() {
                     rho
                 } else {
-                    perron_bound(m, block, &succ)
+                    perron_bound(&sub)
                 }
             }
-            _ => perron_bound(m, block, &succ),
         })
         .fold(0.0, f64::max)
 }
@@ -73,32 +76,16 @@ fn dense_radius(m: &DMatrix<f64>) -> f64 {
     })
 }
 
-/// The Collatz-Wielandt upper bound on `rho` of the irreducible block `block` of `m`, whose
-/// positive entries are listed in `succ`.
-fn perron_bound(m: &DMatrix<f64>, block: &[usize], succ: &[Vec<usize>]) -> f64 {
-    let n = block.len();
-    let mut local = vec![usize::MAX; m.nrows()];
-    for (k, &i) in block.iter().enumerate() {
-        local[i] = k;
-    }
-    // The block's rows, sparse: (column in the block, entry).
-    let rows: Vec<Vec<(usize, f64)>> = block
-        .iter()
-        .map(|&i| {
-            succ[i]
-                .iter()
-                .filter(|&&j| local[j] != usize::MAX)
-                .map(|&j| (local[j], m[(i, j)]))
-                .collect()
-        })
-        .collect();
+/// The Collatz-Wielandt upper bound on `rho` of the irreducible nonnegative matrix `m`.
+fn perron_bound(m: &Chain) -> f64 {
+    let n = m.n();
     let mut v = vec![1.0; n];
     let mut w = vec![0.0; n];
     let mut upper = f64::INFINITY;
     for _ in 0..MAX_PRODUCTS {
         let (mut lo, mut hi, mut top) = (f64::INFINITY, 0.0_f64, 0.0_f64);
-        for (k, row) in rows.iter().enumerate() {
-            let av = v[k] + row.iter().map(|(j, a)| a * v[*j]).sum::<f64>();
+        for k in 0..n {
+            let av = v[k] + m.row(k).iter().map(|(j, a)| a * v[*j]).sum::<f64>();
             w[k] = av;
             let ratio = av / v[k];
             lo = lo.min(ratio);
@@ -141,7 +128,7 @@ mod tests {
         let c = weighted_cycle(n, |_| 0.8);
         let s = |i: usize| 1.0 + (i % 7) as f64;
         let m = DMatrix::from_fn(n, n, |i, j| c[(i, j)] * s(j) / s(i));
-        let bound = spectral_radius(&m);
+        let bound = spectral_radius(&Chain::from_dense(&m));
         assert!(bound >= 0.8 - 1e-15, "{bound} below 0.8");
         assert!(bound - 0.8 <= 1e-12, "{bound}");
     }
@@ -159,7 +146,7 @@ mod tests {
             }
             m[(i, half)] = 0.9 * 0.01;
         }
-        let rho = spectral_radius(&m);
+        let rho = spectral_radius(&Chain::from_dense(&m));
         assert!((rho - 1.0).abs() <= 1e-12, "{rho}");
         // Scaled down, the closed block falls below the transient one.
         for i in half..n {
@@ -167,6 +154,6 @@ mod tests {
                 m[(i, j)] *= 0.5;
             }
         }
-        assert!((spectral_radius(&m) - 0.9 * 0.99).abs() <= 1e-12);
+        assert!((spectral_radius(&Chain::from_dense(&m)) - 0.9 * 0.99).abs() <= 1e-12);
     }
 }

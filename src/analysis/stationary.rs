@@ -1,7 +1,9 @@
 //! Stationary distribution of a finite Markov chain, with a plain answer when it is not unique.
 
-use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
+
+use super::chain::Chain;
+use crate::linalg::{Sparse, SparseLu, fill_reducing_order};
 
 /// Why a chain has no single stationary distribution to report.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -15,22 +17,53 @@ pub enum StationaryError {
     Numerical,
 }
 
-/// The unique stationary distribution `pi = pi T` of the row-stochastic matrix `t`.
+/// The unique stationary distribution `pi = pi T` of the row-stochastic chain `t`.
 ///
-/// Uniqueness holds exactly when the chain has one closed communicating class; then
-/// `(T' - I) pi = 0` has rank `n - 1` and replacing any one of its equations by `sum pi = 1` gives a
-/// non-singular system, solved by LU with partial pivoting.
-pub fn stationary(t: &DMatrix<f64>) -> Result<Vec<f64>, StationaryError> {
-    let n = t.nrows();
-    let classes = closed_classes(t);
+/// Uniqueness holds exactly when the chain has one closed communicating class `C`; `pi` is 0
+/// off `C`, and on `C` (irreducible) `(I - T_C)' pi = 0` has rank `|C| - 1`: replacing the
+/// equation of `C`'s last state by `sum pi = 1` gives a non-singular system. Its matrix is
+/// diagonally dominant by columns but for that one row, numbered last, so a sparse LU without
+/// pivoting solves it stably in a fill-reducing order (mathematics section 12).
+pub fn stationary(t: &Chain) -> Result<Vec<f64>, StationaryError> {
+    let mut classes = closed_classes(t);
     if classes.len() > 1 {
         return Err(StationaryError::MultipleClosedClasses(classes));
     }
-    let mut a = t.transpose() - DMatrix::identity(n, n);
-    a.row_mut(n - 1).fill(1.0);
-    let mut b = DVector::zeros(n);
-    b[n - 1] = 1.0;
-    let pi = a.lu().solve(&b).ok_or(StationaryError::Numerical)?;
+    let class = classes.pop().ok_or(StationaryError::Numerical)?;
+    let on_class = irreducible_stationary(&t.restrict(&class, |_| 1.0))?;
+    let mut pi = vec![0.0; t.n()];
+    for (y, p) in class.iter().zip(on_class) {
+        pi[*y] = p;
+    }
+    Ok(pi)
+}
+
+/// The stationary distribution of the irreducible chain `t`.
+fn irreducible_stationary(t: &Chain) -> Result<Vec<f64>, StationaryError> {
+    let n = t.n();
+    let last = n - 1;
+    // Column y of the matrix is row y of I - T with column `last` replaced by ones.
+    let mut columns = Sparse::with_capacity(n, t.nnz() + 2 * n);
+    for y in 0..n {
+        let mut diagonal = if y == last { 0.0 } else { 1.0 };
+        for &(j, p) in t.row(y) {
+            if j == y {
+                diagonal -= p;
+            } else if j != last {
+                columns.push(j, -p);
+            }
+        }
+        if y != last {
+            columns.push(y, diagonal);
+        }
+        columns.push(last, 1.0);
+        columns.end_line();
+    }
+    let order = fill_reducing_order(n, |y| t.successors(y).collect(), Some(last));
+    let lu = SparseLu::factor(&columns, order).map_err(|_| StationaryError::Numerical)?;
+    let mut e_last = vec![0.0; n];
+    e_last[last] = 1.0;
+    let pi = lu.solve(&e_last);
     if pi.iter().any(|p| !p.is_finite() || *p < -1e-9) {
         return Err(StationaryError::Numerical);
     }
@@ -42,11 +75,9 @@ pub fn stationary(t: &DMatrix<f64>) -> Result<Vec<f64>, StationaryError> {
 
 /// The closed communicating classes of the chain (strongly connected components of the graph of
 /// positive transitions that no edge leaves), each sorted, in order of their smallest state.
-pub fn closed_classes(t: &DMatrix<f64>) -> Vec<Vec<usize>> {
-    let n = t.nrows();
-    let succ: Vec<Vec<usize>> = (0..n)
-        .map(|i| (0..n).filter(|&j| t[(i, j)] > 0.0).collect())
-        .collect();
+pub fn closed_classes(t: &Chain) -> Vec<Vec<usize>> {
+    let n = t.n();
+    let succ: Vec<Vec<usize>> = (0..n).map(|i| t.successors(i).collect()).collect();
     let component = strongly_connected(&succ);
     let count = component.iter().max().map_or(0, |c| c + 1);
     let mut leaves = vec![false; count];
@@ -121,17 +152,22 @@ pub(super) fn strongly_connected(succ: &[Vec<usize>]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DMatrix;
+
+    fn chain(n: usize, entries: &[f64]) -> Chain {
+        Chain::from_dense(&DMatrix::from_row_slice(n, n, entries))
+    }
 
     #[test]
     fn two_state_chain() {
-        let t = DMatrix::from_row_slice(2, 2, &[0.9, 0.1, 0.5, 0.5]);
+        let t = chain(2, &[0.9, 0.1, 0.5, 0.5]);
         let pi = stationary(&t).unwrap();
         assert!((pi[0] - 5.0 / 6.0).abs() < 1e-15 && (pi[1] - 1.0 / 6.0).abs() < 1e-15);
     }
 
     #[test]
     fn transient_states_get_no_mass() {
-        let t = DMatrix::from_row_slice(3, 3, &[0.5, 0.5, 0.0, 0.0, 0.2, 0.8, 0.0, 0.6, 0.4]);
+        let t = chain(3, &[0.5, 0.5, 0.0, 0.0, 0.2, 0.8, 0.0, 0.6, 0.4]);
         let pi = stationary(&t).unwrap();
         assert_eq!(pi[0], 0.0);
         assert!((pi[1] - 3.0 / 7.0).abs() < 1e-15);
@@ -139,8 +175,7 @@ mod tests {
 
     #[test]
     fn several_closed_classes_are_reported_not_picked() {
-        let t = DMatrix::from_row_slice(
-            4,
+        let t = chain(
             4,
             &[
                 1.0, 0.0, 0.0, 0.0, 0.2, 0.3, 0.5, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.5, 0.5,

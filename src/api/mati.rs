@@ -243,12 +243,12 @@ fn rates_and_pbar(
             .enumerate()
             .map(|(j, row)| {
                 distribution(&format!("pbar.{}", names.name(j)), row, &names, "rate")
-                    .map(|d| Some(d.probs().to_vec()))
+                    .map(|d| Some(d.to_dense()))
             })
             .collect::<Result<Vec<_>, _>>()?,
         Chain::Iid(law) => {
             let law = distribution("rate_law.iid", Some(law), &names, "rate")?;
-            vec![Some(law.probs().to_vec()); names.len()]
+            vec![Some(law.to_dense()); names.len()]
         }
     };
     Ok((parsed, names, RateTransitions::from_rows(rows)))

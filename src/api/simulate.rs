@@ -265,7 +265,7 @@ fn simulation(
         }
         (None, Some(law)) => {
             let probs = distribution("rate_law.iid", Some(&law.iid), &rate_names, "rate")?;
-            (RateLaw::Iid(probs.probs().to_vec()), None)
+            (RateLaw::Iid(probs.to_dense()), None)
         }
         (Some(policy), None) => {
             let missing = |field: &str| ValidationError::new(field, "is required with policy");

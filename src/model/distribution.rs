@@ -4,10 +4,15 @@ use super::error::{ValidationError, non_negative};
 pub const SUM_TOLERANCE: f64 = 1e-9;
 
 /// A probability distribution over `0..len()`: every entry finite and non-negative, the entries
-/// summing to 1 within [`SUM_TOLERANCE`]. The field is private so that no unchecked vector can pose
-/// as one.
+/// summing to 1 within [`SUM_TOLERANCE`]. The fields are private so that no unchecked vector can
+/// pose as one. Only the positive entries are kept: a floor's cell leads to a handful of its
+/// thousands of cells, and a dense row per (cell, action) would take memory quadratic in the
+/// floor.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Distribution(Vec<f64>);
+pub struct Distribution {
+    len: usize,
+    support: Vec<(usize, f64)>,
+}
 
 impl Distribution {
     /// Checks `probs` as the distribution found at `field` of the request.
@@ -22,29 +27,52 @@ impl Distribution {
                 format!("probabilities must sum to 1 (within {SUM_TOLERANCE:e}), got {sum}"),
             ));
         }
-        Ok(Self(probs))
+        Ok(Self::new(probs))
+    }
+
+    fn new(probs: Vec<f64>) -> Self {
+        let support = probs
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| **p > 0.0)
+            .map(|(i, p)| (i, *p))
+            .collect();
+        Self {
+            len: probs.len(),
+            support,
+        }
     }
 
     /// The point mass on `index` out of `len` outcomes.
     pub fn point(len: usize, index: usize) -> Self {
-        let mut probs = vec![0.0; len];
-        probs[index] = 1.0;
-        Self(probs)
+        Self {
+            len,
+            support: vec![(index, 1.0)],
+        }
     }
 
-    /// The probabilities, indexed by outcome.
-    pub fn probs(&self) -> &[f64] {
-        &self.0
+    /// The probabilities, indexed by outcome (zeros included).
+    pub fn to_dense(&self) -> Vec<f64> {
+        let mut probs = vec![0.0; self.len];
+        for &(i, p) in &self.support {
+            probs[i] = p;
+        }
+        probs
+    }
+
+    /// The positive probabilities `(outcome, probability)`, by outcome.
+    pub fn support(&self) -> &[(usize, f64)] {
+        &self.support
     }
 
     /// Number of outcomes.
     pub fn len(&self) -> usize {
-        self.0.len()
+        self.len
     }
 
     /// True when there are no outcomes (never the case for a parsed distribution).
     pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
+        self.len == 0
     }
 }
 

@@ -51,8 +51,12 @@ impl Environment {
         self.actions.len()
     }
     /// `q(. | s, a)` over the next state.
-    pub fn next_state(&self, s: usize, a: usize) -> &[f64] {
-        self.transitions[s * self.n_actions() + a].probs()
+    pub fn transition(&self, s: usize, a: usize) -> &Distribution {
+        &self.transitions[s * self.n_actions() + a]
+    }
+    /// The states `q(. | s, a)` can lead to, with their probabilities, by state.
+    pub fn successors(&self, s: usize, a: usize) -> &[(usize, f64)] {
+        self.transition(s, a).support()
     }
     /// Control cost `c_m(s, a)`.
     pub fn cost(&self, s: usize, a: usize) -> f64 {

@@ -33,10 +33,7 @@ impl Policy {
             rows.iter().all(|d| d.len() == a * p),
             "joint policy row length"
         );
-        let probs = rows
-            .iter()
-            .flat_map(|d| d.probs().iter().copied())
-            .collect();
+        let probs = rows.iter().flat_map(Distribution::to_dense).collect();
         Self {
             n_states: s,
             n_actions: a,
@@ -57,11 +54,11 @@ impl Policy {
         for r in 0..m {
             for s in 0..ns {
                 let power_row = match power {
-                    PowerRule::ByRate(rows) => rows[r].probs(),
-                    PowerRule::ByRateAndState(rows) => rows[r * ns + s].probs(),
+                    PowerRule::ByRate(rows) => rows[r].to_dense(),
+                    PowerRule::ByRateAndState(rows) => rows[r * ns + s].to_dense(),
                 };
                 assert_eq!(power_row.len(), np, "power policy row length");
-                for &pa in control[s].probs() {
+                for pa in control[s].to_dense() {
                     probs.extend(power_row.iter().map(|pp| pa * pp));
                 }
             }

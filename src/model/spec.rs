@@ -54,7 +54,8 @@ pub struct Channel {
     n_rates: usize,
     n_states: usize,
     n_powers: usize,
-    rows: Vec<Distribution>,
+    /// The rows, dense (there are at most a few dozen rates), one after the other.
+    probs: Vec<f64>,
 }
 
 impl Channel {
@@ -74,13 +75,14 @@ impl Channel {
             n_rates,
             n_states,
             n_powers,
-            rows,
+            probs: rows.iter().flat_map(Distribution::to_dense).collect(),
         }
     }
 
     /// `P(. | r, s, p)` over the next rate.
     pub fn next_rate(&self, r: usize, s: usize, p: usize) -> &[f64] {
-        self.rows[(r * self.n_states + s) * self.n_powers + p].probs()
+        let row = (r * self.n_states + s) * self.n_powers + p;
+        &self.probs[row * self.n_rates..(row + 1) * self.n_rates]
     }
 
     /// Number of rates.

@@ -69,11 +69,42 @@ impl Xoshiro {
         // Round-off left the sum just under 1: the last outcome with positive probability.
         probs.iter().rposition(|p| *p > 0.0).unwrap_or(0)
     }
+
+    /// [`Xoshiro::pick`] over a distribution given by its positive entries `(outcome, p)`: the
+    /// same outcome for the same draw, since the zeros a dense row adds change no running sum.
+    #[inline]
+    pub fn pick_sparse(&mut self, support: &[(usize, f64)]) -> usize {
+        let u = self.uniform();
+        let mut acc = 0.0;
+        for &(i, p) in support {
+            acc += p;
+            if u < acc {
+                return i;
+            }
+        }
+        // Round-off left the sum just under 1: the last outcome with positive probability.
+        support.last().map_or(0, |e| e.0)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sparse_pick_draws_what_the_dense_one_does() {
+        let dense = [0.0, 0.25, 0.0, 0.0, 0.5, 0.25 - 1e-12, 0.0];
+        let support: Vec<(usize, f64)> = dense
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| **p > 0.0)
+            .map(|(i, p)| (i, *p))
+            .collect();
+        let (mut a, mut b) = (Xoshiro::for_run(3, 0), Xoshiro::for_run(3, 0));
+        for _ in 0..100_000 {
+            assert_eq!(a.pick(&dense), b.pick_sparse(&support));
+        }
+    }
 
     #[test]
     fn streams_are_reproducible_and_distinct() {

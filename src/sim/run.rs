@@ -298,7 +298,7 @@ pub(super) fn next_rate_and_state(
             let (a, p) = (choice / np, choice % np);
             *cost_sum += spec.comm_cost(r, s, p) + spec.control_cost(s, a);
             let r2 = rng.pick(spec.channel().next_rate(r, s, p));
-            (r2, rng.pick(spec.environment().next_state(s, a)))
+            (r2, rng.pick_sparse(spec.environment().successors(s, a)))
         }
         RateLaw::Iid(probs) => (rng.pick(probs), s),
     }

@@ -5,10 +5,9 @@ use super::batch::LANES;
 use super::run::{RateLaw, RunSetup};
 use super::search::{MatiSearch, empirical_mati};
 use super::simulate::{SimConfig, SimReport, simulate};
-use nalgebra::DMatrix;
 
 use crate::analysis::{
-    BoxCertificates, EvaluationError, RateTransitions, box_certificates, check_lambda_bar,
+    BoxCertificates, Chain, EvaluationError, RateTransitions, box_certificates, check_lambda_bar,
     evaluate, mati, rate_state_chain, required_lambda_bar, stationary,
 };
 use crate::control::Control;
@@ -169,7 +168,7 @@ fn predict(law: &RateLaw, initial: (usize, usize)) -> Option<Result<Prediction, 
     }))
 }
 
-/// Most `states^2` multiply-adds spent on the transient of [`mean_bits_from`]; past it the chain
+/// Most multiply-adds (transitions of the chain, step after step) spent on the transient of [`mean_bits_from`]; past it the chain
 /// is taken as stationary (its transient has long decayed on chains small enough to matter).
 const TRANSIENT_WORK: usize = 50_000_000;
 
@@ -191,7 +190,7 @@ fn mean_bits_from(
     let mut d = vec![0.0; n];
     d[initial.0 * ns + initial.1] = 1.0;
     let mut transient = 0.0;
-    let steps = k.min(TRANSIENT_WORK / (n * n).max(1));
+    let steps = k.min(TRANSIENT_WORK / chain.nnz().max(1));
     for _ in 0..steps {
         let gap: f64 = d.iter().zip(&pi).map(|(a, b)| (a - b).abs()).sum();
         if gap < 1e-14 {
@@ -203,10 +202,7 @@ fn mean_bits_from(
             .zip(&f)
             .map(|((a, p), b)| (a - p) * b)
             .sum::<f64>();
-        let next: Vec<f64> = (0..n)
-            .map(|z| (0..n).map(|y| d[y] * chain[(y, z)]).sum())
-            .collect();
-        d = next;
+        d = chain.step(&d);
     }
     Some(long_run + transient / k as f64)
 }
@@ -521,13 +517,14 @@ impl Simulation {
         let (chain, rate_of, start) = match &self.law {
             RateLaw::Iid(p) => {
                 let m = p.len();
-                let chain = DMatrix::from_fn(m, m, |_, j| p[j]);
+                let row: Vec<(usize, f64)> = p.iter().copied().enumerate().collect();
+                let chain = Chain::from_rows(m, vec![row; m]);
                 (chain, (0..m).collect::<Vec<_>>(), self.initial_rate)
             }
             RateLaw::Channel { spec, policy } => {
                 let ns = spec.n_states();
                 let chain = rate_state_chain(spec, policy);
-                let rate_of = (0..chain.nrows()).map(|y| y / ns).collect();
+                let rate_of = (0..chain.n()).map(|y| y / ns).collect();
                 (chain, rate_of, self.initial_rate * ns + self.initial_state)
             }
         };

@@ -145,21 +145,14 @@ pub fn steer_unvisited(spec: &Spec, solved: &mut SolvedPolicy) -> Vec<(usize, us
     }
     let (channel, env) = (spec.channel(), spec.environment());
     // The environment's moves, sparse: (next state, probability), ascending.
-    let moves: Vec<Vec<(usize, f64)>> = (0..ns * na)
-        .map(|sa| {
-            env.next_state(sa / na, sa % na)
-                .iter()
-                .enumerate()
-                .filter(|(_, p)| **p > 0.0)
-                .map(|(s2, p)| (s2, *p))
-                .collect()
-        })
+    let moves: Vec<&[(usize, f64)]> = (0..ns * na)
+        .map(|sa| env.successors(sa / na, sa % na))
         .collect();
     // P(enter the settled states | y, a, p): one running sum over (r2, s2) in order, the
     // settled ones only (the zero terms a dense scan adds change no sum).
     let enter = |settled: &[bool], y: usize, choice: usize| -> f64 {
         let (r, s, a, p) = (y / ns, y % ns, choice / np, choice % np);
-        let moves = &moves[s * na + a];
+        let moves = moves[s * na + a];
         channel
             .next_rate(r, s, p)
             .iter()
@@ -180,7 +173,7 @@ pub fn steer_unvisited(spec: &Spec, solved: &mut SolvedPolicy) -> Vec<(usize, us
             let (a, p) = (choice / np, choice % np);
             for (r2, pr) in channel.next_rate(r, s, p).iter().enumerate() {
                 if *pr > 0.0 {
-                    for (s2, _) in &moves[s * na + a] {
+                    for (s2, _) in moves[s * na + a] {
                         let z = r2 * ns + s2;
                         if predecessors[z].last() != Some(&(y, choice)) {
                             predecessors[z].push((y, choice));

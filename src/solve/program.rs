@@ -183,7 +183,7 @@ fn joint(spec: &Spec) -> OccupationProgram {
                     let var = index(r, s, a, p);
                     balance[r * ns + s].push((var, 1.0));
                     for (r2, pr) in channel.next_rate(r, s, p).iter().enumerate() {
-                        for (s2, ps) in env.next_state(s, a).iter().enumerate() {
+                        for &(s2, ps) in env.successors(s, a) {
                             if pr * ps != 0.0 {
                                 balance[r2 * ns + s2].push((var, -pr * ps));
                             }
@@ -285,10 +285,8 @@ fn paper(spec: &Spec) -> OccupationProgram {
         for a in 0..na {
             let var = y_index(s, a);
             env_balance[s].push((var, 1.0));
-            for (s2, q) in env.next_state(s, a).iter().enumerate() {
-                if *q != 0.0 {
-                    env_balance[s2].push((var, -q));
-                }
+            for &(s2, q) in env.successors(s, a) {
+                env_balance[s2].push((var, -q));
             }
         }
     }

@@ -25,7 +25,7 @@ fn control_policy(spec: &Spec, solver: &mut Solver) -> Option<Vec<f64>> {
     for s in 0..ns {
         for a in 0..na {
             balance[s].push((s * na + a, 1.0));
-            for (s2, q) in env.next_state(s, a).iter().enumerate() {
+            for &(s2, q) in env.successors(s, a) {
                 balance[s2].push((s * na + a, -q));
             }
         }
@@ -64,7 +64,7 @@ fn with_fixed_control(spec: &Spec, control: &[f64]) -> Spec {
         for a in 0..na {
             let w = control[s * na + a];
             c += w * env.cost(s, a);
-            for (s2, q) in env.next_state(s, a).iter().enumerate() {
+            for &(s2, q) in env.successors(s, a) {
                 row[s2] += w * q;
             }
         }

@@ -24,9 +24,8 @@ mod basis;
 mod certificate;
 mod dual;
 mod primal;
-mod sparse;
 
-use sparse::Sparse;
+use crate::linalg::Sparse;
 
 /// Largest bound violation of a basic variable taken as feasible (rows are scaled to a largest
 /// coefficient of 1).
