@@ -8,7 +8,8 @@ use thiserror::Error;
 use super::almost_sure::{IntervalTarget, almost_sure, steer_unvisited};
 use super::branch::{branch_and_bound, relative_gap};
 use super::curve::{Curve, almost_sure_curve};
-use super::lp::LpEngine;
+use super::lp::{Fallback, LpEngine};
+use super::mdp::PolicyIteration;
 use super::one_norm::solve_one_norm;
 use super::options::SolveOptions;
 use super::outcome::MethodResult;
@@ -204,6 +205,12 @@ pub fn codesign(
     Ok(out)
 }
 
+/// Chains of this many (rate, state) pairs or more have their almost-sure LP solved by policy
+/// iteration first (mathematics section 12): on a 4 x 4 floor (48 pairs) it is as fast as the
+/// boxed simplex, on a 6 x 6 floor (108) 1.3 times and on a 20 x 20 floor 30 times faster.
+/// Smaller chains keep the simplex, and the vertex it picks among equal optima.
+pub const POLICY_ITERATION_FROM: usize = 100;
+
 /// The cheapest policy whose loop is almost surely stable at the interval `target` asks for
 /// (mathematics section 9), one LP on `model`; `growth_rate` is the box's `L_b` and `initial` the
 /// `(rate, state)` the loop starts in. The policy's zero-mass states are steered into the
@@ -219,6 +226,13 @@ pub fn codesign_almost_sure(
     engine: &dyn LpEngine,
 ) -> Codesign {
     let program = OccupationProgram::new(spec, model);
+    let structured = Fallback(PolicyIteration::new(spec), engine);
+    let engine: &dyn LpEngine =
+        if model == Model::Joint && spec.n_rates() * spec.n_states() >= POLICY_ITERATION_FROM {
+            &structured
+        } else {
+            engine
+        };
     let mut solver = Solver::new(engine, control);
     let (result, interval_s) = almost_sure(&program, growth_rate, target, &mut solver);
     let mut out = answer(spec, &program, result, control);

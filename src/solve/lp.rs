@@ -91,6 +91,49 @@ impl LinearProgram {
     }
 }
 
+impl LinearProgram {
+    /// The Lagrangian lower bound of `duals` (one per row): `sum_k y_k b_k` plus the least of
+    /// `(c - A'y)'x` over the bounds. Every feasible point costs at least this; `-inf` where a
+    /// dual has the wrong sign for its row (`>= 0` on `>=` rows, `<= 0` on `<=` rows) or an
+    /// unbounded variable has a reduced cost that could fall without end.
+    pub fn dual_bound(&self, duals: &[f64]) -> f64 {
+        if duals.len() != self.rows.len() {
+            return f64::NEG_INFINITY;
+        }
+        let mut reduced = self.cost.clone();
+        let mut bound = 0.0;
+        for (row, &y) in self.rows.iter().zip(duals) {
+            let signed = match row.sense {
+                Sense::Eq => true,
+                Sense::Ge => y >= 0.0,
+                Sense::Le => y <= 0.0,
+            };
+            if !signed || !y.is_finite() {
+                return f64::NEG_INFINITY;
+            }
+            bound += y * row.rhs;
+            for &(j, a) in &row.terms {
+                reduced[j] -= y * a;
+            }
+        }
+        for (j, d) in reduced.iter().enumerate() {
+            let least = if *d >= 0.0 {
+                d * self.lower[j]
+            } else {
+                d * self.upper[j]
+            };
+            if *d != 0.0 {
+                bound += least;
+            }
+        }
+        if bound.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            bound
+        }
+    }
+}
+
 /// Coefficients smaller than this fraction of a row's largest are round-off (a bound of `1e-16`
 /// left by a subtraction, say); keeping them would spread a row over 15 orders of magnitude,
 /// past what a simplex can pivot on.
@@ -302,6 +345,24 @@ pub(crate) mod tests {
             merge_terms(vec![(2, 1.0), (0, 1.0), (2, 0.5), (1, 0.0)]),
             vec![(0, 1.0), (2, 1.5)]
         );
+    }
+}
+
+impl<E: LpEngine + ?Sized> LpEngine for &E {
+    fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
+        (**self).solve(lp, limit)
+    }
+
+    fn solve_from(&self, lp: &LinearProgram, limit: &Limit, start: Option<&Basis>) -> Solved {
+        (**self).solve_from(lp, limit, start)
+    }
+
+    fn recost<'e>(&'e self, lp: &LinearProgram, start: Option<&Basis>) -> Box<dyn Recost + 'e> {
+        (**self).recost(lp, start)
+    }
+
+    fn name(&self) -> &'static str {
+        (**self).name()
     }
 }
 

@@ -17,6 +17,7 @@ mod input;
 mod interior;
 mod linearized;
 mod lp;
+mod mdp;
 mod one_norm;
 mod options;
 mod outcome;
@@ -41,6 +42,7 @@ pub use curve::{Curve, MAX_VERTICES, Vertex};
 pub use input::CodesignInput;
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};
+pub use mdp::PolicyIteration;
 pub use requirement::Requirement;
 pub use sensitivity::{Reduced, Sensitivity};
 
