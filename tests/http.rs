@@ -24,8 +24,8 @@ async fn body_over_the_limit_is_413_problem() {
 }
 
 #[tokio::test]
-async fn default_limit_is_one_mebibyte() {
-    let pad = "x".repeat((1 << 20) + 1);
+async fn default_limit_is_sixteen_mebibytes() {
+    let pad = "x".repeat((16 << 20) + 1);
     let body = format!(r#"{{"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5, "pad": "{pad}"}}"#);
     let reply = send(
         default_app(),

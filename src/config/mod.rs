@@ -35,7 +35,7 @@ impl SettingsError {
 pub struct Settings {
     /// Address to listen on. Default `127.0.0.1:8080`; `SDMC_ADDR` or `serve --addr`.
     pub addr: SocketAddr,
-    /// Largest accepted request body, in bytes. Default 1 MiB; `SDMC_BODY_LIMIT_BYTES`.
+    /// Largest accepted request body, in bytes. Default 16 MiB (a 40 x 40 floor is 1.4 MB of JSON); `SDMC_BODY_LIMIT_BYTES`.
     pub body_limit_bytes: usize,
     /// Largest link log streamed to `/v1/channels/estimate` as CSV, bytes: it is read line by
     /// line, never held whole. Default 1 GiB; `SDMC_LOG_LIMIT_BYTES`.
@@ -46,8 +46,8 @@ pub struct Settings {
     /// Origins allowed by CORS, exact matches such as `https://dashboard.plant.example`. Default
     /// none; `SDMC_CORS_ORIGINS`, comma separated.
     pub cors_origins: Vec<String>,
-    /// Instance size caps. `SDMC_MAX_RATES` (16), `SDMC_MAX_STATES` (64), `SDMC_MAX_ACTIONS` (16),
-    /// `SDMC_MAX_POWERS` (16), `SDMC_MAX_OCCUPATION` (4096).
+    /// Instance size caps. `SDMC_MAX_RATES` (16), `SDMC_MAX_STATES` (2000), `SDMC_MAX_ACTIONS` (16),
+    /// `SDMC_MAX_POWERS` (16), `SDMC_MAX_OCCUPATION` (100,000).
     pub limits: SizeLimits,
     /// Largest `options.time_limit_ms` a co-design request may ask for. Default 60000;
     /// `SDMC_MAX_TIME_LIMIT_MS`.
@@ -135,7 +135,7 @@ impl Default for Settings {
     fn default() -> Self {
         Self {
             addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
-            body_limit_bytes: 1 << 20,
+            body_limit_bytes: 16 << 20,
             log_limit_bytes: 1 << 30,
             max_concurrent: std::thread::available_parallelism().map_or(2, |n| n.get()),
             cors_origins: Vec::new(),

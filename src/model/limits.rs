@@ -5,13 +5,13 @@ use super::ValidationError;
 pub struct SizeLimits {
     /// Most channel rates (default 16).
     pub max_rates: usize,
-    /// Most environment states (default 64).
+    /// Most environment states (default 2000).
     pub max_states: usize,
     /// Most environment actions (default 16).
     pub max_actions: usize,
     /// Most power levels (default 16).
     pub max_powers: usize,
-    /// Most occupation variables `rates x states x actions x powers` (default 4096).
+    /// Most occupation variables `rates x states x actions x powers` (default 100,000: a 40 x 40 floor with 3 rates, 5 moves and 3 powers has 72,000).
     pub max_occupation: usize,
 }
 
@@ -19,10 +19,10 @@ impl Default for SizeLimits {
     fn default() -> Self {
         Self {
             max_rates: 16,
-            max_states: 64,
+            max_states: 2000,
             max_actions: 16,
             max_powers: 16,
-            max_occupation: 4096,
+            max_occupation: 100_000,
         }
     }
 }
