@@ -32,6 +32,9 @@ pub enum ApiError {
     MalformedJson(String),
     /// The body is not JSON at all (415).
     UnsupportedMediaType(String),
+    /// The body is compressed in a way the service does not read (415); the text is the
+    /// `Content-Encoding` sent.
+    UnsupportedEncoding(String),
     /// No media type in `Accept` is one the route answers in (406); the text lists those it
     /// does.
     NotAcceptable(String),
@@ -148,6 +151,17 @@ impl ApiError {
                 ProblemType::UnsupportedMediaType,
                 "Unsupported media type",
                 format!("send the body as application/json, got content-type {found}"),
+                None,
+                None,
+            ),
+            ApiError::UnsupportedEncoding(found) => failure(
+                415,
+                ProblemType::UnsupportedMediaType,
+                "Unsupported media type",
+                format!(
+                    "send the body uncompressed or gzip-compressed (Content-Encoding gzip), got \
+                     Content-Encoding {found}"
+                ),
                 None,
                 None,
             ),

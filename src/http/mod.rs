@@ -5,6 +5,7 @@ pub mod access;
 mod blocking;
 mod compute;
 mod connections;
+mod encoding;
 mod error;
 mod extract;
 mod fairness;
@@ -140,6 +141,8 @@ pub fn app(state: AppState) -> Router {
         .layer(RequestBodyTimeoutLayer::new(Duration::from_millis(
             settings.body_timeout_ms,
         )))
+        .layer(encoding::decompression())
+        .layer(middleware::from_fn(encoding::accept_encodings))
         .layer(middleware::from_fn_with_state(
             (settings.body_limit_bytes, settings.log_limit_bytes),
             refuse_declared_oversize,
@@ -160,6 +163,7 @@ pub fn app(state: AppState) -> Router {
     router.layer(
         ServiceBuilder::new()
             .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))
+            .layer(encoding::compression())
             .layer(trace)
             .layer(PropagateRequestIdLayer::new(request_id))
             .layer(CatchPanicLayer::custom(

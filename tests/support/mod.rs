@@ -56,6 +56,8 @@ pub struct Reply {
     pub headers: HeaderMap,
     pub body: Value,
     pub text: String,
+    /// The body as sent (compressed answers are not text).
+    pub bytes: Vec<u8>,
 }
 
 /// Sends one request in-process.
@@ -104,6 +106,7 @@ pub async fn reply(response: axum::response::Response) -> Reply {
         headers,
         body,
         text,
+        bytes: bytes.to_vec(),
     }
 }
 
