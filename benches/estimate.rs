@@ -6,6 +6,9 @@
 //! splitting, parsing, counting, then every row's posterior and order check. After the runs the
 //! bench prints the process's peak resident memory, which includes the 25 MB of CSV it holds.
 
+#[path = "../tests/support/mod.rs"]
+mod support;
+
 use std::fmt::Write;
 use std::hint::black_box;
 
@@ -64,13 +67,6 @@ fn estimate(log: &[u8]) -> u64 {
     estimate.finish().unwrap().logged_slots
 }
 
-fn peak_resident_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib / 1024.0)
-}
-
 fn link_log(c: &mut Criterion) {
     let log = log_of(1_000_000);
     assert_eq!(estimate(&log), 1_000_000);
@@ -78,7 +74,7 @@ fn link_log(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("csv_1e6_slots", |b| b.iter(|| black_box(estimate(&log))));
     group.finish();
-    if let Some(mib) = peak_resident_mib() {
+    if let Some(mib) = support::peak_resident_mib() {
         println!(
             "estimate/csv_1e6_slots: peak resident memory {mib:.0} MiB (the CSV held: {:.0} MiB)",
             log.len() as f64 / (1024.0 * 1024.0)

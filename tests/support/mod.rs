@@ -268,3 +268,11 @@ pub fn print_spread(times: &mut [f64], limit_s: f64) {
         times.len()
     );
 }
+
+/// The process's peak resident memory (`VmHWM`), MiB; `None` off Linux.
+pub fn peak_resident_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
