@@ -9,7 +9,7 @@ use std::time::Duration;
 use sdmc_codesign::control::Limit;
 use sdmc_codesign::solve::{
     DefaultEngine, Fallback, LinearProgram, LpEngine, LpOutcome, Model, OccupationProgram,
-    PolicyIteration, almost_sure_lp,
+    PolicyIteration, almost_sure_lp, one_norm_lp,
 };
 use serde_json::{Value, json};
 use support::SplitMix;
@@ -162,4 +162,35 @@ fn lps_of_other_shapes_are_declined() {
     let paper = OccupationProgram::new(&spec, Model::Paper);
     let lp = almost_sure_lp(&paper, 1.0, 0.01);
     assert!(matches!(engine.solve(&lp, &limit()), LpOutcome::Failed(_)));
+}
+
+/// The one-norm program of `lp` has a side row per rate: column generation over policies.
+#[test]
+fn column_generation_finds_the_simplex_optimum_of_the_one_norm_program() {
+    let mut rng = SplitMix(31);
+    let (mut optimal, mut infeasible) = (0, 0);
+    for trial in 0..16 {
+        let dims = [(2, 3, 2, 2), (3, 4, 3, 2), (4, 5, 2, 3), (3, 8, 4, 2)][trial % 4];
+        let (json, _) = random_instance(&mut rng, dims.0, dims.1, dims.2, dims.3);
+        let spec = parse(&json);
+        let program = OccupationProgram::new(&spec, Model::Joint);
+        let engine = PolicyIteration::new(&spec);
+        for lambda_bar in [0.5, 1.0, 1.5, 2.0, 3.0, 5.0] {
+            let lp = one_norm_lp(&program, lambda_bar);
+            let reference = DefaultEngine::default().solve(&lp, &limit());
+            let answer = engine.solve(&lp, &limit());
+            match &answer {
+                LpOutcome::Optimal { .. } => optimal += 1,
+                LpOutcome::Infeasible => infeasible += 1,
+                _ => {}
+            }
+            same_answer(
+                &lp,
+                &answer,
+                &reference,
+                &format!("trial {trial} at {lambda_bar}"),
+            );
+        }
+    }
+    assert!(optimal >= 40 && infeasible >= 10, "{optimal} {infeasible}");
 }

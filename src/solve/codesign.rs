@@ -195,7 +195,14 @@ pub fn codesign(
     let mut solver = Solver::new(engine, control);
     let result = match method {
         Method::Exact => branch_and_bound(&program, lambda_bar, options, &mut solver),
-        Method::Lp => solve_one_norm(&program, lambda_bar, &mut solver),
+        Method::Lp => {
+            let structured = floor_engine(spec, model, engine);
+            let engine: &dyn LpEngine = match &structured {
+                Some(structured) => structured,
+                None => engine,
+            };
+            solve_one_norm(&program, lambda_bar, &mut Solver::new(engine, control))
+        }
         Method::Sdp => sdp(&program, lambda_bar, options, &mut solver),
         Method::Separation => separation(spec, model, lambda_bar, options, &mut solver),
     };
@@ -205,11 +212,23 @@ pub fn codesign(
     Ok(out)
 }
 
-/// Chains of this many (rate, state) pairs or more have their almost-sure LP solved by policy
-/// iteration first (mathematics section 12): on a 4 x 4 floor (48 pairs) it is as fast as the
-/// boxed simplex, on a 6 x 6 floor (108) 1.3 times and on a 20 x 20 floor 30 times faster.
-/// Smaller chains keep the simplex, and the vertex it picks among equal optima.
+/// Chains of this many (rate, state) pairs or more have their single LP (almost-sure, or the
+/// one-norm program of `lp`) solved by policy iteration first (mathematics section 12): on a
+/// 4 x 4 floor (48 pairs) it is as fast as the boxed simplex, on a 6 x 6 floor (108) 1.3 times
+/// and on a 20 x 20 floor 24 times faster. Smaller chains keep the simplex, and the vertex it
+/// picks among equal optima.
 pub const POLICY_ITERATION_FROM: usize = 100;
+
+/// Policy iteration falling back to `engine`, for the joint model's LPs on chains of
+/// [`POLICY_ITERATION_FROM`] pairs or more; `None` (use `engine`) otherwise.
+fn floor_engine<'a>(
+    spec: &'a Spec,
+    model: Model,
+    engine: &'a dyn LpEngine,
+) -> Option<Fallback<PolicyIteration<'a>, &'a dyn LpEngine>> {
+    let large = spec.n_rates() * spec.n_states() >= POLICY_ITERATION_FROM;
+    (model == Model::Joint && large).then(|| Fallback(PolicyIteration::new(spec), engine))
+}
 
 /// The cheapest policy whose loop is almost surely stable at the interval `target` asks for
 /// (mathematics section 9), one LP on `model`; `growth_rate` is the box's `L_b` and `initial` the

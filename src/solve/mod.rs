@@ -43,6 +43,7 @@ pub use input::CodesignInput;
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};
 pub use mdp::PolicyIteration;
+pub use one_norm::one_norm_lp;
 pub use requirement::Requirement;
 pub use sensitivity::{Reduced, Sensitivity};
 

@@ -1,8 +1,10 @@
 //! Policy iteration for the joint model's large LPs (mathematics section 12): the occupation LP
-//! with at most one side row is an average-cost MDP with one constraint, whose optimum mixes two
-//! deterministic policies that are both optimal for the Lagrangian cost `c - mu g` at the right
-//! `mu`. Each policy is evaluated by one sparse LU, so a floor of thousands of cells costs a few
-//! dozen factorisations where a simplex pivots thousands of times.
+//! with one side row (the almost-sure one) is an average-cost MDP with one constraint, whose
+//! optimum mixes two deterministic policies that are both optimal for the Lagrangian cost
+//! `c - mu g` at the right `mu`; with several (the one-norm rows of `lp`), column generation over
+//! policies finds the mixture (`columns.rs`). Each policy is evaluated by one sparse LU, so a
+//! floor of thousands of cells costs a few dozen factorisations where a simplex pivots
+//! thousands of times.
 //!
 //! Every answer is proven against the LP it was given, as the simplex's are: the point must meet
 //! every row, and its cost must match the Lagrangian bound of the duals read off the last
@@ -12,8 +14,10 @@
 //! and the fallback engine solves the LP.
 
 mod chain;
+mod columns;
 
 use chain::{Evaluated, JointMdp};
+use columns::column_generation;
 
 use super::lp::{LinearProgram, LpEngine, LpFailure, LpOutcome, Sense};
 use crate::control::Limit;
@@ -30,9 +34,9 @@ const MAX_EVALUATIONS: usize = 1_000;
 /// Most Lagrangian costs tried before the multiplier is found.
 const MAX_MULTIPLIERS: usize = 200;
 
-/// Policy iteration on the joint occupation LP of `spec`: its first `base_rows` rows are the
-/// program's balance rows (every state but the last) and its normalisation; at most one row
-/// follows.
+/// Policy iteration on the joint occupation LP of `spec`: its first rows are the program's
+/// balance rows (every state but the last) and its normalisation; side rows follow (none, the
+/// almost-sure row, or the one-norm rows of `lp`).
 pub struct PolicyIteration<'s> {
     spec: &'s Spec,
 }
@@ -42,6 +46,13 @@ impl<'s> PolicyIteration<'s> {
     pub fn new(spec: &'s Spec) -> Self {
         Self { spec }
     }
+}
+
+/// A side row as `g z >= b`: `sign` is 1 for a `>=` row of the LP and -1 for a `<=` one.
+struct Side {
+    g: Vec<f64>,
+    b: f64,
+    sign: f64,
 }
 
 /// A deterministic policy and its long run under the cost it was optimised for.
@@ -67,17 +78,16 @@ impl PolicyIteration<'_> {
     fn try_solve(&self, lp: &LinearProgram, limit: &Limit) -> Result<LpOutcome, LpFailure> {
         let mut mdp = JointMdp::new(self.spec);
         let (n, width) = (mdp.n, mdp.width);
-        if lp.n_vars() != n * width || lp.rows.len() < n || lp.rows.len() > n + 1 {
-            return Err(LpFailure::Declined("not a joint program with one side row"));
+        if lp.n_vars() != n * width || lp.rows.len() < n {
+            return Err(LpFailure::Declined("not a joint occupation program"));
         }
         let boxed = (0..lp.n_vars()).all(|j| lp.lower[j] == 0.0 && lp.upper[j] >= 1.0);
         if !boxed {
             return Err(LpFailure::Declined("bounds other than the occupation's"));
         }
-        // The side row as `g z >= b`.
-        let side = match lp.rows.get(n) {
-            None => None,
-            Some(row) => {
+        let sides = lp.rows[n..]
+            .iter()
+            .map(|row| {
                 let sign = match row.sense {
                     Sense::Ge => 1.0,
                     Sense::Le => -1.0,
@@ -87,9 +97,13 @@ impl PolicyIteration<'_> {
                 for &(j, a) in &row.terms {
                     g[j] = sign * a;
                 }
-                Some((g, sign * row.rhs, sign))
-            }
-        };
+                Ok(Side {
+                    g,
+                    b: sign * row.rhs,
+                    sign,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let cost = &lp.cost;
         let greedy = (0..n)
             .map(|y| {
@@ -99,11 +113,15 @@ impl PolicyIteration<'_> {
             })
             .collect();
         let cheapest = improve(&mut mdp, cost, greedy, limit)?;
-        let Some((g, b, sign)) = side else {
-            let x = occupation(&cheapest, width);
-            return prove(lp, x, duals(&cheapest.eval, n, None));
+        let (g, b, sign) = match sides.as_slice() {
+            [] => {
+                let x = occupation(&cheapest, width);
+                return prove(lp, x, duals(&cheapest.eval, n, None));
+            }
+            [side] => (&side.g, side.b, side.sign),
+            _ => return column_generation(&mut mdp, lp, &sides, cheapest, limit),
         };
-        let slack = |s: &Solved| dot(&g, &occupation(s, width)) - b;
+        let slack = |s: &Solved| dot(g, &occupation(s, width)) - b;
         let lagrangian = |s: &Solved, mu: f64| dot(cost, &occupation(s, width)) - mu * slack(s);
         if slack(&cheapest) >= 0.0 {
             let x = occupation(&cheapest, width);
@@ -121,7 +139,7 @@ impl PolicyIteration<'_> {
         for _ in 0..MAX_MULTIPLIERS {
             let (slo, shi) = (slack(&lo), slack(&hi));
             let mu = ((lagrangian(&hi, 0.0) - lagrangian(&lo, 0.0)) / (shi - slo)).max(0.0);
-            let at_mu: Vec<f64> = cost.iter().zip(&g).map(|(c, g)| c - mu * g).collect();
+            let at_mu: Vec<f64> = cost.iter().zip(g).map(|(c, g)| c - mu * g).collect();
             let best = improve(&mut mdp, &at_mu, lo.choice.clone(), limit)?;
             let meet = lagrangian(&lo, mu);
             if lagrangian(&best, mu) >= meet - 1e-13 * meet.abs().max(1.0) {
