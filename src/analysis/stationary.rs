@@ -3,7 +3,7 @@
 use thiserror::Error;
 
 use super::chain::Chain;
-use crate::linalg::{Sparse, SparseLu, fill_reducing_order};
+use crate::linalg::{SparseLu, fill_reducing_order, stationary_system};
 
 /// Why a chain has no single stationary distribution to report.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -42,23 +42,7 @@ pub fn stationary(t: &Chain) -> Result<Vec<f64>, StationaryError> {
 fn irreducible_stationary(t: &Chain) -> Result<Vec<f64>, StationaryError> {
     let n = t.n();
     let last = n - 1;
-    // Column y of the matrix is row y of I - T with column `last` replaced by ones.
-    let mut columns = Sparse::with_capacity(n, t.nnz() + 2 * n);
-    for y in 0..n {
-        let mut diagonal = if y == last { 0.0 } else { 1.0 };
-        for &(j, p) in t.row(y) {
-            if j == y {
-                diagonal -= p;
-            } else if j != last {
-                columns.push(j, -p);
-            }
-        }
-        if y != last {
-            columns.push(y, diagonal);
-        }
-        columns.push(last, 1.0);
-        columns.end_line();
-    }
+    let columns = stationary_system(n, |y| t.row(y), last);
     let order = fill_reducing_order(n, |y| t.successors(y).collect(), Some(last));
     let lu = SparseLu::factor(&columns, order).map_err(|_| StationaryError::Numerical)?;
     let mut e_last = vec![0.0; n];

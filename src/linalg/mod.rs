@@ -4,7 +4,9 @@
 mod lu;
 mod ordering;
 mod sparse;
+mod stochastic;
 
 pub use lu::{Singular, SparseLu};
 pub use ordering::fill_reducing_order;
 pub use sparse::Sparse;
+pub use stochastic::stationary_system;

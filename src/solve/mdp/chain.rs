@@ -2,7 +2,7 @@
 //! `u = a * P + p`, variable `y * (A P) + u` (the joint index), and a deterministic policy's
 //! evaluation by one sparse LU (mathematics section 12).
 
-use crate::linalg::{Sparse, SparseLu, fill_reducing_order};
+use crate::linalg::{Sparse, SparseLu, fill_reducing_order, stationary_system};
 use crate::model::Spec;
 
 /// The transitions of every (state, choice) pair, sparse: `P(r', s' | r, s, a, p) =
@@ -68,7 +68,6 @@ impl JointMdp {
     /// more than one closed class (or is too ill-conditioned to solve), which average-cost
     /// policy iteration does not handle.
     pub fn evaluate(&mut self, choice: &[usize], cost: &[f64]) -> Option<Evaluated> {
-        let n = self.n;
         let last = match &self.order {
             Some((_, last)) => *last,
             None => self.recurrent_guess(choice),
@@ -85,7 +84,6 @@ impl JointMdp {
                 let last = class[0];
                 self.order = None;
                 let lu = self.factor(choice, last)?;
-                debug_assert!(last < n);
                 Some(self.solve(&lu, choice, cost, last))
             }
         }
@@ -106,26 +104,10 @@ impl JointMdp {
         }
     }
 
-    /// `A' = (I - P_pi)'` with row `last` replaced by ones, by columns (column `y` is row `y`
-    /// of `I - P_pi`, its entry in column `last` set to 1), factored.
+    /// The stationary system of `P_pi` ([`stationary_system`]) with `last` last, factored.
     fn factor(&mut self, choice: &[usize], last: usize) -> Option<SparseLu> {
         let n = self.n;
-        let mut columns = Sparse::with_capacity(n, self.rows.nnz() / self.width.max(1) + 2 * n);
-        for y in 0..n {
-            let mut diagonal = if y == last { 0.0 } else { 1.0 };
-            for &(j, p) in self.next(y, choice[y]) {
-                if j == y {
-                    diagonal -= p;
-                } else if j != last {
-                    columns.push(j, -p);
-                }
-            }
-            if y != last {
-                columns.push(y, diagonal);
-            }
-            columns.push(last, 1.0);
-            columns.end_line();
-        }
+        let columns = stationary_system(n, |y| self.next(y, choice[y]), last);
         if self.order.as_ref().is_none_or(|(_, l)| *l != last) {
             let order = fill_reducing_order(
                 n,
