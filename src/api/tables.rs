@@ -23,18 +23,23 @@ pub fn by_name<'a, V>(
 ) -> Result<Vec<Option<&'a V>>, ValidationError> {
     let mut out = vec![None; names.len()];
     for (key, value) in map {
-        let index = names.index_of(key).ok_or_else(|| {
-            ValidationError::new(
-                format!("{field}.{key}"),
-                format!(
-                    "unknown {what} {key:?}; the {what}s are {}",
-                    names.as_slice().join(", ")
-                ),
-            )
-        })?;
+        let index = names
+            .index_of(key)
+            .ok_or_else(|| unknown(field, key, names, what))?;
         out[index] = Some(value);
     }
     Ok(out)
+}
+
+/// The error for a key of the table at `field` that is not one of `names`.
+fn unknown(field: &str, key: &str, names: &Names, what: &str) -> ValidationError {
+    ValidationError::new(
+        format!("{field}.{key}"),
+        format!(
+            "unknown {what} {key:?}; the {what}s are {}",
+            names.as_slice().join(", ")
+        ),
+    )
 }
 
 /// A distribution over `names` given as `{name: probability}`; absent names have probability 0,
@@ -51,11 +56,16 @@ pub fn distribution(
             format!("missing: give a distribution over the {what}s"),
         )
     })?;
-    let probs = by_name(field, map, names, what)?
-        .into_iter()
-        .map(|p| p.copied().unwrap_or(0.0))
-        .collect();
-    Distribution::parse(field, probs)
+    // By entry, not by name: a row names a few of a floor's thousands of cells.
+    let mut entries = Vec::with_capacity(map.len());
+    for (key, p) in map {
+        let index = names
+            .index_of(key)
+            .ok_or_else(|| unknown(field, key, names, what))?;
+        entries.push((index, *p));
+    }
+    entries.sort_unstable_by_key(|e| e.0);
+    Distribution::from_entries(field, names.len(), entries)
 }
 
 /// Costs over `names`, 0 where absent.

@@ -17,30 +17,33 @@ pub struct Distribution {
 impl Distribution {
     /// Checks `probs` as the distribution found at `field` of the request.
     pub fn parse(field: &str, probs: Vec<f64>) -> Result<Self, ValidationError> {
-        for p in &probs {
+        let len = probs.len();
+        Self::from_entries(field, len, probs.into_iter().enumerate().collect())
+    }
+
+    /// Checks the distribution over `0..len` whose only nonzero candidates are `entries`
+    /// (`(outcome, probability)`, ascending by outcome, each outcome once): the same checks and
+    /// the same sum as [`Distribution::parse`] of the dense vector, in time linear in the
+    /// entries, so that a row naming a few of a floor's thousands of cells costs a few.
+    pub fn from_entries(
+        field: &str,
+        len: usize,
+        entries: Vec<(usize, f64)>,
+    ) -> Result<Self, ValidationError> {
+        for (_, p) in &entries {
             non_negative(field, *p)?;
         }
-        let sum: f64 = probs.iter().sum();
+        let sum: f64 = entries.iter().map(|e| e.1).sum();
         if (sum - 1.0).abs() > SUM_TOLERANCE {
             return Err(ValidationError::new(
                 field,
                 format!("probabilities must sum to 1 (within {SUM_TOLERANCE:e}), got {sum}"),
             ));
         }
-        Ok(Self::new(probs))
-    }
-
-    fn new(probs: Vec<f64>) -> Self {
-        let support = probs
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| **p > 0.0)
-            .map(|(i, p)| (i, *p))
-            .collect();
-        Self {
-            len: probs.len(),
-            support,
-        }
+        debug_assert!(entries.windows(2).all(|w| w[0].0 < w[1].0));
+        debug_assert!(entries.last().is_none_or(|e| e.0 < len));
+        let support = entries.into_iter().filter(|e| e.1 > 0.0).collect();
+        Ok(Self { len, support })
     }
 
     /// The point mass on `index` out of `len` outcomes.
@@ -84,6 +87,22 @@ mod tests {
     fn accepts_sums_within_tolerance() {
         let d = Distribution::parse("x", vec![0.3, 0.7 + 5e-10]).unwrap();
         assert_eq!(d.len(), 2);
+    }
+
+    #[test]
+    fn entries_give_what_the_dense_row_gives() {
+        let dense = vec![0.0, 0.25, 0.0, 0.75, 0.0];
+        let sparse = Distribution::from_entries("x", 5, vec![(1, 0.25), (3, 0.75)]).unwrap();
+        assert_eq!(sparse, Distribution::parse("x", dense.clone()).unwrap());
+        assert_eq!(sparse.to_dense(), dense);
+        assert_eq!(sparse.support(), &[(1, 0.25), (3, 0.75)]);
+        let short = Distribution::from_entries("x", 5, vec![(0, 0.5), (4, 0.4)]).unwrap_err();
+        assert_eq!(
+            short.message,
+            Distribution::parse("x", vec![0.5, 0.0, 0.0, 0.0, 0.4])
+                .unwrap_err()
+                .message
+        );
     }
 
     #[test]
