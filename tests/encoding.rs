@@ -117,6 +117,10 @@ async fn a_body_that_is_not_gzip_is_a_400_problem() {
     .await;
     assert_eq!(reply.status, 400, "{}", reply.text);
     assert_eq!(reply.headers["content-type"], "application/problem+json");
+    assert_eq!(
+        reply.body["detail"],
+        "the body could not be read: Failed to buffer the request body: Invalid gzip header"
+    );
 }
 
 #[tokio::test]
