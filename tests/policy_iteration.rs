@@ -44,6 +44,27 @@ fn same_answer(lp: &LinearProgram, pi: &LpOutcome, reference: &LpOutcome, what: 
     }
 }
 
+/// How many of the engine's answers were optimal and how many infeasible, each checked against
+/// the simplex's.
+#[derive(Default)]
+struct Tally {
+    optimal: usize,
+    infeasible: usize,
+}
+
+impl Tally {
+    fn check(&mut self, engine: &dyn LpEngine, lp: &LinearProgram, what: &str) {
+        let reference = DefaultEngine::default().solve(lp, &limit());
+        let answer = engine.solve(lp, &limit());
+        match &answer {
+            LpOutcome::Optimal { .. } => self.optimal += 1,
+            LpOutcome::Infeasible => self.infeasible += 1,
+            _ => {}
+        }
+        same_answer(lp, &answer, &reference, what);
+    }
+}
+
 /// The LP without its side row, maximising the contraction: a plain average-cost MDP.
 fn widest(program: &OccupationProgram) -> LinearProgram {
     let mut lp = almost_sure_lp(program, 1.0, 0.0);
@@ -58,7 +79,7 @@ fn widest(program: &OccupationProgram) -> LinearProgram {
 #[test]
 fn policy_iteration_finds_the_simplex_optimum_at_every_interval() {
     let mut rng = SplitMix(23);
-    let (mut optimal, mut infeasible) = (0, 0);
+    let mut tally = Tally::default();
     for trial in 0..24 {
         let dims = [(2, 3, 2, 2), (3, 4, 3, 2), (4, 5, 2, 3), (2, 8, 4, 2)][trial % 4];
         let (json, _) = random_instance(&mut rng, dims.0, dims.1, dims.2, dims.3);
@@ -80,22 +101,14 @@ fn policy_iteration_finds_the_simplex_optimum_at_every_interval() {
         for fraction in [-0.5, 0.0, 0.3, 0.7, 0.95, 1.0, 1.2] {
             let interval = fraction * most.abs();
             let lp = almost_sure_lp(&program, 1.0, interval);
-            let reference = DefaultEngine::default().solve(&lp, &limit());
-            let answer = engine.solve(&lp, &limit());
-            match (&answer, &reference) {
-                (LpOutcome::Optimal { .. }, _) => optimal += 1,
-                (LpOutcome::Infeasible, _) => infeasible += 1,
-                _ => {}
-            }
-            same_answer(
-                &lp,
-                &answer,
-                &reference,
-                &format!("trial {trial} at {fraction}"),
-            );
+            tally.check(&engine, &lp, &format!("trial {trial} at {fraction}"));
         }
     }
     // Every kind of answer was met, not only the easy one.
+    let Tally {
+        optimal,
+        infeasible,
+    } = tally;
     assert!(optimal >= 100 && infeasible >= 20, "{optimal} {infeasible}");
 }
 
@@ -168,7 +181,7 @@ fn lps_of_other_shapes_are_declined() {
 #[test]
 fn column_generation_finds_the_simplex_optimum_of_the_one_norm_program() {
     let mut rng = SplitMix(31);
-    let (mut optimal, mut infeasible) = (0, 0);
+    let mut tally = Tally::default();
     for trial in 0..16 {
         let dims = [(2, 3, 2, 2), (3, 4, 3, 2), (4, 5, 2, 3), (3, 8, 4, 2)][trial % 4];
         let (json, _) = random_instance(&mut rng, dims.0, dims.1, dims.2, dims.3);
@@ -177,20 +190,12 @@ fn column_generation_finds_the_simplex_optimum_of_the_one_norm_program() {
         let engine = PolicyIteration::new(&spec);
         for lambda_bar in [0.5, 1.0, 1.5, 2.0, 3.0, 5.0] {
             let lp = one_norm_lp(&program, lambda_bar);
-            let reference = DefaultEngine::default().solve(&lp, &limit());
-            let answer = engine.solve(&lp, &limit());
-            match &answer {
-                LpOutcome::Optimal { .. } => optimal += 1,
-                LpOutcome::Infeasible => infeasible += 1,
-                _ => {}
-            }
-            same_answer(
-                &lp,
-                &answer,
-                &reference,
-                &format!("trial {trial} at {lambda_bar}"),
-            );
+            tally.check(&engine, &lp, &format!("trial {trial} at {lambda_bar}"));
         }
     }
+    let Tally {
+        optimal,
+        infeasible,
+    } = tally;
     assert!(optimal >= 40 && infeasible >= 10, "{optimal} {infeasible}");
 }

@@ -4,7 +4,7 @@
 //! none prices out, the mixture is optimal, and the last pricing's duals prove it against the LP.
 
 use super::chain::JointMdp;
-use super::{ACCEPT, Side, Solved, dot, duals, improve, occupation, prove};
+use super::{ACCEPT, Column, Side, Solved, duals, improve, occupation, prove};
 use crate::control::Limit;
 use crate::solve::boxed_simplex::BoxedSimplex;
 use crate::solve::lp::{LinearProgram, LpEngine, LpFailure, LpOutcome, Sense, Solved as LpSolved};
@@ -14,13 +14,6 @@ const MAX_COLUMNS: usize = 500;
 /// A policy prices out when its reduced cost is below minus this, relative to the master's
 /// objective: well inside the proof's 1e-9, which the gap then meets.
 const PRICED_OUT: f64 = 1e-11;
-
-/// One policy of the master: its occupation's cost and side-row values.
-struct Column {
-    policy: Solved,
-    cost: f64,
-    sides: Vec<f64>,
-}
 
 /// The master's duals: the convexity row's and each side row's (`>= 0`).
 struct MasterDuals {
@@ -39,14 +32,7 @@ pub(super) fn column_generation(
 ) -> Result<LpOutcome, LpFailure> {
     let (n, width) = (mdp.n, mdp.width);
     let cost = &lp.cost;
-    let column = |policy: Solved| {
-        let z = occupation(&policy, width);
-        Column {
-            cost: dot(cost, &z),
-            sides: sides.iter().map(|s| dot(&s.g, &z)).collect(),
-            policy,
-        }
-    };
+    let column = |policy: Solved| Column::new(policy, cost, sides, width);
     let mut columns = vec![column(cheapest)];
     for side in sides {
         let negated: Vec<f64> = side.g.iter().map(|v| -v).collect();
@@ -60,7 +46,7 @@ pub(super) fn column_generation(
             if limit.is_reached() {
                 return Err(LpFailure::TimeLimit);
             }
-            let (master, objective, weights) = solve_master(&columns, sides, phase)?;
+            let (master, objective, weights) = solve_master(&columns, sides, phase, limit)?;
             let priced: Vec<f64> = (0..lp.n_vars())
                 .map(|j| {
                     let own = if phase == Phase::Cheapest {
@@ -142,6 +128,7 @@ fn solve_master(
     columns: &[Column],
     sides: &[Side],
     phase: Phase,
+    limit: &Limit,
 ) -> Result<(MasterDuals, f64, Vec<f64>), LpFailure> {
     let k = columns.len();
     let mut master = LinearProgram::default();
@@ -177,12 +164,11 @@ fn solve_master(
         terms.push((a, 1.0));
         master.add_row(terms, Sense::Eq, side.b);
     }
-    let limit = Limit::after(std::time::Duration::from_secs(60));
     let LpSolved {
         outcome,
         sensitivity,
         ..
-    } = BoxedSimplex.solve_from(&master, &limit, None);
+    } = BoxedSimplex.solve_from(&master, limit, None);
     let (LpOutcome::Optimal { x, objective }, Some(sensitivity)) = (outcome, sensitivity) else {
         return Err(LpFailure::Numerical("the master LP"));
     };

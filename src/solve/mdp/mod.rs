@@ -61,6 +61,24 @@ struct Solved {
     eval: Evaluated,
 }
 
+/// A policy with its occupation's cost `c z` and side-row values `g_i z`, computed once.
+struct Column {
+    policy: Solved,
+    cost: f64,
+    sides: Vec<f64>,
+}
+
+impl Column {
+    fn new(policy: Solved, cost: &[f64], sides: &[Side], width: usize) -> Self {
+        let z = occupation(&policy, width);
+        Self {
+            cost: dot(cost, &z),
+            sides: sides.iter().map(|s| dot(&s.g, &z)).collect(),
+            policy,
+        }
+    }
+}
+
 impl LpEngine for PolicyIteration<'_> {
     fn solve(&self, lp: &LinearProgram, limit: &Limit) -> LpOutcome {
         match self.try_solve(lp, limit) {
@@ -121,36 +139,43 @@ impl PolicyIteration<'_> {
             [side] => (&side.g, side.b, side.sign),
             _ => return column_generation(&mut mdp, lp, &sides, cheapest, limit),
         };
-        let slack = |s: &Solved| dot(g, &occupation(s, width)) - b;
-        let lagrangian = |s: &Solved, mu: f64| dot(cost, &occupation(s, width)) - mu * slack(s);
+        let column = |policy: Solved| Column::new(policy, cost, &sides, width);
+        let slack = |c: &Column| c.sides[0] - b;
+        let lagrangian = |c: &Column, mu: f64| c.cost - mu * slack(c);
+        let cheapest = column(cheapest);
         if slack(&cheapest) >= 0.0 {
-            let x = occupation(&cheapest, width);
-            return prove(lp, x, duals(&cheapest.eval, n, Some(0.0)));
+            let x = occupation(&cheapest.policy, width);
+            return prove(lp, x, duals(&cheapest.policy.eval, n, Some(0.0)));
         }
         // The policy that makes `g z` largest: if even it falls short, no policy meets the row.
         let negated: Vec<f64> = g.iter().map(|v| -v).collect();
-        let widest = improve(&mut mdp, &negated, cheapest.choice.clone(), limit)?;
+        let widest = column(improve(
+            &mut mdp,
+            &negated,
+            cheapest.policy.choice.clone(),
+            limit,
+        )?);
         // Short by more than the rows' tolerance: infeasible; by less, the row is met as well
         // as any point can be shown to meet it.
         if slack(&widest) < -ACCEPT * b.abs().max(1.0) {
-            return prove_infeasible(lp, &widest.eval, n, sign);
+            return prove_infeasible(lp, &widest.policy.eval, n, &negated);
         }
         let (mut lo, mut hi) = (cheapest, widest);
         for _ in 0..MAX_MULTIPLIERS {
             let (slo, shi) = (slack(&lo), slack(&hi));
             let mu = ((lagrangian(&hi, 0.0) - lagrangian(&lo, 0.0)) / (shi - slo)).max(0.0);
             let at_mu: Vec<f64> = cost.iter().zip(g).map(|(c, g)| c - mu * g).collect();
-            let best = improve(&mut mdp, &at_mu, lo.choice.clone(), limit)?;
+            let best = column(improve(&mut mdp, &at_mu, lo.policy.choice.clone(), limit)?);
             let meet = lagrangian(&lo, mu);
             if lagrangian(&best, mu) >= meet - 1e-13 * meet.abs().max(1.0) {
                 // Both lines are optimal at mu: mix them so that the row holds with equality.
                 let theta = (shi / (shi - slo)).clamp(0.0, 1.0);
-                let x: Vec<f64> = occupation(&lo, width)
+                let x: Vec<f64> = occupation(&lo.policy, width)
                     .iter()
-                    .zip(occupation(&hi, width))
+                    .zip(occupation(&hi.policy, width))
                     .map(|(l, h)| theta * l + (1.0 - theta) * h)
                     .collect();
-                return prove(lp, x, duals(&best.eval, n, Some(sign * mu)));
+                return prove(lp, x, duals(&best.policy.eval, n, Some(sign * mu)));
             }
             if slack(&best) >= 0.0 {
                 hi = best;
@@ -249,24 +274,22 @@ fn prove(lp: &LinearProgram, x: Vec<f64>, duals: Vec<f64>) -> Result<LpOutcome, 
     }
 }
 
-/// Infeasible, once the duals of the policy that makes the side row's left side largest prove
-/// that no point reaches its right side: they bound `-g z` from below, over the whole
-/// occupation polytope.
+/// Infeasible, once the duals of the policy that makes the side row's left side `g z` largest
+/// (optimal for the cost `negated = -g`) prove that no point reaches its right side: they bound
+/// `-g z` from below over the whole occupation polytope.
 fn prove_infeasible(
     lp: &LinearProgram,
     eval: &Evaluated,
     n: usize,
-    sign: f64,
+    negated: &[f64],
 ) -> Result<LpOutcome, LpFailure> {
     let row = &lp.rows[n];
     let mut widest = lp.clone();
     widest.rows.truncate(n);
-    widest.cost = vec![0.0; lp.n_vars()];
-    for &(j, a) in &row.terms {
-        widest.cost[j] = -sign * a;
-    }
-    // Every point of the polytope has -sign * a z >= bound, so sign * a z <= -bound.
+    widest.cost = negated.to_vec();
+    // Every point of the polytope has -g z >= bound, so g z <= -bound.
     let most = -widest.dual_bound(&duals(eval, n, None));
+    let sign = if row.sense == Sense::Ge { 1.0 } else { -1.0 };
     let need = sign * row.rhs;
     if most.is_finite() && most < need - ACCEPT * need.abs().max(1.0) {
         Ok(LpOutcome::Infeasible)
