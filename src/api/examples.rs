@@ -36,6 +36,18 @@ pub fn job() -> Value {
     parse(include_str!("../../examples/requests/job-codesign.json"))
 }
 
+/// `/v1/floor/codesign`: three loops on one floor (mathematics section 13's check instance).
+pub fn floor_codesign() -> Value {
+    parse(include_str!(
+        "../../examples/requests/floor-three-loops.json"
+    ))
+}
+
+/// `/v1/floor/stability`: the three-loop floor under its exact design's policies.
+pub fn floor_stability() -> Value {
+    parse(include_str!("../../examples/requests/floor-stability.json"))
+}
+
 /// `/v1/codesign` under the almost-sure certificate of the batch reactor.
 pub fn codesign_almost_sure() -> Value {
     parse(include_str!(

@@ -23,6 +23,8 @@ pub enum JobKindDto {
     Sweep,
     /// `POST /v1/tradeoff`.
     Tradeoff,
+    /// `POST /v1/floor/codesign`.
+    FloorCodesign,
 }
 
 impl JobKindDto {
@@ -35,6 +37,7 @@ impl JobKindDto {
             JobKindDto::SimulateMatiSweep => "simulate_mati_sweep",
             JobKindDto::Sweep => "sweep",
             JobKindDto::Tradeoff => "tradeoff",
+            JobKindDto::FloorCodesign => "floor_codesign",
         }
     }
 }

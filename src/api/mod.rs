@@ -12,6 +12,7 @@ pub mod codesign;
 mod error;
 pub mod estimate;
 pub(crate) mod examples;
+pub mod floor;
 mod format;
 pub mod jobs;
 pub mod link_log;

@@ -9,6 +9,7 @@ use serde_json::Value;
 use super::{Answer, run};
 use crate::api::codesign::CodesignRequest;
 use crate::api::estimate::EstimateRequest;
+use crate::api::floor::{FloorCodesignRequest, FloorStabilityRequest};
 use crate::api::mati::MatiRequest;
 use crate::api::rayleigh::RayleighRequest;
 use crate::api::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest, SimulateRequest};
@@ -42,10 +43,14 @@ pub enum Operation {
     Sweep,
     /// The cost against the interval or level, with its exact breakpoints.
     Tradeoff,
+    /// Co-design the shared environment and every loop's radio on one floor.
+    FloorCodesign,
+    /// Every loop's certificates on a floor under given policies.
+    FloorStability,
 }
 
 /// Every operation, in the order `--help` lists them.
-pub const OPERATIONS: [Operation; 10] = [
+pub const OPERATIONS: [Operation; 12] = [
     Operation::Codesign,
     Operation::Stability,
     Operation::Mati,
@@ -56,6 +61,8 @@ pub const OPERATIONS: [Operation; 10] = [
     Operation::SimulateMatiSweep,
     Operation::Sweep,
     Operation::Tradeoff,
+    Operation::FloorCodesign,
+    Operation::FloorStability,
 ];
 
 impl Operation {
@@ -72,6 +79,8 @@ impl Operation {
             Operation::SimulateMatiSweep => "simulate_mati_sweep",
             Operation::Sweep => "sweep",
             Operation::Tradeoff => "tradeoff",
+            Operation::FloorCodesign => "floor_codesign",
+            Operation::FloorStability => "floor_stability",
         }
     }
 
@@ -88,6 +97,8 @@ impl Operation {
             Operation::SimulateMatiSweep => "/v1/simulate/mati/sweep",
             Operation::Sweep => "/v1/sweep",
             Operation::Tradeoff => "/v1/tradeoff",
+            Operation::FloorCodesign => "/v1/floor/codesign",
+            Operation::FloorStability => "/v1/floor/stability",
         }
     }
 
@@ -104,6 +115,12 @@ impl Operation {
             Operation::SimulateMatiSweep => "the empirical MATI at every value of a parameter",
             Operation::Sweep => "co-designs at every value of one or two parameters",
             Operation::Tradeoff => "cost against interval or level, with its breakpoints",
+            Operation::FloorCodesign => {
+                "co-design every loop and the shared environment of a floor"
+            }
+            Operation::FloorStability => {
+                "every loop's certificates on a floor under given policies"
+            }
         }
     }
 
@@ -121,7 +138,11 @@ impl Operation {
     pub fn is_job_kind(self) -> bool {
         !matches!(
             self,
-            Operation::Stability | Operation::Mati | Operation::Rayleigh | Operation::Estimate
+            Operation::Stability
+                | Operation::Mati
+                | Operation::Rayleigh
+                | Operation::Estimate
+                | Operation::FloorStability
         )
     }
 
@@ -168,6 +189,10 @@ pub enum Request {
     Sweep(Box<SweepRequest>, Value),
     /// `tradeoff`, with its document.
     Tradeoff(Box<TradeoffRequest>, Value),
+    /// `floor_codesign`.
+    FloorCodesign(Box<FloorCodesignRequest>),
+    /// `floor_stability`.
+    FloorStability(Box<FloorStabilityRequest>),
 }
 
 /// The document a study's request was read from.
@@ -192,6 +217,8 @@ impl Request {
             }
             Operation::Sweep => Request::Sweep(parse(bytes)?, document(bytes)?),
             Operation::Tradeoff => Request::Tradeoff(parse(bytes)?, document(bytes)?),
+            Operation::FloorCodesign => Request::FloorCodesign(parse(bytes)?),
+            Operation::FloorStability => Request::FloorStability(parse(bytes)?),
         })
     }
 
@@ -208,6 +235,8 @@ impl Request {
             Request::SimulateMatiSweep(..) => Operation::SimulateMatiSweep,
             Request::Sweep(..) => Operation::Sweep,
             Request::Tradeoff(..) => Operation::Tradeoff,
+            Request::FloorCodesign(_) => Operation::FloorCodesign,
+            Request::FloorStability(_) => Operation::FloorStability,
         }
     }
 
@@ -229,6 +258,8 @@ impl Request {
             }
             Request::Sweep(req, doc) => run::sweep(*req, &doc, cx).map(Answer::tabular),
             Request::Tradeoff(req, doc) => run::tradeoff(*req, &doc, cx).map(Answer::tabular),
+            Request::FloorCodesign(req) => run::floor_codesign(*req, cx).map(Answer::json),
+            Request::FloorStability(req) => run::floor_stability(*req, cx).map(Answer::json),
         }
     }
 }

@@ -17,6 +17,9 @@ use crate::analysis::{
 };
 use crate::api::ApiError;
 use crate::api::codesign::{CodesignRequest, CodesignResponse};
+use crate::api::floor::{
+    FloorCodesignRequest, FloorCodesignResponse, FloorStabilityRequest, FloorStabilityResponse,
+};
 use crate::api::mati::{MatiRequest, MatiResponse};
 use crate::api::mati_sweep::MatiSweepResponse;
 use crate::api::posterior::{CredibleDto, PosteriorDto};
@@ -105,6 +108,45 @@ pub fn credible_request(
         seed,
     };
     Ok(Some((posterior, credibility, interval_s)))
+}
+
+/// `floor_codesign`.
+pub fn floor_codesign(
+    req: FloorCodesignRequest,
+    cx: &Context,
+) -> Result<FloorCodesignResponse, ApiError> {
+    let settings = cx.settings;
+    let max_time = Duration::from_millis(settings.max_time_limit_ms);
+    let (floor, method, options) = req.to_input(&settings.limits, max_time)?;
+    let started = Instant::now();
+    let control = cx.stop.control(options.time_limit);
+    let design = crate::solve::floor_codesign(
+        &floor,
+        method,
+        &options,
+        &control,
+        &crate::solve::DefaultEngine::default(),
+    );
+    let out = FloorCodesignResponse::new(&floor, &design);
+    if let Some(observe) = cx.on_solve {
+        observe(&wire(out.method), &wire(out.status), started.elapsed());
+    }
+    Ok(out)
+}
+
+/// `floor_stability`.
+pub fn floor_stability(
+    req: FloorStabilityRequest,
+    cx: &Context,
+) -> Result<FloorStabilityResponse, ApiError> {
+    let max_time = Duration::from_millis(cx.settings.max_time_limit_ms);
+    // Not used here, but a pasted co-design request's options must be valid ones.
+    if let Some(options) = &req.options {
+        options.to_options(max_time)?;
+    }
+    let (floor, policy) = req.to_input(&cx.settings.limits)?;
+    let checks = crate::solve::check_floor(&floor, &policy);
+    Ok(FloorStabilityResponse::new(&floor, &checks))
 }
 
 /// `stability`.

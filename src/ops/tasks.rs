@@ -126,9 +126,15 @@ pub fn plan_job(
             one()
         }
         Request::Sweep(req, _) => sweep_tasks(&req, request, settings),
-        Request::Stability(_) | Request::Mati(_) | Request::Rayleigh(_) | Request::Estimate(_) => {
+        Request::FloorCodesign(req) => {
+            req.to_input(&settings.limits, max_time)?;
             one()
         }
+        Request::Stability(_)
+        | Request::Mati(_)
+        | Request::Rayleigh(_)
+        | Request::Estimate(_)
+        | Request::FloorStability(_) => one(),
     })();
     checked.map_err(|e| under(prefix, e))
 }

@@ -13,6 +13,7 @@ mod conic;
 mod credible;
 mod curve;
 mod fixed;
+mod floor;
 mod input;
 mod interior;
 mod linearized;
@@ -39,6 +40,10 @@ pub use codesign::{
 };
 pub use credible::{Credibility, CredibleDesign, credible_codesign};
 pub use curve::{Curve, MAX_VERTICES, Vertex};
+pub use floor::{
+    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign, check_floor,
+    floor_codesign,
+};
 pub use input::CodesignInput;
 pub use interior::InteriorPoint;
 pub use lp::{Basis, Fallback, LinearProgram, LpEngine, LpFailure, LpOutcome, Row, Sense, Solved};

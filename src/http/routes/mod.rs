@@ -3,6 +3,7 @@
 pub mod channels;
 pub mod codesign;
 pub mod dashboard;
+pub mod floor;
 pub mod health;
 pub mod jobs;
 pub mod mati;

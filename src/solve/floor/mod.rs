@@ -1,0 +1,206 @@
+//! Many loops on one floor (mathematics section 13): every loop's radio and the shared
+//! environment co-designed together, each loop certified almost surely at its own interval.
+
+mod problem;
+mod program;
+mod search;
+mod steer;
+mod verify;
+mod vertices;
+
+use std::time::Duration;
+
+pub use problem::{Floor, FloorLoop};
+pub use verify::{FloorPolicy, LoopCheck, check_floor, check_loop};
+
+use search::Incumbent;
+
+use super::branch::relative_gap;
+use super::lp::LpEngine;
+use super::options::SolveOptions;
+use super::outcome::{Solver, Status};
+use crate::control::Control;
+use crate::model::Distribution;
+
+/// Mass below this is round-off: the state is not visited.
+const NO_MASS: f64 = 1e-12;
+
+/// Which method solves a floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FloorMethod {
+    /// Branch-and-bound over the environment's policy to a certified gap.
+    Exact,
+    /// The LP bound and the design at its environment policy, with the gap between them.
+    Lp,
+}
+
+/// What the design gives one loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopDesign {
+    /// Its long-run communication cost (unweighted).
+    pub communication_cost: f64,
+    /// Its stationary rate frequencies `m_r`.
+    pub rate_frequency: Vec<f64>,
+    /// The almost-sure MATI of the design's rate frequencies, `sum_r m_r ln(1/lambda_r) / L_b`.
+    pub mati_s: f64,
+    /// The loop re-evaluated from the returned policies.
+    pub check: LoopCheck,
+    /// `(rate, state)` rows without mass steered toward the visited ones.
+    pub steered: Vec<(usize, usize)>,
+}
+
+/// The answer to a floor co-design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloorDesign {
+    /// How the solve ended.
+    pub status: Status,
+    /// The method used.
+    pub method: FloorMethod,
+    /// The design's long-run total cost: control plus every loop's weighted communication.
+    pub cost: Option<f64>,
+    /// Its control cost.
+    pub control_cost: Option<f64>,
+    /// A proven lower bound on every decentralised design's cost.
+    pub lower_bound: Option<f64>,
+    /// Relative gap between `cost` and `lower_bound`.
+    pub gap: Option<f64>,
+    /// The policies.
+    pub policy: Option<FloorPolicy>,
+    /// Per loop, what the design gives it (with a policy).
+    pub loops: Vec<LoopDesign>,
+    /// Environment states without mass whose rows were steered toward the visited ones.
+    pub steered_states: Vec<usize>,
+    /// Nodes whose program was solved.
+    pub nodes: u64,
+    /// LP solves.
+    pub lp_solves: u64,
+    /// Wall-clock time.
+    pub elapsed: Duration,
+}
+
+/// Co-designs `floor` by `method` under `control`.
+pub fn floor_codesign(
+    floor: &Floor,
+    method: FloorMethod,
+    options: &SolveOptions,
+    control: &Control,
+    engine: &dyn LpEngine,
+) -> FloorDesign {
+    let mut solver = Solver::new(engine, control);
+    let result = match method {
+        FloorMethod::Exact => search::branch_and_bound(floor, options, &mut solver),
+        FloorMethod::Lp => search::bounds(floor, options, &mut solver),
+    };
+    let mut design = FloorDesign {
+        status: result.status,
+        method,
+        cost: None,
+        control_cost: None,
+        lower_bound: result.lower_bound,
+        gap: None,
+        policy: None,
+        loops: Vec::new(),
+        steered_states: Vec::new(),
+        nodes: result.nodes,
+        lp_solves: result.lp_solves,
+        elapsed: Duration::ZERO,
+    };
+    if let Some(incumbent) = &result.incumbent {
+        fill_design(floor, incumbent, &mut design);
+    }
+    design.gap = design
+        .cost
+        .zip(design.lower_bound)
+        .map(|(c, b)| relative_gap(c, b));
+    design.elapsed = control.elapsed();
+    design
+}
+
+/// The policies, costs and checks of `incumbent`.
+fn fill_design(floor: &Floor, incumbent: &Incumbent, design: &mut FloorDesign) {
+    let env = floor.environment();
+    let (ns, na) = (env.n_states(), env.n_actions());
+    let point = &incumbent.point;
+    let nu = point.nu(na);
+    let mut pi = incumbent.pi.clone();
+    let mut settled: Vec<bool> = nu.iter().map(|m| *m > NO_MASS).collect();
+    let steered = steer::steer(&mut settled, na, |s, a| env.successors(s, a).to_vec());
+    for &(s, a) in &steered {
+        pi[s] = (0..na).map(|b| if b == a { 1.0 } else { 0.0 }).collect();
+    }
+    design.steered_states = steered.into_iter().map(|(s, _)| s).collect();
+    let environment: Vec<Distribution> = pi.iter().map(|row| distribution(row)).collect();
+    let control_cost: f64 = (0..ns * na)
+        .map(|sa| point.y[sa] * env.cost(sa / na, sa % na))
+        .sum();
+    let mut total = control_cost;
+    let mut power = Vec::new();
+    for (i, l) in floor.loops.iter().enumerate() {
+        let (m, np) = (l.spec.n_rates(), l.spec.n_powers());
+        let w = &point.w[i];
+        let mut rows: Vec<Vec<f64>> = (0..m * ns)
+            .map(|y| {
+                let mass: f64 = w[y * np..(y + 1) * np].iter().sum();
+                if mass > NO_MASS {
+                    w[y * np..(y + 1) * np].iter().map(|v| v / mass).collect()
+                } else {
+                    vec![1.0 / np as f64; np]
+                }
+            })
+            .collect();
+        let mut settled: Vec<bool> = (0..m * ns)
+            .map(|y| w[y * np..(y + 1) * np].iter().sum::<f64>() > NO_MASS)
+            .collect();
+        let channel = l.spec.channel();
+        let steered = steer::steer(&mut settled, np, |y, p| {
+            let (r, s) = (y / ns, y % ns);
+            let mut next = Vec::new();
+            for (r2, pr) in channel.next_rate(r, s, p).iter().enumerate() {
+                for (a, pa) in pi[s].iter().enumerate() {
+                    for &(s2, q) in env.successors(s, a) {
+                        if pr * pa * q > 0.0 {
+                            next.push((r2 * ns + s2, pr * pa * q));
+                        }
+                    }
+                }
+            }
+            next
+        });
+        for &(y, p) in &steered {
+            rows[y] = (0..np).map(|b| if b == p { 1.0 } else { 0.0 }).collect();
+        }
+        let communication_cost: f64 = (0..m * ns * np)
+            .map(|k| w[k] * l.spec.comm_cost(k / np / ns, k / np % ns, k % np))
+            .sum();
+        total += l.weight * communication_cost;
+        let mut rate_frequency = vec![0.0; m];
+        for (k, v) in w.iter().enumerate() {
+            rate_frequency[k / np / ns] += v;
+        }
+        let log_contraction: f64 = rate_frequency
+            .iter()
+            .zip(l.log_contraction())
+            .map(|(f, c)| f * c)
+            .sum();
+        let power_rows: Vec<Distribution> = rows.iter().map(|row| distribution(row)).collect();
+        let check = check_loop(floor, l, &environment, &power_rows);
+        power.push(power_rows);
+        design.loops.push(LoopDesign {
+            communication_cost,
+            rate_frequency,
+            mati_s: (log_contraction / l.growth_rate).max(0.0),
+            check,
+            steered: steered.into_iter().map(|(y, _)| (y / ns, y % ns)).collect(),
+        });
+    }
+    design.cost = Some(total);
+    design.control_cost = Some(control_cost);
+    design.lower_bound = design.lower_bound.map(|b| b.min(total));
+    design.policy = Some(FloorPolicy { environment, power });
+}
+
+/// A row of probabilities, renormalised against round-off, as a distribution.
+fn distribution(row: &[f64]) -> Distribution {
+    let sum: f64 = row.iter().sum();
+    Distribution::parse("policy", row.iter().map(|p| p / sum).collect()).expect("a distribution")
+}

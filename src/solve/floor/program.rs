@@ -1,0 +1,279 @@
+//! The floor's program over a box of environment policies (mathematics section 13). At each state
+//! `s` the box's vertices `v_1..v_K` span every `pi(. | s)` it holds, and loop `i`'s occupation
+//! `Z_i(r, s, ., p)` is written `sum_k theta_i(r, s, p, k) v_k`: over the whole simplex that is
+//! the LP bound (the vertices are the unit vectors), over one policy the fixed-policy LP, and
+//! between them a relaxation of the decentralised program that tightens as the box shrinks.
+
+use super::problem::Floor;
+use super::vertices::ActionBox;
+use crate::solve::lp::{LinearProgram, Sense};
+
+/// A column of the program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Column {
+    /// `Y(s, a)`.
+    Environment { s: usize, a: usize },
+    /// `theta_i(r, s, p, k)`.
+    Loop {
+        i: usize,
+        r: usize,
+        s: usize,
+        p: usize,
+        k: usize,
+    },
+}
+
+/// The program over a box, and how to read its solution.
+pub struct FloorLp {
+    /// The LP, its objective divided by `cost_scale`.
+    pub lp: LinearProgram,
+    /// What the objective was divided by.
+    pub cost_scale: f64,
+    columns: Vec<Column>,
+    vertices: Vec<Vec<Vec<f64>>>,
+}
+
+/// A row being assembled: its terms, sense and right-hand side.
+type PendingRow = (Vec<(usize, f64)>, Sense, f64);
+
+/// A point of the program read as occupation measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloorPoint {
+    /// `Y(s, a)` at `s * A + a`.
+    pub y: Vec<f64>,
+    /// Per loop, `W_i(r, s, p) = sum_a Z_i(r, s, a, p)` at `(r * S + s) * P + p`.
+    pub w: Vec<Vec<f64>>,
+    /// Per loop, `Z_i(r, s, a, p)` at `((r * S + s) * A + a) * P + p`.
+    pub z: Vec<Vec<f64>>,
+}
+
+impl FloorPoint {
+    /// `nu(s) = sum_a Y(s, a)`.
+    pub fn nu(&self, n_actions: usize) -> Vec<f64> {
+        self.y
+            .chunks(n_actions)
+            .map(|row| row.iter().sum())
+            .collect()
+    }
+}
+
+/// Builds the program over `boxes` (one per state).
+pub fn floor_lp(floor: &Floor, boxes: &[ActionBox]) -> FloorLp {
+    let env = floor.environment();
+    let (ns, na) = (env.n_states(), env.n_actions());
+    let vertices: Vec<Vec<Vec<f64>>> = boxes.iter().map(ActionBox::vertices).collect();
+    let mut lp = LinearProgram::default();
+    let mut columns = Vec::new();
+    for s in 0..ns {
+        for a in 0..na {
+            lp.add_var(env.cost(s, a), 0.0, 1.0);
+            columns.push(Column::Environment { s, a });
+        }
+    }
+    // Rows, as lists of terms: the environment's balance (all states but the last, which the
+    // others imply) and unit sum, then each loop's links, balance and certificate.
+    let mut rows: Vec<PendingRow> = Vec::new();
+    let env_balance = rows.len();
+    for _ in 0..ns - 1 {
+        rows.push((Vec::new(), Sense::Eq, 0.0));
+    }
+    for s in 0..ns {
+        for a in 0..na {
+            let y = s * na + a;
+            if s < ns - 1 {
+                rows[env_balance + s].0.push((y, 1.0));
+            }
+            for &(s2, q) in env.successors(s, a) {
+                if s2 < ns - 1 {
+                    rows[env_balance + s2].0.push((y, -q));
+                }
+            }
+        }
+    }
+    rows.push(((0..ns * na).map(|y| (y, 1.0)).collect(), Sense::Eq, 1.0));
+    // Each vertex's move of the environment, `sum_a v(a) q(. | s, a)`, by state.
+    let moves: Vec<Vec<Vec<(usize, f64)>>> = (0..ns)
+        .map(|s| {
+            vertices[s]
+                .iter()
+                .map(|v| {
+                    let mut dense = vec![0.0; ns];
+                    for (a, va) in v.iter().enumerate() {
+                        for &(s2, q) in env.successors(s, a) {
+                            dense[s2] += va * q;
+                        }
+                    }
+                    dense
+                        .into_iter()
+                        .enumerate()
+                        .filter(|(_, q)| *q > 0.0)
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    for (i, lp_loop) in floor.loops.iter().enumerate() {
+        let spec = &lp_loop.spec;
+        let (m, np) = (spec.n_rates(), spec.n_powers());
+        let link = rows.len();
+        for s in 0..ns {
+            for a in 0..na {
+                rows.push((vec![(s * na + a, -1.0)], Sense::Eq, 0.0));
+            }
+        }
+        // Balance of every (r', s') with r' below the last rate: the last one's follow from
+        // the environment's balance through the links.
+        let balance = rows.len();
+        for _ in 0..(m - 1) * ns {
+            rows.push((Vec::new(), Sense::Eq, 0.0));
+        }
+        let certificate = rows.len();
+        rows.push((
+            Vec::new(),
+            Sense::Ge,
+            lp_loop.growth_rate * lp_loop.interval_s,
+        ));
+        let contraction = lp_loop.log_contraction();
+        for r in 0..m {
+            for s in 0..ns {
+                for p in 0..np {
+                    let cost = lp_loop.weight * spec.comm_cost(r, s, p);
+                    for (k, v) in vertices[s].iter().enumerate() {
+                        let col = lp.add_var(cost, 0.0, 1.0);
+                        columns.push(Column::Loop { i, r, s, p, k });
+                        for (a, va) in v.iter().enumerate() {
+                            if *va > 0.0 {
+                                rows[link + s * na + a].0.push((col, *va));
+                            }
+                        }
+                        if r < m - 1 {
+                            rows[balance + r * ns + s].0.push((col, 1.0));
+                        }
+                        for (r2, pr) in spec.channel().next_rate(r, s, p).iter().enumerate() {
+                            if r2 == m - 1 || *pr == 0.0 {
+                                continue;
+                            }
+                            for &(s2, q) in &moves[s][k] {
+                                rows[balance + r2 * ns + s2].0.push((col, -pr * q));
+                            }
+                        }
+                        if contraction[r] != 0.0 {
+                            rows[certificate].0.push((col, contraction[r]));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for (terms, sense, rhs) in rows {
+        lp.add_row(terms, sense, rhs);
+    }
+    let largest = lp.cost.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+    let cost_scale = if largest > 0.0 { largest } else { 1.0 };
+    lp.cost.iter_mut().for_each(|c| *c /= cost_scale);
+    FloorLp {
+        lp,
+        cost_scale,
+        columns,
+        vertices,
+    }
+}
+
+impl FloorLp {
+    /// `x` read as occupation measures.
+    pub fn point(&self, floor: &Floor, x: &[f64]) -> FloorPoint {
+        let env = floor.environment();
+        let (ns, na) = (env.n_states(), env.n_actions());
+        let mut y = vec![0.0; ns * na];
+        let mut w: Vec<Vec<f64>> = floor
+            .loops
+            .iter()
+            .map(|l| vec![0.0; l.spec.n_rates() * ns * l.spec.n_powers()])
+            .collect();
+        let mut z: Vec<Vec<f64>> = floor
+            .loops
+            .iter()
+            .map(|l| vec![0.0; l.spec.n_rates() * ns * na * l.spec.n_powers()])
+            .collect();
+        for (column, value) in self.columns.iter().zip(x) {
+            let value = value.max(0.0);
+            match *column {
+                Column::Environment { s, a } => y[s * na + a] = value,
+                Column::Loop { i, r, s, p, k } => {
+                    let np = floor.loops[i].spec.n_powers();
+                    w[i][(r * ns + s) * np + p] += value;
+                    for (a, va) in self.vertices[s][k].iter().enumerate() {
+                        z[i][((r * ns + s) * na + a) * np + p] += va * value;
+                    }
+                }
+            }
+        }
+        FloorPoint { y, w, z }
+    }
+}
+
+/// Loop `i`'s program at a fixed environment policy `pi` (`pi[s][a]`) whose stationary
+/// distribution is `nu`: variables `W_i(r, s, p)` at `(r * S + s) * P + p`, with
+/// `sum_{r, p} W_i(r, s, p) = nu(s)`, the pair balance under `sum_a pi(a | s) q(. | s, a)` on every
+/// rate but the last (the environment's balance implies its rows) and the loop's certificate.
+/// Its objective is the loop's weighted communication cost, divided by the returned scale.
+pub fn loop_lp(floor: &Floor, i: usize, pi: &[Vec<f64>], nu: &[f64]) -> (LinearProgram, f64) {
+    let env = floor.environment();
+    let ns = env.n_states();
+    let l = &floor.loops[i];
+    let spec = &l.spec;
+    let (m, np) = (spec.n_rates(), spec.n_powers());
+    let moves: Vec<Vec<(usize, f64)>> = (0..ns)
+        .map(|s| {
+            let mut dense = vec![0.0; ns];
+            for (a, pa) in pi[s].iter().enumerate() {
+                for &(s2, q) in env.successors(s, a) {
+                    dense[s2] += pa * q;
+                }
+            }
+            dense
+                .into_iter()
+                .enumerate()
+                .filter(|(_, q)| *q > 0.0)
+                .collect()
+        })
+        .collect();
+    let mut lp = LinearProgram::default();
+    let mut marginal: Vec<Vec<(usize, f64)>> = vec![Vec::new(); ns];
+    let mut balance: Vec<Vec<(usize, f64)>> = vec![Vec::new(); (m - 1) * ns];
+    let mut certificate = Vec::new();
+    let contraction = l.log_contraction();
+    for r in 0..m {
+        for s in 0..ns {
+            for p in 0..np {
+                let col = lp.add_var(l.weight * spec.comm_cost(r, s, p), 0.0, 1.0);
+                marginal[s].push((col, 1.0));
+                if r < m - 1 {
+                    balance[r * ns + s].push((col, 1.0));
+                }
+                for (r2, pr) in spec.channel().next_rate(r, s, p).iter().enumerate() {
+                    if r2 == m - 1 || *pr == 0.0 {
+                        continue;
+                    }
+                    for &(s2, q) in &moves[s] {
+                        balance[r2 * ns + s2].push((col, -pr * q));
+                    }
+                }
+                if contraction[r] != 0.0 {
+                    certificate.push((col, contraction[r]));
+                }
+            }
+        }
+    }
+    for (s, row) in marginal.into_iter().enumerate() {
+        lp.add_row(row, Sense::Eq, nu[s]);
+    }
+    for row in balance {
+        lp.add_row(row, Sense::Eq, 0.0);
+    }
+    lp.add_row(certificate, Sense::Ge, l.growth_rate * l.interval_s);
+    let largest = lp.cost.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+    let scale = if largest > 0.0 { largest } else { 1.0 };
+    lp.cost.iter_mut().for_each(|c| *c /= scale);
+    (lp, scale)
+}

@@ -1,0 +1,391 @@
+//! The floor's exact method: branch-and-bound over boxes of environment policies (mathematics
+//! section 13). A node's program (`floor_lp` over its boxes) bounds every decentralised design
+//! whose `pi` lies in them from below; the fixed-policy program at the node's own `pi` is a
+//! design, an upper bound. Nodes are split at the state and action where the loops' occupations
+//! disagree most with the node's `pi`, at `pi`'s value, which cuts the node's point off in both
+//! children.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use super::problem::Floor;
+use super::program::{FloorPoint, floor_lp, loop_lp};
+use super::vertices::{ActionBox, MIN_WIDTH};
+use crate::control::Progress;
+use crate::solve::branch::relative_gap;
+use crate::solve::lp::{LpFailure, LpOutcome};
+use crate::solve::options::SolveOptions;
+use crate::solve::outcome::{Solver, Status};
+
+/// A disagreement `|Z_i(r, s, a, p) - pi(a | s) W_i(r, s, p)|` summed below this is round-off:
+/// the node's point is decentralised.
+const DECENTRALISED: f64 = 1e-10;
+
+/// A design: its cost, environment policy (`pi[s][a]`) and occupation measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Incumbent {
+    /// Its long-run cost.
+    pub cost: f64,
+    /// `pi(a | s)` at `[s][a]`.
+    pub pi: Vec<Vec<f64>>,
+    /// The fixed-policy program's optimum at `pi`.
+    pub point: FloorPoint,
+}
+
+/// What a floor search found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchResult {
+    /// How it ended.
+    pub status: Status,
+    /// The best design found.
+    pub incumbent: Option<Incumbent>,
+    /// A proven lower bound on every decentralised design's cost.
+    pub lower_bound: Option<f64>,
+    /// Nodes whose program was solved.
+    pub nodes: u64,
+    /// LP solves.
+    pub lp_solves: u64,
+}
+
+struct Node {
+    bound: f64,
+    boxes: Vec<ActionBox>,
+    point: FloorPoint,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, other: &Self) -> bool {
+        self.bound == other.bound
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Node {
+    /// Reversed: the max-heap pops the lowest bound first.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.bound.total_cmp(&self.bound)
+    }
+}
+
+/// An LP's answer as the search sees it.
+enum Solve {
+    Optimal(f64, FloorPoint),
+    Infeasible,
+    /// Cut short by the deadline or a cancellation.
+    Stopped,
+    /// Every engine failed.
+    Failed,
+}
+
+struct Search<'f, 's, 'a> {
+    floor: &'f Floor,
+    solver: &'s mut Solver<'a>,
+    incumbent: Option<Incumbent>,
+    failures: u64,
+    stopped: bool,
+}
+
+impl Search<'_, '_, '_> {
+    fn solve(&mut self, boxes: &[ActionBox]) -> Solve {
+        let program = floor_lp(self.floor, boxes);
+        match self.solver.solve(&program.lp) {
+            LpOutcome::Optimal { x, objective } => Solve::Optimal(
+                objective * program.cost_scale,
+                program.point(self.floor, &x),
+            ),
+            LpOutcome::Infeasible => Solve::Infeasible,
+            LpOutcome::Failed(LpFailure::TimeLimit) => {
+                self.stopped = true;
+                Solve::Stopped
+            }
+            LpOutcome::Failed(_) => {
+                self.failures += 1;
+                Solve::Failed
+            }
+        }
+    }
+
+    /// The design at `pi`, whose environment has the stationary distribution `nu` (that of
+    /// the point `pi` was read from, which meets the environment's balance), kept when it is
+    /// the cheapest so far: the environment's cost, and each loop's own LP at `pi` and `nu`.
+    /// Its failure costs a candidate, not the bound.
+    fn try_policy(&mut self, pi: Vec<Vec<f64>>, nu: &[f64]) {
+        let env = self.floor.environment();
+        let (ns, na) = (env.n_states(), env.n_actions());
+        let y: Vec<f64> = (0..ns * na)
+            .map(|sa| nu[sa / na] * pi[sa / na][sa % na])
+            .collect();
+        let mut cost: f64 = (0..ns * na)
+            .map(|sa| y[sa] * env.cost(sa / na, sa % na))
+            .sum();
+        let (mut w, mut z) = (Vec::new(), Vec::new());
+        for (i, l) in self.floor.loops.iter().enumerate() {
+            let (lp, scale) = loop_lp(self.floor, i, &pi, nu);
+            let LpOutcome::Optimal { x, objective } = self.solver.solve(&lp) else {
+                return;
+            };
+            cost += objective * scale;
+            let np = l.spec.n_powers();
+            let mut zi = vec![0.0; x.len() * na];
+            for (k, v) in x.iter().enumerate() {
+                let (rs, p) = (k / np, k % np);
+                for a in 0..na {
+                    zi[(rs * na + a) * np + p] = pi[rs % ns][a] * v.max(0.0);
+                }
+            }
+            w.push(x.iter().map(|v| v.max(0.0)).collect());
+            z.push(zi);
+            if self.upper() <= cost {
+                return;
+            }
+        }
+        if self.incumbent.as_ref().is_none_or(|best| cost < best.cost) {
+            self.incumbent = Some(Incumbent {
+                cost,
+                pi,
+                point: FloorPoint { y, w, z },
+            });
+        }
+    }
+
+    fn upper(&self) -> f64 {
+        self.incumbent.as_ref().map_or(f64::INFINITY, |i| i.cost)
+    }
+}
+
+/// `pi(a | s) = Y(s, a) / nu(s)` of a point; at a state without mass, the centre of its box.
+pub fn policy_of(point: &FloorPoint, boxes: &[ActionBox]) -> Vec<Vec<f64>> {
+    let na = boxes[0].lower.len();
+    point
+        .y
+        .chunks(na)
+        .zip(boxes)
+        .map(|(row, bx)| {
+            let nu: f64 = row.iter().sum();
+            if nu > 1e-12 {
+                row.iter().map(|y| y / nu).collect()
+            } else {
+                let vertices = bx.vertices();
+                let k = vertices.len() as f64;
+                (0..na)
+                    .map(|a| vertices.iter().map(|v| v[a]).sum::<f64>() / k)
+                    .collect()
+            }
+        })
+        .collect()
+}
+
+/// How far each `(s, a)` of `point` is from decentralised: `sum_i w_i sum_{r, p}
+/// |Z_i(r, s, a, p) - pi(a | s) W_i(r, s, p)|`, at `s * A + a`.
+fn disagreement(floor: &Floor, point: &FloorPoint, pi: &[Vec<f64>]) -> Vec<f64> {
+    let env = floor.environment();
+    let (ns, na) = (env.n_states(), env.n_actions());
+    let mut out = vec![0.0; ns * na];
+    for (i, l) in floor.loops.iter().enumerate() {
+        let (m, np) = (l.spec.n_rates(), l.spec.n_powers());
+        for r in 0..m {
+            for s in 0..ns {
+                for p in 0..np {
+                    let w = point.w[i][(r * ns + s) * np + p];
+                    for a in 0..na {
+                        let z = point.z[i][((r * ns + s) * na + a) * np + p];
+                        out[s * na + a] += (z - pi[s][a] * w).abs();
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The LP method: the program without its decentralisation rows (a lower bound) and the design
+/// at its `pi` (an upper bound).
+pub fn bounds(floor: &Floor, options: &SolveOptions, solver: &mut Solver) -> SearchResult {
+    let na = floor.environment().n_actions();
+    let root: Vec<ActionBox> = vec![ActionBox::simplex(na); floor.environment().n_states()];
+    let mut search = Search {
+        floor,
+        solver,
+        incumbent: None,
+        failures: 0,
+        stopped: false,
+    };
+    let (status, lower_bound) = match search.solve(&root) {
+        Solve::Optimal(bound, point) => {
+            search.try_policy(policy_of(&point, &root), &point.nu(na));
+            let status = match search.incumbent.as_ref() {
+                Some(best) if relative_gap(best.cost, bound) <= options.gap => Status::Optimal,
+                Some(_) => Status::Feasible,
+                None => Status::BoundOnly,
+            };
+            (status, Some(bound))
+        }
+        Solve::Infeasible => (Status::Infeasible, None),
+        Solve::Stopped => (search.solver.stopped(), None),
+        Solve::Failed => (Status::NumericalError, None),
+    };
+    SearchResult {
+        status,
+        lower_bound: lower_bound.map(|b| search.incumbent.as_ref().map_or(b, |i| b.min(i.cost))),
+        incumbent: search.incumbent,
+        nodes: 1,
+        lp_solves: search.solver.solves,
+    }
+}
+
+/// The exact method: branch-and-bound to a relative gap of `options.gap`.
+pub fn branch_and_bound(
+    floor: &Floor,
+    options: &SolveOptions,
+    solver: &mut Solver,
+) -> SearchResult {
+    let env = floor.environment();
+    let (ns, na) = (env.n_states(), env.n_actions());
+    let root: Vec<ActionBox> = vec![ActionBox::simplex(na); ns];
+    let mut search = Search {
+        floor,
+        solver,
+        incumbent: None,
+        failures: 0,
+        stopped: false,
+    };
+    let mut nodes = 1u64;
+    let first = match search.solve(&root) {
+        Solve::Optimal(bound, point) => Node {
+            bound,
+            boxes: root,
+            point,
+        },
+        other => {
+            let status = match other {
+                Solve::Infeasible => Status::Infeasible,
+                Solve::Stopped => search.solver.stopped(),
+                _ => Status::NumericalError,
+            };
+            return SearchResult {
+                status,
+                incumbent: None,
+                lower_bound: None,
+                nodes,
+                lp_solves: search.solver.solves,
+            };
+        }
+    };
+    search.try_policy(policy_of(&first.point, &first.boxes), &first.point.nu(na));
+    // Bounds of nodes closed without being split (pruned within the gap, or too small to
+    // split): the final bound cannot exceed them.
+    let mut closed = f64::INFINITY;
+    // Whether a node too small to split was closed with a bound and no design below it: then
+    // infeasibility is not proven.
+    let mut unproven = false;
+    let mut open = BinaryHeap::from([first]);
+    let ending = loop {
+        let lower = open.peek().map_or(f64::INFINITY, |n| n.bound).min(closed);
+        let upper = search.upper();
+        let control = search.solver.control;
+        control.report(&Progress::Search {
+            nodes,
+            lp_solves: search.solver.solves,
+            incumbent: upper.is_finite().then_some(upper),
+            bound: lower.is_finite().then_some(lower),
+            gap: (upper.is_finite() && lower.is_finite()).then(|| relative_gap(upper, lower)),
+            elapsed: control.elapsed(),
+        });
+        if open.is_empty() || (upper.is_finite() && relative_gap(upper, lower) <= options.gap) {
+            break None;
+        }
+        if control.is_cancelled() {
+            break Some(Status::Cancelled);
+        }
+        if control.is_expired() {
+            break Some(Status::TimeLimit);
+        }
+        if nodes >= options.max_nodes {
+            break Some(Status::NodeLimit);
+        }
+        let node = open.pop().expect("checked non-empty");
+        if upper.is_finite() && relative_gap(upper, node.bound) <= options.gap {
+            closed = closed.min(node.bound);
+            continue;
+        }
+        let pi = policy_of(&node.point, &node.boxes);
+        let gaps = disagreement(floor, &node.point, &pi);
+        let split = (0..ns * na)
+            .filter(|&sa| {
+                let bx = &node.boxes[sa / na];
+                bx.upper[sa % na] - bx.lower[sa % na] > MIN_WIDTH
+            })
+            .max_by(|x, y| gaps[*x].total_cmp(&gaps[*y]))
+            .filter(|&sa| gaps[sa] > DECENTRALISED);
+        let Some(sa) = split else {
+            // Decentralised already (its design is its bound), or too small to split.
+            closed = closed.min(node.bound);
+            unproven |= search.incumbent.is_none();
+            continue;
+        };
+        let (s, a) = (sa / na, sa % na);
+        let (lo, hi) = (node.boxes[s].lower[a], node.boxes[s].upper[a]);
+        let width = hi - lo;
+        let at = pi[s][a];
+        let at = if at > lo + 0.05 * width && at < hi - 0.05 * width {
+            at
+        } else {
+            0.5 * (lo + hi)
+        };
+        for child in node.boxes[s].split(a, at).into_iter().flatten() {
+            let mut boxes = node.boxes.clone();
+            boxes[s] = child;
+            nodes += 1;
+            match search.solve(&boxes) {
+                Solve::Optimal(bound, point) => {
+                    if relative_gap(search.upper(), bound) > options.gap {
+                        search.try_policy(policy_of(&point, &boxes), &point.nu(na));
+                    }
+                    if search.upper().is_finite()
+                        && relative_gap(search.upper(), bound) <= options.gap
+                    {
+                        closed = closed.min(bound);
+                    } else {
+                        open.push(Node {
+                            bound,
+                            boxes,
+                            point,
+                        });
+                    }
+                }
+                Solve::Infeasible => {}
+                // The node is lost; its parent's bound holds it.
+                Solve::Stopped | Solve::Failed => closed = closed.min(node.bound),
+            }
+        }
+    };
+    let lower = open.peek().map_or(f64::INFINITY, |n| n.bound).min(closed);
+    let upper = search.upper();
+    let status = match ending {
+        _ if search.stopped && search.solver.control.is_cancelled() => Status::Cancelled,
+        Some(Status::TimeLimit | Status::NodeLimit)
+            if search.failures == 0
+                && upper.is_finite()
+                && relative_gap(upper, lower) <= options.gap =>
+        {
+            Status::Optimal
+        }
+        Some(limit) => limit,
+        None if search.stopped => Status::TimeLimit,
+        None if search.failures > 0 => Status::NumericalError,
+        None if search.incumbent.is_some() => Status::Optimal,
+        None if unproven => Status::NumericalError,
+        None => Status::Infeasible,
+    };
+    SearchResult {
+        status,
+        lower_bound: lower.is_finite().then(|| lower.min(upper)),
+        incumbent: search.incumbent,
+        nodes,
+        lp_solves: search.solver.solves,
+    }
+}

@@ -1,0 +1,334 @@
+//! Many loops on one floor (mathematics section 13): the check instance's three numbers, one loop
+//! against an independent formulation (the single-loop joint model on the environment a fixed
+//! policy leaves, minimised over that policy by a grid and a local search), the floor's policies
+//! re-evaluated by `/v1/floor/stability`, and the bad inputs' exact problems.
+
+mod support;
+
+use std::time::Duration;
+
+use sdmc_codesign::control::Control;
+use sdmc_codesign::model::Spec;
+use sdmc_codesign::solve::{DefaultEngine, IntervalTarget, Model, codesign_almost_sure};
+use serde_json::{Map, Value, json};
+use support::instances::{parse, random_instance};
+use support::{SplitMix, default_app, post_json};
+
+fn three_loops() -> Value {
+    let text = std::fs::read_to_string("examples/requests/floor-three-loops.json").unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+async fn floor(body: &Value) -> Value {
+    let reply = post_json(default_app(), "/v1/floor/codesign", body).await;
+    assert_eq!(reply.status, 200, "{}", reply.body);
+    reply.body
+}
+
+fn number(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"))
+}
+
+/// Every loop's check passed: costs as the program's, every reachable closed class certified.
+fn assert_verified(answer: &Value) {
+    assert_eq!(answer["verified"], true, "{answer}");
+    for l in answer["loops"].as_array().unwrap() {
+        let check = &l["verification"];
+        assert_eq!(check["matches_program"], true, "{l}");
+        assert_eq!(check["certificates"]["all_classes_certified"], true, "{l}");
+        let mati = number(&check["certificates"], "almost_sure_mati_s");
+        assert!(mati >= number(l, "interval_s") * (1.0 - 1e-9), "{l}");
+    }
+}
+
+#[tokio::test]
+async fn the_check_floor_meets_its_three_numbers() {
+    // Mathematics section 13: exact 1.3288169 (SCIP, gap 1e-7), LP bound 1.3242293, fixed-pi
+    // policy 1.3308333. The exact answer is certified to its default gap of 1e-6.
+    let exact = floor(&three_loops()).await;
+    assert_eq!(exact["status"], "optimal", "{exact}");
+    let (cost, bound) = (number(&exact, "cost"), number(&exact, "lower_bound"));
+    assert!(
+        bound <= cost && (cost - bound) <= 1e-6 * cost,
+        "{cost} {bound}"
+    );
+    assert!(
+        bound <= 1.3288169 + 1e-7 && cost >= 1.3288169 - 1e-7,
+        "{cost} {bound}"
+    );
+    assert!(cost <= 1.3288169 * (1.0 + 1e-6), "{cost}");
+    assert_verified(&exact);
+    // The loops' shares add up to the cost.
+    let shares: f64 = exact["loops"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| number(l, "weighted_cost"))
+        .sum();
+    assert!((number(&exact, "control_cost") + shares - cost).abs() <= 1e-12);
+
+    let mut body = three_loops();
+    body["method"] = json!("lp");
+    let lp = floor(&body).await;
+    assert_eq!(lp["status"], "feasible", "{lp}");
+    assert!(
+        (number(&lp, "lower_bound") - 1.3242293).abs() <= 1e-7,
+        "{lp}"
+    );
+    assert!((number(&lp, "cost") - 1.3308333).abs() <= 1e-7, "{lp}");
+    assert_eq!(lp["nodes"], 1);
+    assert_verified(&lp);
+
+    // A tighter gap closes on the reference optimum itself.
+    let mut body = three_loops();
+    body["options"] = json!({"gap": 1e-9});
+    let tight = floor(&body).await;
+    assert!(
+        (number(&tight, "cost") - 1.3288169).abs() <= 5e-8,
+        "{tight}"
+    );
+}
+
+#[tokio::test]
+async fn the_floor_policies_evaluate_to_the_designs_numbers() {
+    let exact = floor(&three_loops()).await;
+    let mut body = three_loops();
+    body.as_object_mut().unwrap().remove("method");
+    body["policy"] = exact["policy"].clone();
+    let reply = post_json(default_app(), "/v1/floor/stability", &body).await;
+    assert_eq!(reply.status, 200, "{}", reply.body);
+    let eval = reply.body;
+    assert_eq!(eval["all_loops_certified"], true);
+    assert!(
+        (number(&eval, "cost") - number(&exact, "cost")).abs() <= 1e-9,
+        "{eval}"
+    );
+    for (e, d) in eval["loops"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(exact["loops"].as_array().unwrap())
+    {
+        let c = number(e, "communication_cost");
+        assert!(
+            (c - number(d, "communication_cost")).abs() <= 1e-9,
+            "{e} {d}"
+        );
+    }
+    // A policy row that does not sum to 1 is the usual problem, at its place.
+    body["policy"]["power"]["loop2"]["r1"]["s3"] = json!({"p1": 0.5, "p2": 0.4});
+    let reply = post_json(default_app(), "/v1/floor/stability", &body).await;
+    assert_eq!(reply.status, 422);
+    assert_eq!(
+        reply.body["field"], "policy.power.loop2.r1.s3",
+        "{}",
+        reply.body
+    );
+}
+
+/// The loop's problem at a fixed environment policy `pi` (`pi[s][a]`), independently of the
+/// floor's code: the single-loop joint model on an environment of one action whose moves and
+/// cost are `pi`'s mixture. Its cost, or `None` when no power policy certifies `interval_s`.
+fn at_policy(spec_json: &Value, pi: &[Vec<f64>], interval_s: f64) -> Option<f64> {
+    let env = &spec_json["environment"];
+    let states: Vec<String> = serde_json::from_value(env["states"].clone()).unwrap();
+    let actions: Vec<String> = serde_json::from_value(env["actions"].clone()).unwrap();
+    let mut transitions = Map::new();
+    let mut cost = Map::new();
+    for (s, name) in states.iter().enumerate() {
+        let mut row = Map::new();
+        for to in &states {
+            let p: f64 = actions
+                .iter()
+                .enumerate()
+                .map(|(a, an)| pi[s][a] * env["transitions"][name][an][to].as_f64().unwrap())
+                .sum();
+            row.insert(to.clone(), json!(p));
+        }
+        transitions.insert(name.clone(), json!({"pi": row}));
+        let c: f64 = actions
+            .iter()
+            .enumerate()
+            .map(|(a, an)| pi[s][a] * env["cost"][name][an].as_f64().unwrap())
+            .sum();
+        cost.insert(name.clone(), json!({"pi": c}));
+    }
+    let mut fixed = spec_json.clone();
+    fixed["environment"] = json!({
+        "states": states, "actions": ["pi"], "transitions": transitions, "cost": cost,
+    });
+    let spec: Spec = parse(&fixed);
+    let control = Control::with_time_limit(Duration::from_secs(10));
+    let design = codesign_almost_sure(
+        &spec,
+        Model::Joint,
+        1.0,
+        IntervalTarget::Interval(interval_s),
+        (0, 0),
+        &control,
+        &DefaultEngine::default(),
+    );
+    design.total_cost()
+}
+
+/// The least cost over two states' policies of two actions: a 21 x 21 grid, then a pattern
+/// search from its three best points down to steps of 1e-8.
+fn least_over_policies(spec_json: &Value, interval_s: f64) -> Option<f64> {
+    let cost =
+        |x: f64, y: f64| at_policy(spec_json, &[vec![x, 1.0 - x], vec![y, 1.0 - y]], interval_s);
+    let mut grid = Vec::new();
+    for i in 0..=20 {
+        for j in 0..=20 {
+            let (x, y) = (f64::from(i) / 20.0, f64::from(j) / 20.0);
+            if let Some(c) = cost(x, y) {
+                grid.push((c, x, y));
+            }
+        }
+    }
+    grid.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best = grid.first()?.0;
+    for &(mut c, mut x, mut y) in grid.iter().take(3) {
+        let mut step = 0.025;
+        while step > 1e-8 {
+            let mut moved = false;
+            for (dx, dy) in [(step, 0.0), (-step, 0.0), (0.0, step), (0.0, -step)] {
+                let (nx, ny) = ((x + dx).clamp(0.0, 1.0), (y + dy).clamp(0.0, 1.0));
+                if let Some(nc) = cost(nx, ny).filter(|nc| *nc < c) {
+                    (c, x, y, moved) = (nc, nx, ny, true);
+                    break;
+                }
+            }
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        best = best.min(c);
+    }
+    Some(best)
+}
+
+#[tokio::test]
+async fn one_loop_is_the_joint_model_restricted_to_decentralised_policies() {
+    let mut rng = SplitMix(27);
+    let mut optimal = 0;
+    for case in 0..8 {
+        let (spec_json, _) = random_instance(&mut rng, 2, 2, 2, 2);
+        let lambdas: Vec<f64> = spec_json["rates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["lambda"].as_f64().unwrap())
+            .collect();
+        let fastest = lambdas.iter().map(|l| -l.ln()).fold(0.0, f64::max);
+        let interval_s = 0.5 * fastest * rng.uniform();
+        let mut the_loop = Map::new();
+        for key in ["rates", "powers", "channel"] {
+            the_loop.insert(key.into(), spec_json[key].clone());
+        }
+        the_loop.insert("name".into(), json!("only"));
+        the_loop.insert(
+            "plant".into(),
+            json!({"A": [[1.0]], "B": [[1.0]], "K": [[-2.0]]}),
+        );
+        the_loop.insert(
+            "stability".into(),
+            json!({"certificate": "almost_sure", "interval_s": interval_s}),
+        );
+        let body = json!({
+            "environment": spec_json["environment"],
+            "loops": [the_loop],
+            "options": {"gap": 1e-9},
+        });
+        let answer = floor(&body).await;
+        let reference = least_over_policies(&spec_json, interval_s);
+        match answer["status"].as_str().unwrap() {
+            "optimal" => {
+                optimal += 1;
+                let cost = number(&answer, "cost");
+                let reference = reference.unwrap_or_else(|| panic!("case {case}: {answer}"));
+                // No policy the search finds is cheaper than the certified optimum, and the
+                // search comes within its own step of it.
+                assert!(
+                    cost <= reference * (1.0 + 1e-9),
+                    "case {case}: {cost} {reference}"
+                );
+                assert!(
+                    cost >= reference * (1.0 - 1e-6),
+                    "case {case}: {cost} {reference}"
+                );
+                // The floor's own policy, run through the independent formulation, costs what
+                // the floor says.
+                let pi: Vec<Vec<f64>> = ["s0", "s1"]
+                    .iter()
+                    .map(|s| {
+                        ["a0", "a1"]
+                            .iter()
+                            .map(|a| answer["policy"]["control"][s][a].as_f64().unwrap())
+                            .collect()
+                    })
+                    .collect();
+                let again = at_policy(&spec_json, &pi, interval_s).unwrap();
+                assert!(
+                    (again - cost).abs() <= 1e-7 * cost.max(1.0),
+                    "case {case}: {again}"
+                );
+                assert_verified(&answer);
+            }
+            "infeasible" => assert_eq!(reference, None, "case {case}"),
+            other => panic!("case {case}: {other}"),
+        }
+    }
+    assert!(optimal >= 6, "only {optimal} of 8 cases feasible");
+}
+
+async fn problem(body: &Value) -> (String, String) {
+    let reply = post_json(default_app(), "/v1/floor/codesign", body).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    (
+        reply.body["field"].as_str().unwrap().to_string(),
+        reply.body["detail"].as_str().unwrap().to_string(),
+    )
+}
+
+#[tokio::test]
+async fn bad_floors_name_the_loop_and_field() {
+    let mut body = three_loops();
+    body["loops"][1]["channel"]["r1"]["s9"] = body["loops"][1]["channel"]["r1"]["s1"].clone();
+    let (field, detail) = problem(&body).await;
+    assert_eq!(field, "loops[1].channel.r1.s9");
+    assert!(
+        detail.contains("unknown state \"s9\"; the states are s1, s2, s3"),
+        "{detail}"
+    );
+
+    let mut body = three_loops();
+    body["loops"][2]["name"] = json!("loop1");
+    let (field, detail) = problem(&body).await;
+    assert_eq!(field, "loops[2].name");
+    assert!(
+        detail.contains("\"loop1\" names an earlier loop too"),
+        "{detail}"
+    );
+
+    let mut body = three_loops();
+    body["loops"] = json!([]);
+    assert_eq!(problem(&body).await.0, "loops");
+
+    let mut body = three_loops();
+    body["loops"][0].as_object_mut().unwrap().remove("plant");
+    let (field, detail) = problem(&body).await;
+    assert_eq!(field, "loops[0].plant");
+    assert!(detail.contains("certified almost surely"), "{detail}");
+
+    let mut body = three_loops();
+    body["loops"][1]["stability"] = json!({"certificate": "theorem1", "lambda_bar": 0.8});
+    assert_eq!(problem(&body).await.0, "loops[1].stability.certificate");
+
+    let mut body = three_loops();
+    body["loops"][0]["stability"]["interval_s"] = json!(-0.5);
+    assert_eq!(problem(&body).await.0, "loops[0].stability.interval_s");
+
+    let mut body = three_loops();
+    body["loops"][2]["weight"] = json!(0.0);
+    assert_eq!(problem(&body).await.0, "loops[2].weight");
+}
