@@ -5,11 +5,16 @@
 
 mod support;
 
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+use sdmc_codesign::api::floor::FloorCodesignRequest;
 use sdmc_codesign::control::Control;
-use sdmc_codesign::model::Spec;
-use sdmc_codesign::solve::{DefaultEngine, IntervalTarget, Model, codesign_almost_sure};
+use sdmc_codesign::model::{SizeLimits, Spec};
+use sdmc_codesign::solve::{
+    DefaultEngine, IntervalTarget, Model, Status, codesign_almost_sure, floor_codesign,
+};
 use serde_json::{Map, Value, json};
 use support::instances::{parse, random_instance};
 use support::{SplitMix, default_app, post_json};
@@ -331,4 +336,57 @@ async fn bad_floors_name_the_loop_and_field() {
     let mut body = three_loops();
     body["loops"][2]["weight"] = json!(0.0);
     assert_eq!(problem(&body).await.0, "loops[2].weight");
+}
+
+#[tokio::test]
+async fn an_unreachable_interval_is_infeasible_and_limits_are_outcomes() {
+    // loop1's fastest rate takes ln(1/0.671) = 0.399 off the box's log per transmission: no
+    // policy certifies an exponent of 1.
+    let mut body = three_loops();
+    body["loops"][0]["stability"]["interval_s"] = json!(1.0);
+    for method in ["exact", "lp"] {
+        body["method"] = json!(method);
+        let answer = floor(&body).await;
+        assert_eq!(answer["status"], "infeasible", "{method}: {answer}");
+        assert!(answer.get("policy").is_none() && answer.get("cost").is_none());
+        assert_eq!(answer["loops"], json!([]));
+    }
+
+    // One node: the root's bound and its design, the gap between them left open.
+    let mut body = three_loops();
+    body["options"] = json!({"max_nodes": 1});
+    let answer = floor(&body).await;
+    assert_eq!(answer["status"], "node_limit", "{answer}");
+    assert!(
+        (number(&answer, "lower_bound") - 1.3242293).abs() <= 1e-7,
+        "{answer}"
+    );
+    assert!(
+        (number(&answer, "cost") - 1.3308333).abs() <= 1e-7,
+        "{answer}"
+    );
+    assert_verified(&answer);
+
+    // A deadline already past: the search stops at its first check, time_limit, and what it
+    // reports (the root's bound and design, if the root's LP beat the engine's last
+    // millisecond) is still valid.
+    let req: FloorCodesignRequest = serde_json::from_value(three_loops()).unwrap();
+    let (floor, method, options) = req
+        .to_input(&SizeLimits::default(), Duration::from_secs(60))
+        .unwrap();
+    let engine = DefaultEngine::default();
+    let control = Control::with_time_limit(Duration::ZERO);
+    let design = floor_codesign(&floor, method, &options, &control, &engine);
+    assert_eq!(design.status, Status::TimeLimit);
+    if let (Some(cost), Some(bound)) = (design.cost, design.lower_bound) {
+        assert!(
+            bound <= 1.3288169 + 1e-7 && cost >= 1.3288169 - 1e-7,
+            "{cost} {bound}"
+        );
+    }
+    // A cancelled solve claims nothing.
+    let control = Control::new(Arc::new(AtomicBool::new(true)), Duration::from_secs(60));
+    let design = floor_codesign(&floor, method, &options, &control, &engine);
+    assert_eq!(design.status, Status::Cancelled);
+    assert!(design.cost.is_none() && design.lower_bound.is_none());
 }

@@ -9,6 +9,7 @@ use utoipa::ToSchema;
 
 use super::certificates::ClassExponentDto;
 use super::codesign::{OptionsDto, StatusDto};
+use super::policy::power_by_state;
 use super::spec::{CertificateDto, EnvironmentDto, PlantDto, PowerDto, RateDto, StabilityDto};
 use super::spec::{check_box_rate_dtos, spec_from_parts};
 use super::tables::{Table2, Table3, Table4, by_name, distribution, named, table2};
@@ -327,22 +328,7 @@ impl FloorStabilityRequest {
             let table = self.policy.power.get(&l.name).ok_or_else(|| {
                 ValidationError::new(&field, "missing: give the loop's power policy")
             })?;
-            let (rates, _, _, powers) = l.spec.names();
-            let mut rows = Vec::new();
-            for (r, by_state) in by_name(&field, table, rates, "rate")?
-                .into_iter()
-                .enumerate()
-            {
-                let field = format!("{field}.{}", rates.name(r));
-                let empty = IndexMap::new();
-                for (s, row) in by_name(&field, by_state.unwrap_or(&empty), states, "state")?
-                    .into_iter()
-                    .enumerate()
-                {
-                    let field = format!("{field}.{}", states.name(s));
-                    rows.push(distribution(&field, row, powers, "power")?);
-                }
-            }
+            let rows = power_by_state(&field, table, &l.spec)?;
             power.push(rows);
         }
         Ok((

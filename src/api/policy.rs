@@ -66,21 +66,7 @@ impl PolicyDto {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let power = if let Some(table) = &self.power_by_state {
-            let mut rows = Vec::new();
-            for (r, by_state) in by_name("policy.power_by_state", table, rates, "rate")?
-                .into_iter()
-                .enumerate()
-            {
-                let field = format!("policy.power_by_state.{}", rates.name(r));
-                let empty = IndexMap::new();
-                for (s, row) in by_name(&field, by_state.unwrap_or(&empty), states, "state")?
-                    .into_iter()
-                    .enumerate()
-                {
-                    let field = format!("{field}.{}", states.name(s));
-                    rows.push(distribution(&field, row, powers, "power")?);
-                }
-            }
+            let rows = power_by_state("policy.power_by_state", table, spec)?;
             PowerRule::ByRateAndState(rows)
         } else if let Some(table) = &self.power {
             let rows = by_name("policy.power", table, rates, "rate")?
@@ -104,6 +90,31 @@ impl PolicyDto {
         };
         Ok(Policy::decentralised(spec, &control, &power))
     }
+}
+
+/// The rows `P(. | r, s)` of a table `{r: {s: {p: prob}}}` at `field`, at index `r * S + s`.
+pub fn power_by_state(
+    field: &str,
+    table: &IndexMap<String, IndexMap<String, IndexMap<String, f64>>>,
+    spec: &Spec,
+) -> Result<Vec<Distribution>, ValidationError> {
+    let (rates, states, _, powers) = spec.names();
+    let mut rows = Vec::new();
+    for (r, by_state) in by_name(field, table, rates, "rate")?
+        .into_iter()
+        .enumerate()
+    {
+        let field = format!("{field}.{}", rates.name(r));
+        let empty = IndexMap::new();
+        for (s, row) in by_name(&field, by_state.unwrap_or(&empty), states, "state")?
+            .into_iter()
+            .enumerate()
+        {
+            let field = format!("{field}.{}", states.name(s));
+            rows.push(distribution(&field, row, powers, "power")?);
+        }
+    }
+    Ok(rows)
 }
 
 /// One `(r, s)` table `{a: {p: prob}}` of a joint policy, flattened to `a * P + p`.

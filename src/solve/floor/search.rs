@@ -89,7 +89,38 @@ struct Search<'f, 's, 'a> {
     stopped: bool,
 }
 
-impl Search<'_, '_, '_> {
+impl<'f, 's, 'a> Search<'f, 's, 'a> {
+    fn new(floor: &'f Floor, solver: &'s mut Solver<'a>) -> Self {
+        Self {
+            floor,
+            solver,
+            incumbent: None,
+            failures: 0,
+            stopped: false,
+        }
+    }
+
+    /// The root: the program over the whole simplex at every state (the LP bound), with the
+    /// design at its `pi` tried as the first incumbent; the status when it has no optimum.
+    fn root(&mut self) -> Result<Node, Status> {
+        let env = self.floor.environment();
+        let na = env.n_actions();
+        let boxes = vec![ActionBox::simplex(na); env.n_states()];
+        match self.solve(&boxes) {
+            Solve::Optimal(bound, point) => {
+                self.try_policy(policy_of(&point, &boxes), &point.nu(na));
+                Ok(Node {
+                    bound,
+                    boxes,
+                    point,
+                })
+            }
+            Solve::Infeasible => Err(Status::Infeasible),
+            Solve::Stopped => Err(self.solver.stopped()),
+            Solve::Failed => Err(Status::NumericalError),
+        }
+    }
+
     fn solve(&mut self, boxes: &[ActionBox]) -> Solve {
         let program = floor_lp(self.floor, boxes);
         match self.solver.solve(&program.lp) {
@@ -205,32 +236,25 @@ fn disagreement(floor: &Floor, point: &FloorPoint, pi: &[Vec<f64>]) -> Vec<f64> 
 /// The LP method: the program without its decentralisation rows (a lower bound) and the design
 /// at its `pi` (an upper bound).
 pub fn bounds(floor: &Floor, options: &SolveOptions, solver: &mut Solver) -> SearchResult {
-    let na = floor.environment().n_actions();
-    let root: Vec<ActionBox> = vec![ActionBox::simplex(na); floor.environment().n_states()];
-    let mut search = Search {
-        floor,
-        solver,
-        incumbent: None,
-        failures: 0,
-        stopped: false,
-    };
-    let (status, lower_bound) = match search.solve(&root) {
-        Solve::Optimal(bound, point) => {
-            search.try_policy(policy_of(&point, &root), &point.nu(na));
+    let mut search = Search::new(floor, solver);
+    let (status, lower_bound) = match search.root() {
+        Ok(root) => {
             let status = match search.incumbent.as_ref() {
-                Some(best) if relative_gap(best.cost, bound) <= options.gap => Status::Optimal,
+                Some(best) if relative_gap(best.cost, root.bound) <= options.gap => Status::Optimal,
                 Some(_) => Status::Feasible,
                 None => Status::BoundOnly,
             };
+            let bound = search
+                .incumbent
+                .as_ref()
+                .map_or(root.bound, |i| root.bound.min(i.cost));
             (status, Some(bound))
         }
-        Solve::Infeasible => (Status::Infeasible, None),
-        Solve::Stopped => (search.solver.stopped(), None),
-        Solve::Failed => (Status::NumericalError, None),
+        Err(status) => (status, None),
     };
     SearchResult {
         status,
-        lower_bound: lower_bound.map(|b| search.incumbent.as_ref().map_or(b, |i| b.min(i.cost))),
+        lower_bound,
         incumbent: search.incumbent,
         nodes: 1,
         lp_solves: search.solver.solves,
@@ -245,27 +269,11 @@ pub fn branch_and_bound(
 ) -> SearchResult {
     let env = floor.environment();
     let (ns, na) = (env.n_states(), env.n_actions());
-    let root: Vec<ActionBox> = vec![ActionBox::simplex(na); ns];
-    let mut search = Search {
-        floor,
-        solver,
-        incumbent: None,
-        failures: 0,
-        stopped: false,
-    };
+    let mut search = Search::new(floor, solver);
     let mut nodes = 1u64;
-    let first = match search.solve(&root) {
-        Solve::Optimal(bound, point) => Node {
-            bound,
-            boxes: root,
-            point,
-        },
-        other => {
-            let status = match other {
-                Solve::Infeasible => Status::Infeasible,
-                Solve::Stopped => search.solver.stopped(),
-                _ => Status::NumericalError,
-            };
+    let first = match search.root() {
+        Ok(root) => root,
+        Err(status) => {
             return SearchResult {
                 status,
                 incumbent: None,
@@ -275,7 +283,6 @@ pub fn branch_and_bound(
             };
         }
     };
-    search.try_policy(policy_of(&first.point, &first.boxes), &first.point.nu(na));
     // Bounds of nodes closed without being split (pruned within the gap, or too small to
     // split): the final bound cannot exceed them.
     let mut closed = f64::INFINITY;
