@@ -9,7 +9,9 @@ a running service:
    series;
 3. submits a spec with a channel row summing to 0.9: the page shows the server's problem,
    naming that row;
-4. saves a screenshot of the sweep.
+4. loads the three-loop floor in the Floor tab and co-designs it: one row per loop, each
+   certified, and the floor's optimum 1.328817 (mathematics section 13);
+5. saves a screenshot of the sweep.
 """
 
 import json
@@ -107,6 +109,19 @@ try:
     assert field == "channel.r1.s1.L", field
     assert "channel.r1.s1.L" in detail and "sum to 1" in detail and "0.9" in detail, detail
     print("bad row: the page shows", repr(detail))
+
+    # 4. The three-loop floor.
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="floor"]').click()
+    driver.find_element(By.ID, "load-floor").click()
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    rows = table_rows()
+    loops = [[c.text for c in r.find_elements(By.TAG_NAME, "td")] for r in rows[1:]]
+    assert [l[0] for l in loops] == ["loop1", "loop2", "loop3"], loops
+    assert all(l[5] == "true" for l in loops), loops
+    summary = driver.find_element(By.ID, "floor-summary").text
+    assert "optimal" in summary and "cost 1.328817" in summary and "verified true" in summary, summary
+    print("floor: 3 loops, each certified;", summary)
     print("screenshot:", screenshot)
 except BaseException:
     driver.save_screenshot(screenshot)

@@ -16,6 +16,10 @@ static PAGE: LazyLock<String> = LazyLock::new(|| {
             &inline(&crate::api::examples::codesign()),
         )
         .replace("__BATCH_REACTOR__", &inline(&reactor))
+        .replace(
+            "__FLOOR_EXAMPLE__",
+            &inline(&crate::api::examples::floor_codesign()),
+        )
 });
 
 /// JSON safe inside a `<script>` element: no `</` can close it early.
@@ -25,8 +29,8 @@ fn inline(value: &serde_json::Value) -> String {
 
 /// The planning dashboard: one self-contained page (no external scripts, styles or fonts, so it
 /// works on a plant network without internet) with the worked instance preloaded. It runs
-/// co-designs, sweeps, trade-offs and simulations against this service, shows tables and the
-/// SVG charts, downloads CSV, and gives the equivalent `curl` command.
+/// co-designs, sweeps, trade-offs, simulations and floors of many loops against this service,
+/// shows tables and the SVG charts, downloads CSV, and gives the equivalent `curl` command.
 #[utoipa::path(get, path = "/", tag = "service",
     responses((status = 200, description = "The dashboard page", body = String, content_type = "text/html")))]
 pub async fn dashboard() -> Response {
@@ -54,6 +58,7 @@ mod tests {
     fn the_page_has_its_data_inlined() {
         assert!(!PAGE.contains("__WORKED_INSTANCE__"));
         assert!(!PAGE.contains("__BATCH_REACTOR__"));
+        assert!(!PAGE.contains("__FLOOR_EXAMPLE__"));
         assert!(PAGE.contains("\"lambda_bar\":0.9"));
         assert!(
             !PAGE.contains("https://"),
