@@ -326,8 +326,15 @@ async fn bad_floors_name_the_loop_and_field() {
     assert!(detail.contains("certified almost surely"), "{detail}");
 
     let mut body = three_loops();
-    body["loops"][1]["stability"] = json!({"certificate": "theorem1", "lambda_bar": 0.8});
+    body["loops"][1]["stability"] = json!({"certificate": "theorem1", "interval_s": 0.01});
     assert_eq!(problem(&body).await.0, "loops[1].stability.certificate");
+
+    // A level is not a floor's: the field is refused by name.
+    let mut body = three_loops();
+    body["loops"][1]["stability"]["lambda_bar"] = json!(0.8);
+    let (field, detail) = problem(&body).await;
+    assert!(field.starts_with("loops[1].stability"), "{field}");
+    assert!(detail.contains("lambda_bar"), "{detail}");
 
     let mut body = three_loops();
     body["loops"][0]["stability"]["interval_s"] = json!(-0.5);
@@ -336,6 +343,27 @@ async fn bad_floors_name_the_loop_and_field() {
     let mut body = three_loops();
     body["loops"][2]["weight"] = json!(0.0);
     assert_eq!(problem(&body).await.0, "loops[2].weight");
+
+    // Seven actions are too many for the exact method's boxes; lp takes them.
+    let mut body = three_loops();
+    let actions: Vec<String> = (1..=7).map(|a| format!("a{a}")).collect();
+    for s in ["s1", "s2", "s3"] {
+        let row = body["environment"]["transitions"][s]["a1"].clone();
+        for a in &actions[2..] {
+            body["environment"]["transitions"][s][a] = row.clone();
+        }
+    }
+    body["environment"]["actions"] = json!(actions);
+    let (field, detail) = problem(&body).await;
+    assert_eq!(field, "method");
+    assert!(detail.contains("at most 6 environment actions"), "{detail}");
+    body["method"] = json!("lp");
+    let answer = floor(&body).await;
+    assert!(
+        ["feasible", "optimal"].contains(&answer["status"].as_str().unwrap()),
+        "{answer}"
+    );
+    assert_verified(&answer);
 }
 
 #[tokio::test]

@@ -10,13 +10,14 @@ use utoipa::ToSchema;
 use super::certificates::ClassExponentDto;
 use super::codesign::{OptionsDto, StatusDto};
 use super::policy::power_by_state;
-use super::spec::{CertificateDto, EnvironmentDto, PlantDto, PowerDto, RateDto, StabilityDto};
+use super::spec::{CertificateDto, EnvironmentDto, GrowthDto, PlantDto, PowerDto, RateDto};
 use super::spec::{check_box_rate_dtos, spec_from_parts};
-use super::tables::{Table2, Table3, Table4, by_name, distribution, named, table2};
+use super::tables::{by_name, distribution, named, table2};
 use crate::analysis::{BoxCertificates, LinearLoop};
 use crate::model::{Distribution, Growth, SizeLimits, Spec, ValidationError};
 use crate::solve::{
-    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign, SolveOptions,
+    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign,
+    MAX_EXACT_ACTIONS, SolveOptions,
 };
 
 /// Which method solves a floor.
@@ -46,16 +47,20 @@ pub struct FloorLoopDto {
     #[schema(min_items = 1)]
     pub powers: Vec<PowerDto>,
     /// `channel[from][state][power][to]`, over the floor's environment states.
-    pub channel: Table4,
+    pub channel: indexmap::IndexMap<
+        String,
+        indexmap::IndexMap<String, indexmap::IndexMap<String, indexmap::IndexMap<String, f64>>>,
+    >,
     /// Extra communication cost `comm_cost[rate][state][power]` (absent entries 0).
     #[serde(default)]
-    pub comm_cost: Option<Table3>,
+    pub comm_cost: Option<
+        indexmap::IndexMap<String, indexmap::IndexMap<String, indexmap::IndexMap<String, f64>>>,
+    >,
     /// The linear plant the loop controls (required: every loop is certified almost surely).
     #[serde(default)]
     pub plant: Option<PlantDto>,
-    /// `certificate` `almost_sure` (the default here) with `interval_s >= 0`, and `growth`.
-    #[serde(default)]
-    pub stability: Option<StabilityDto>,
+    /// The loop's certificate: almost sure at `interval_s`.
+    pub stability: LoopStabilityDto,
     /// Weight of its communication cost in the floor's objective, `> 0` (default 1).
     #[serde(default)]
     #[schema(exclusive_minimum = 0)]
@@ -63,6 +68,22 @@ pub struct FloorLoopDto {
     /// The rate it starts in (default the first).
     #[serde(default)]
     pub initial_rate: Option<String>,
+}
+
+/// A floor loop's certificate: almost-sure stability of its box-quantizer loop at an interval.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoopStabilityDto {
+    /// `almost_sure`, the default and the one certificate a floor takes.
+    #[serde(default)]
+    pub certificate: Option<CertificateDto>,
+    /// The interval the loop must be certified at, seconds, `>= 0` (with `L_b = 1` it is the
+    /// log-contraction per transmission the loop needs).
+    #[schema(minimum = 0)]
+    pub interval_s: f64,
+    /// How the box grows (default `norm`).
+    #[serde(default)]
+    pub growth: Option<GrowthDto>,
 }
 
 /// A floor: loops that share one environment MDP.
@@ -75,7 +96,7 @@ pub struct FloorCodesignRequest {
     /// The loops.
     #[schema(min_items = 1)]
     pub loops: Vec<FloorLoopDto>,
-    /// `exact` (default) or `lp`.
+    /// `exact` (default; at most 6 environment actions) or `lp`.
     #[serde(default)]
     pub method: Option<FloorMethodDto>,
     /// Limits of the solve.
@@ -91,9 +112,12 @@ pub struct FloorCodesignRequest {
 #[serde(deny_unknown_fields)]
 pub struct FloorPolicyDto {
     /// `control[s][a]` = `pi(a | s)`.
-    pub control: Table2,
+    pub control: indexmap::IndexMap<String, indexmap::IndexMap<String, f64>>,
     /// `power[loop][r][s][p]` = `mu_loop(p | r, s)`.
-    pub power: IndexMap<String, Table3>,
+    pub power: IndexMap<
+        String,
+        indexmap::IndexMap<String, indexmap::IndexMap<String, indexmap::IndexMap<String, f64>>>,
+    >,
 }
 
 /// A floor and its policies, to evaluate.
@@ -195,34 +219,17 @@ pub fn floor_from_parts(
 /// Loop `i`'s plant, certificate and weight.
 fn loop_from_parts(i: usize, l: &FloorLoopDto, spec: Spec) -> Result<FloorLoop, ValidationError> {
     let field = |f: &str| format!("loops[{i}].{f}");
-    let stability = l.stability.clone().unwrap_or_default();
-    let certificate = stability.certificate.unwrap_or(CertificateDto::AlmostSure);
-    if certificate != CertificateDto::AlmostSure {
+    let stability = &l.stability;
+    if stability
+        .certificate
+        .is_some_and(|c| c != CertificateDto::AlmostSure)
+    {
         return Err(ValidationError::new(
             field("stability.certificate"),
             "a floor certifies each loop almost surely: give almost_sure (the default)",
         ));
     }
-    for (given, name) in [
-        (stability.lambda_bar.is_some(), "lambda_bar"),
-        (stability.l.is_some(), "L"),
-        (stability.zeta.is_some(), "zeta"),
-        (stability.maximize_interval.is_some(), "maximize_interval"),
-    ] {
-        if given {
-            return Err(ValidationError::new(
-                field(&format!("stability.{name}")),
-                "is not used on a floor: each loop's almost-sure certificate needs \
-                 interval_s (and growth)",
-            ));
-        }
-    }
-    let interval_s = stability.interval_s.ok_or_else(|| {
-        ValidationError::new(
-            field("stability.interval_s"),
-            "is required: the interval the loop's almost-sure certificate must cover, seconds",
-        )
-    })?;
+    let interval_s = stability.interval_s;
     if !interval_s.is_finite() || interval_s < 0.0 {
         return Err(ValidationError::new(
             field("stability.interval_s"),
@@ -291,6 +298,17 @@ impl FloorCodesignRequest {
             FloorMethodDto::Exact => FloorMethod::Exact,
             FloorMethodDto::Lp => FloorMethod::Lp,
         };
+        let actions = floor.environment().n_actions();
+        if method == FloorMethod::Exact && actions > MAX_EXACT_ACTIONS {
+            return Err(ValidationError::new(
+                "method",
+                format!(
+                    "exact takes floors of at most {MAX_EXACT_ACTIONS} environment actions (its \
+                     boxes of policies have up to 2^(A-1) A vertices), this one has {actions}: \
+                     give lp for the LP bound and the design at its policy"
+                ),
+            ));
+        }
         Ok((floor, method, options))
     }
 }

@@ -129,7 +129,8 @@ pub fn floor_codesign(
     );
     let out = FloorCodesignResponse::new(&floor, &design);
     if let Some(observe) = cx.on_solve {
-        observe(&wire(out.method), &wire(out.status), started.elapsed());
+        let method = format!("floor_{}", wire(out.method));
+        observe(&method, &wire(out.status), started.elapsed());
     }
     Ok(out)
 }

@@ -11,7 +11,10 @@ a running service:
    naming that row;
 4. loads the three-loop floor in the Floor tab and co-designs it: one row per loop, each
    certified, and the floor's optimum 1.328817 (mathematics section 13);
-5. saves a screenshot of the sweep.
+5. on the worked instance again: the Trade-off tab without a plant says so before sending;
+   "Add the batch reactor plant" sets the method the almost-sure design takes (lp), and the
+   co-design then answers (cost 1.404810 at 10 ms, mathematics section 9);
+6. saves a screenshot of the sweep.
 """
 
 import json
@@ -122,6 +125,21 @@ try:
     summary = driver.find_element(By.ID, "floor-summary").text
     assert "optimal" in summary and "cost 1.328817" in summary and "verified true" in summary, summary
     print("floor: 3 loops, each certified;", summary)
+
+    # 5. The page's own defaults do not fail.
+    driver.find_element(By.ID, "reset").click()
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="tradeoff"]').click()
+    status = run_and_wait()
+    assert status == "not sent: see the problem above", status
+    assert driver.find_element(By.ID, "problem-field").text == "plant"
+    driver.find_element(By.ID, "add-plant").click()
+    method = driver.find_element(By.ID, "cd-method").get_attribute("value")
+    assert method == "lp", method
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="codesign"]').click()
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    assert cell("status") == "optimal" and cell("cost") == "1.40481", (cell("status"), cell("cost"))
+    print("defaults: the trade-off asks for a plant first; with it the co-design answers", cell("cost"))
     print("screenshot:", screenshot)
 except BaseException:
     driver.save_screenshot(screenshot)

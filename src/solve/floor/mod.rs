@@ -12,6 +12,7 @@ use std::time::Duration;
 
 pub use problem::{Floor, FloorLoop};
 pub use verify::{FloorPolicy, LoopCheck, check_floor, check_loop};
+pub use vertices::MAX_EXACT_ACTIONS;
 
 use search::Incumbent;
 

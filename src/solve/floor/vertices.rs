@@ -5,6 +5,10 @@
 /// Boxes narrower than this are not split: every policy in them is the same to round-off.
 pub const MIN_WIDTH: f64 = 1e-9;
 
+/// Most environment actions the exact method takes: a box's vertices are found among
+/// `2^(A-1) A` candidates (192 at 6 actions), at every node.
+pub const MAX_EXACT_ACTIONS: usize = 6;
+
 /// Bounds on `pi(. | s)` at one state, kept consistent with `sum_a pi(a | s) = 1`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionBox {
@@ -62,6 +66,12 @@ impl ActionBox {
         if self.is_point() || n == 1 {
             let sum: f64 = self.lower.iter().sum();
             return vec![self.lower.iter().map(|l| l / sum).collect()];
+        }
+        if self.lower.iter().all(|l| *l == 0.0) && self.upper.iter().all(|u| *u == 1.0) {
+            // The whole simplex: its corners, without the 2^(n-1) n candidates.
+            return (0..n)
+                .map(|a| (0..n).map(|b| if a == b { 1.0 } else { 0.0 }).collect())
+                .collect();
         }
         let mut out: Vec<Vec<f64>> = Vec::new();
         for free in 0..n {
