@@ -11,13 +11,13 @@ use super::certificates::ClassExponentDto;
 use super::codesign::{OptionsDto, StatusDto};
 use super::policy::power_by_state;
 use super::spec::{CertificateDto, EnvironmentDto, GrowthDto, PlantDto, PowerDto, RateDto};
-use super::spec::{check_box_rate_dtos, spec_from_parts};
+use super::spec::{check_box_rate_dtos, initial_indices, spec_from_parts};
 use super::tables::{by_name, distribution, named, table2};
 use crate::analysis::{BoxCertificates, LinearLoop};
 use crate::model::{Distribution, Growth, SizeLimits, Spec, ValidationError};
 use crate::solve::{
     Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign,
-    MAX_EXACT_ACTIONS, SolveOptions,
+    MAX_EXACT_ACTIONS, SolveOptions, evaluated_cost,
 };
 
 /// Which method solves a floor.
@@ -204,12 +204,7 @@ pub fn floor_from_parts(
             ),
         ));
     }
-    let initial_state = match initial_state {
-        None => 0,
-        Some(name) => env.states().index_of(name).ok_or_else(|| {
-            ValidationError::new("initial_state", format!("unknown state {name:?}"))
-        })?,
-    };
+    let (_, initial_state) = initial_indices(&parsed[0].spec, None, initial_state)?;
     Ok(Floor {
         loops: parsed,
         initial_state,
@@ -259,12 +254,7 @@ fn loop_from_parts(i: usize, l: &FloorLoopDto, spec: Spec) -> Result<FloorLoop, 
             format!("must be positive and finite, got {weight}"),
         ));
     }
-    let initial_rate = match &l.initial_rate {
-        None => 0,
-        Some(name) => spec.rate_names().index_of(name).ok_or_else(|| {
-            ValidationError::new(field("initial_rate"), format!("unknown rate {name:?}"))
-        })?,
-    };
+    let (initial_rate, _) = initial_indices(&spec, l.initial_rate.as_deref(), None).map_err(at)?;
     Ok(FloorLoop {
         name: l.name.clone(),
         spec,
@@ -459,19 +449,7 @@ pub struct FloorStabilityResponse {
 impl FloorStabilityResponse {
     /// The answer for `checks`, one per loop of `floor`.
     pub fn new(floor: &Floor, checks: &[LoopCheck]) -> Self {
-        let costs: Option<Vec<(f64, f64)>> = checks
-            .iter()
-            .map(|c| c.costs.as_ref().ok().copied())
-            .collect();
-        let cost = costs.map(|costs| {
-            costs[0].1
-                + floor
-                    .loops
-                    .iter()
-                    .zip(&costs)
-                    .map(|(l, (c, _))| l.weight * c)
-                    .sum::<f64>()
-        });
+        let cost = evaluated_cost(floor, checks);
         Self {
             cost,
             all_loops_certified: checks.iter().all(|c| c.all_classes_certified),
@@ -558,9 +536,6 @@ pub struct FloorCodesignResponse {
     pub elapsed_ms: f64,
 }
 
-/// Relative slack of an evaluated cost against the program's.
-const COST_CLOSE: f64 = 1e-7;
-
 impl FloorCodesignResponse {
     /// The answer for `design` of `floor`.
     pub fn new(floor: &Floor, design: &FloorDesign) -> Self {
@@ -595,23 +570,12 @@ impl FloorCodesignResponse {
                 })
                 .collect(),
         });
-        let control_cost = design.control_cost.unwrap_or(0.0);
         let loops: Vec<LoopDesignDto> = floor
             .loops
             .iter()
             .zip(&design.loops)
-            .map(|(l, d)| loop_design(l, d, control_cost))
+            .map(|(l, d)| loop_design(l, d))
             .collect();
-        let verified = design.policy.as_ref().map(|_| {
-            loops.iter().all(|l| {
-                l.verification.matches_program
-                    && l.verification
-                        .evaluation
-                        .certificates
-                        .as_ref()
-                        .is_some_and(|c| c.all_classes_certified)
-            })
-        });
         Self {
             status: design.status.into(),
             method: match design.method {
@@ -629,7 +593,7 @@ impl FloorCodesignResponse {
                 .iter()
                 .map(|s| states.name(*s).to_string())
                 .collect(),
-            verified,
+            verified: design.verified(),
             nodes: design.nodes,
             lp_solves: design.lp_solves,
             elapsed_ms: design.elapsed.as_secs_f64() * 1e3,
@@ -637,14 +601,8 @@ impl FloorCodesignResponse {
     }
 }
 
-fn loop_design(l: &FloorLoop, d: &LoopDesign, control_cost: f64) -> LoopDesignDto {
+fn loop_design(l: &FloorLoop, d: &LoopDesign) -> LoopDesignDto {
     let (rates, states, _, _) = l.spec.names();
-    let close = |a: f64, b: f64| (a - b).abs() <= COST_CLOSE * a.abs().max(1.0);
-    let matches_program = d
-        .check
-        .costs
-        .as_ref()
-        .is_ok_and(|(c, m)| close(d.communication_cost, *c) && close(control_cost, *m));
     LoopDesignDto {
         name: l.name.clone(),
         weight: l.weight,
@@ -660,7 +618,7 @@ fn loop_design(l: &FloorLoop, d: &LoopDesign, control_cost: f64) -> LoopDesignDt
             .collect(),
         verification: LoopVerificationDto {
             evaluation: LoopEvaluationDto::new(l, &d.check),
-            matches_program,
+            matches_program: d.matches_program,
         },
     }
 }

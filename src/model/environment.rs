@@ -58,6 +58,31 @@ impl Environment {
     pub fn successors(&self, s: usize, a: usize) -> &[(usize, f64)] {
         self.transition(s, a).support()
     }
+    /// The move from `s` under the randomised action `pi` (`pi[a]`): `sum_a pi(a) q(. | s, a)`,
+    /// its positive entries by state.
+    pub fn mixed_successors(&self, s: usize, pi: &[f64]) -> Vec<(usize, f64)> {
+        let mut terms: Vec<(usize, f64)> = pi
+            .iter()
+            .enumerate()
+            .filter(|(_, pa)| **pa > 0.0)
+            .flat_map(|(a, pa)| {
+                self.successors(s, a)
+                    .iter()
+                    .map(move |&(s2, q)| (s2, pa * q))
+            })
+            .collect();
+        terms.sort_by_key(|t| t.0);
+        let mut out: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
+        for (s2, q) in terms {
+            match out.last_mut() {
+                Some((last, sum)) if *last == s2 => *sum += q,
+                _ => out.push((s2, q)),
+            }
+        }
+        out.retain(|(_, q)| *q > 0.0);
+        out
+    }
+
     /// Control cost `c_m(s, a)`.
     pub fn cost(&self, s: usize, a: usize) -> f64 {
         self.cost[s * self.n_actions() + a]

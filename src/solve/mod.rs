@@ -42,7 +42,7 @@ pub use credible::{Credibility, CredibleDesign, credible_codesign};
 pub use curve::{Curve, MAX_VERTICES, Vertex};
 pub use floor::{
     Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign,
-    MAX_EXACT_ACTIONS, check_floor, floor_codesign,
+    MAX_EXACT_ACTIONS, check_floor, evaluated_cost, floor_codesign,
 };
 pub use input::CodesignInput;
 pub use interior::InteriorPoint;

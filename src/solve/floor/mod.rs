@@ -11,7 +11,7 @@ mod vertices;
 use std::time::Duration;
 
 pub use problem::{Floor, FloorLoop};
-pub use verify::{FloorPolicy, LoopCheck, check_floor, check_loop};
+pub use verify::{FloorPolicy, LoopCheck, check_floor, check_loop, evaluated_cost};
 pub use vertices::MAX_EXACT_ACTIONS;
 
 use search::Incumbent;
@@ -20,6 +20,7 @@ use super::branch::relative_gap;
 use super::lp::LpEngine;
 use super::options::SolveOptions;
 use super::outcome::{Solver, Status};
+use super::verification::COST_TOLERANCE;
 use crate::control::Control;
 use crate::model::Distribution;
 
@@ -46,6 +47,9 @@ pub struct LoopDesign {
     pub mati_s: f64,
     /// The loop re-evaluated from the returned policies.
     pub check: LoopCheck,
+    /// Whether the evaluated communication and control costs are the program's, within
+    /// [`COST_TOLERANCE`] relative.
+    pub matches_program: bool,
     /// `(rate, state)` rows without mass steered toward the visited ones.
     pub steered: Vec<(usize, usize)>,
 }
@@ -77,6 +81,18 @@ pub struct FloorDesign {
     pub lp_solves: u64,
     /// Wall-clock time.
     pub elapsed: Duration,
+}
+
+impl FloorDesign {
+    /// Whether every loop's check passed: its costs the program's and every closed class it
+    /// reaches certified; `None` without a policy.
+    pub fn verified(&self) -> Option<bool> {
+        self.policy.as_ref().map(|_| {
+            self.loops
+                .iter()
+                .all(|l| l.matches_program && l.check.all_classes_certified)
+        })
+    }
 }
 
 /// Co-designs `floor` by `method` under `control`.
@@ -153,19 +169,17 @@ fn fill_design(floor: &Floor, incumbent: &Incumbent, design: &mut FloorDesign) {
             .map(|y| w[y * np..(y + 1) * np].iter().sum::<f64>() > NO_MASS)
             .collect();
         let channel = l.spec.channel();
+        let moves: Vec<Vec<(usize, f64)>> =
+            (0..ns).map(|s| env.mixed_successors(s, &pi[s])).collect();
         let steered = steer::steer(&mut settled, np, |y, p| {
             let (r, s) = (y / ns, y % ns);
-            let mut next = Vec::new();
-            for (r2, pr) in channel.next_rate(r, s, p).iter().enumerate() {
-                for (a, pa) in pi[s].iter().enumerate() {
-                    for &(s2, q) in env.successors(s, a) {
-                        if pr * pa * q > 0.0 {
-                            next.push((r2 * ns + s2, pr * pa * q));
-                        }
-                    }
-                }
-            }
-            next
+            let next_rate = channel.next_rate(r, s, p);
+            next_rate
+                .iter()
+                .enumerate()
+                .filter(|(_, pr)| **pr > 0.0)
+                .flat_map(|(r2, pr)| moves[s].iter().map(move |&(s2, q)| (r2 * ns + s2, pr * q)))
+                .collect()
         });
         for &(y, p) in &steered {
             rows[y] = (0..np).map(|b| if b == p { 1.0 } else { 0.0 }).collect();
@@ -185,12 +199,18 @@ fn fill_design(floor: &Floor, incumbent: &Incumbent, design: &mut FloorDesign) {
             .sum();
         let power_rows: Vec<Distribution> = rows.iter().map(|row| distribution(row)).collect();
         let check = check_loop(floor, l, &environment, &power_rows);
+        let close = |a: f64, b: f64| (a - b).abs() <= COST_TOLERANCE * a.abs().max(1.0);
+        let matches_program = check
+            .costs
+            .as_ref()
+            .is_ok_and(|(c, m)| close(communication_cost, *c) && close(control_cost, *m));
         power.push(power_rows);
         design.loops.push(LoopDesign {
             communication_cost,
             rate_frequency,
             mati_s: (log_contraction / l.growth_rate).max(0.0),
             check,
+            matches_program,
             steered: steered.into_iter().map(|(y, _)| (y / ns, y % ns)).collect(),
         });
     }

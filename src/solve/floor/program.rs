@@ -96,19 +96,7 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox]) -> FloorLp {
         .map(|s| {
             vertices[s]
                 .iter()
-                .map(|v| {
-                    let mut dense = vec![0.0; ns];
-                    for (a, va) in v.iter().enumerate() {
-                        for &(s2, q) in env.successors(s, a) {
-                            dense[s2] += va * q;
-                        }
-                    }
-                    dense
-                        .into_iter()
-                        .enumerate()
-                        .filter(|(_, q)| *q > 0.0)
-                        .collect()
-                })
+                .map(|v| env.mixed_successors(s, v))
                 .collect()
         })
         .collect();
@@ -223,21 +211,7 @@ pub fn loop_lp(floor: &Floor, i: usize, pi: &[Vec<f64>], nu: &[f64]) -> (LinearP
     let l = &floor.loops[i];
     let spec = &l.spec;
     let (m, np) = (spec.n_rates(), spec.n_powers());
-    let moves: Vec<Vec<(usize, f64)>> = (0..ns)
-        .map(|s| {
-            let mut dense = vec![0.0; ns];
-            for (a, pa) in pi[s].iter().enumerate() {
-                for &(s2, q) in env.successors(s, a) {
-                    dense[s2] += pa * q;
-                }
-            }
-            dense
-                .into_iter()
-                .enumerate()
-                .filter(|(_, q)| *q > 0.0)
-                .collect()
-        })
-        .collect();
+    let moves: Vec<Vec<(usize, f64)>> = (0..ns).map(|s| env.mixed_successors(s, &pi[s])).collect();
     let mut lp = LinearProgram::default();
     let mut marginal: Vec<Vec<(usize, f64)>> = vec![Vec::new(); ns];
     let mut balance: Vec<Vec<(usize, f64)>> = vec![Vec::new(); (m - 1) * ns];

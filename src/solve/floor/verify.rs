@@ -64,3 +64,22 @@ pub fn check_floor(floor: &Floor, policy: &FloorPolicy) -> Vec<LoopCheck> {
         .map(|(l, power)| check_loop(floor, l, &policy.environment, power))
         .collect()
 }
+
+/// The floor's long-run cost under its policies: the control cost plus every loop's weighted
+/// communication; `None` when a loop has no single long run.
+pub fn evaluated_cost(floor: &Floor, checks: &[LoopCheck]) -> Option<f64> {
+    let costs: Vec<(f64, f64)> = checks
+        .iter()
+        .map(|c| c.costs.as_ref().ok().copied())
+        .collect::<Option<_>>()?;
+    let control = costs.first()?.1;
+    Some(
+        control
+            + floor
+                .loops
+                .iter()
+                .zip(&costs)
+                .map(|(l, (c, _))| l.weight * c)
+                .sum::<f64>(),
+    )
+}
