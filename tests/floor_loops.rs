@@ -418,3 +418,201 @@ async fn an_unreachable_interval_is_infeasible_and_limits_are_outcomes() {
     assert_eq!(design.status, Status::Cancelled);
     assert!(design.cost.is_none() && design.lower_bound.is_none());
 }
+
+async fn floor_sweep(body: &Value) -> Value {
+    let reply = post_json(default_app(), "/v1/floor/sweep", body).await;
+    assert_eq!(reply.status, 200, "{}", reply.body);
+    reply.body
+}
+
+/// A floor's sweep of loop1's interval: every point is what `/v1/floor/codesign` answers at
+/// that value, the exact cost rises with the interval until no policy certifies it, and the
+/// LP bound stays below the exact optimum.
+#[tokio::test]
+async fn a_floor_sweep_is_its_points_floor_codesigns() {
+    let body = support::example("floor-sweep.json");
+    let out = floor_sweep(&body).await;
+    assert_eq!(out["parameters"], json!(["/loops/0/stability/interval_s"]));
+    assert_eq!(out["loops"], json!(["loop1", "loop2", "loop3"]));
+    assert_eq!(
+        out["series"],
+        json!([{"name": "exact", "method": "exact"}, {"name": "lp", "method": "lp"}])
+    );
+    let points = out["points"].as_array().unwrap();
+    assert_eq!(points.len(), 4);
+    let mut previous = 0.0;
+    for (k, point) in points.iter().enumerate() {
+        let t = point["values"][0].as_f64().unwrap();
+        assert_eq!(t, [0.17, 0.175, 0.18, 0.185][k]);
+        let mut single = body.clone();
+        single.as_object_mut().unwrap().remove("sweep");
+        single["loops"][0]["stability"]["interval_s"] = json!(t);
+        for (result, method) in point["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(["exact", "lp"])
+        {
+            single["method"] = json!(method);
+            let alone = floor(&single).await;
+            assert_eq!(result["status"], alone["status"], "{t} {method}");
+            for key in ["cost", "control_cost", "lower_bound", "gap"] {
+                assert_eq!(result[key], alone[key], "{t} {method} {key}");
+            }
+            assert_eq!(result["verified"], alone["verified"], "{t} {method}");
+            assert_eq!(
+                result["control"], alone["policy"]["control"],
+                "{t} {method}"
+            );
+            let loops = result["loops"].as_array().unwrap();
+            assert_eq!(loops.len(), alone["loops"].as_array().unwrap().len());
+            for (l, a) in loops.iter().zip(alone["loops"].as_array().unwrap()) {
+                for key in [
+                    "name",
+                    "communication_cost",
+                    "weighted_cost",
+                    "mati_s",
+                    "interval_s",
+                ] {
+                    assert_eq!(l[key], a[key], "{t} {method} {key}");
+                }
+            }
+        }
+        let (exact, lp) = (&point["results"][0], &point["results"][1]);
+        if k < 3 {
+            let cost = number(exact, "cost");
+            assert_eq!(exact["status"], "optimal");
+            assert!(number(exact, "gap") <= 1e-6);
+            assert!(number(lp, "lower_bound") <= cost * (1.0 + 1e-9), "{t}");
+            assert!(
+                cost >= previous * (1.0 - 1e-9),
+                "{t}: {cost} after {previous}"
+            );
+            // Each loop's design meets its interval.
+            assert!(
+                number(&exact["loops"][0], "mati_s") >= t * (1.0 - 1e-9),
+                "{t}"
+            );
+            previous = cost;
+        } else {
+            assert_eq!(exact["status"], "infeasible");
+            assert_eq!(lp["status"], "infeasible");
+        }
+    }
+    // Mathematics section 13's check optimum, loop1's own MATI (0.1747 s) above 0.17; and the
+    // optimum at 0.18, which SCIP 10.0 puts at 1.362061788: certified within the 1e-6 gap.
+    assert!((number(&points[0]["results"][0], "cost") - 1.3288169).abs() <= 1e-6);
+    let at = &points[2]["results"][0];
+    assert!(
+        (number(at, "cost") - 1.362061788).abs() <= 1e-6 * 1.362061788,
+        "{at}"
+    );
+    assert!(number(at, "lower_bound") <= 1.362061788 + 1e-9, "{at}");
+}
+
+#[tokio::test]
+async fn a_floor_sweep_answers_as_a_table_and_a_chart() {
+    let body = support::example("floor-sweep.json");
+    let csv = support::post_accept(default_app(), "/v1/floor/sweep", &body, "text/csv").await;
+    assert_eq!(csv.status, 200, "{}", csv.text);
+    let lines: Vec<&str> = csv.text.split("\r\n").filter(|l| !l.is_empty()).collect();
+    assert_eq!(lines.len(), 5, "{}", csv.text);
+    assert!(
+        lines[0].starts_with(
+            "/loops/0/stability/interval_s,exact.status,exact.cost,exact.control_cost,\
+             exact.lower_bound,exact.gap,exact.verified,exact.nodes,\
+             exact.loop1.communication_cost,exact.loop1.weighted_cost,exact.loop1.mati_s,\
+             exact.loop1.interval_s,exact.loop2.communication_cost,"
+        ),
+        "{}",
+        lines[0]
+    );
+    let header: Vec<&str> = lines[0].split(',').collect();
+    for row in &lines[1..] {
+        assert_eq!(row.split(',').count(), header.len(), "{row}");
+    }
+    assert!(lines[4].starts_with("0.185,infeasible,,"), "{}", lines[4]);
+    assert!(header.contains(&"lp.policy.control.s1.a1"), "{}", lines[0]);
+    for plot in ["cost", "mati", "policy"] {
+        let path = format!("/v1/floor/sweep?plot={plot}&series=lp");
+        let svg = support::post_accept(default_app(), &path, &body, "image/svg+xml").await;
+        assert_eq!(svg.status, 200, "{plot}: {}", svg.text);
+        assert!(svg.text.starts_with("<svg"), "{plot}");
+    }
+    let bad = support::post_accept(
+        default_app(),
+        "/v1/floor/sweep?plot=pie",
+        &body,
+        "image/svg+xml",
+    )
+    .await;
+    assert_eq!(bad.status, 422);
+    assert_eq!(
+        bad.body["detail"],
+        "plot: unknown plot \"pie\"; a floor's sweep draws cost, mati or policy"
+    );
+}
+
+#[tokio::test]
+async fn bad_floor_sweeps_name_their_field() {
+    async fn refused(sweep: Value) -> (String, String) {
+        let mut body = three_loops();
+        body["sweep"] = sweep;
+        let reply = post_json(default_app(), "/v1/floor/sweep", &body).await;
+        assert_eq!(reply.status, 422, "{}", reply.body);
+        (
+            reply.body["field"].as_str().unwrap().to_string(),
+            reply.body["detail"].as_str().unwrap().to_string(),
+        )
+    }
+    assert_eq!(
+        refused(json!({"parameter": "interval_s", "values": [0.1]})).await,
+        (
+            "sweep.parameter".into(),
+            "sweep.parameter: \"interval_s\" names a single loop's parameter: a floor's sweep \
+             takes a JSON Pointer such as /loops/0/stability/interval_s"
+                .into()
+        )
+    );
+    let (field, detail) = refused(json!({"parameter": "/loops/3/weight", "values": [1.0]})).await;
+    assert_eq!(field, "sweep.parameter");
+    assert!(
+        detail.contains("unknown pointer: /loops/3/weight"),
+        "{detail}"
+    );
+    // A channel entry moved without a complement: the row no longer sums to 1 at the second
+    // value, named with the loop's own field.
+    let (field, detail) = refused(json!({
+        "parameter": "/loops/1/channel/r1/s1/a1/r1",
+        "values": [0.9]
+    }))
+    .await;
+    assert_eq!(field, "sweep.parameter", "{detail}");
+    let row = three_loops()["loops"][1]["channel"]["r1"]["s1"].clone();
+    let power = row.as_object().unwrap().keys().next().unwrap().clone();
+    let first = row[&power]["r1"].as_f64().unwrap();
+    let (field, detail) = refused(json!({
+        "parameter": format!("/loops/1/channel/r1/s1/{power}/r1"),
+        "values": [first, first + 0.05]
+    }))
+    .await;
+    assert_eq!(field, "sweep.values[1]");
+    assert!(
+        detail.starts_with(&format!(
+            "sweep.values[1]: at /loops/1/channel/r1/s1/{power}/r1 = {} (series exact): \
+             loops[1].channel.r1.s1.{power}: probabilities must sum to 1",
+            first + 0.05
+        )),
+        "{detail}"
+    );
+    assert_eq!(
+        refused(json!({"parameter": "/loops/0/weight", "values": [1.0], "methods": ["lp", "lp"]}))
+            .await,
+        (
+            "sweep.methods[1]".into(),
+            "sweep.methods[1]: lp is given twice: each method is one series".into()
+        )
+    );
+    let (field, _) = refused(json!({"parameter": "/loops/0/weight", "values": [-1.0]})).await;
+    assert_eq!(field, "sweep.values[0]");
+}

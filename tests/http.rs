@@ -331,7 +331,7 @@ async fn documented_examples_are_valid_requests() {
             checked += 1;
         }
     }
-    assert_eq!(checked, 15);
+    assert_eq!(checked, 16);
 }
 
 /// A number where a name is expected is valid JSON of the wrong shape: a 422 naming the field,

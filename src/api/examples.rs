@@ -43,6 +43,11 @@ pub fn floor_codesign() -> Value {
     ))
 }
 
+/// `/v1/floor/sweep`: the three-loop floor's exact design as the first loop's interval grows.
+pub fn floor_sweep() -> Value {
+    parse(include_str!("../../examples/requests/floor-sweep.json"))
+}
+
 /// `/v1/floor/stability`: the three-loop floor under its exact design's policies.
 pub fn floor_stability() -> Value {
     parse(include_str!("../../examples/requests/floor-stability.json"))

@@ -25,6 +25,8 @@ pub enum JobKindDto {
     Tradeoff,
     /// `POST /v1/floor/codesign`.
     FloorCodesign,
+    /// `POST /v1/floor/sweep`.
+    FloorSweep,
 }
 
 impl JobKindDto {
@@ -38,6 +40,7 @@ impl JobKindDto {
             JobKindDto::Sweep => "sweep",
             JobKindDto::Tradeoff => "tradeoff",
             JobKindDto::FloorCodesign => "floor_codesign",
+            JobKindDto::FloorSweep => "floor_sweep",
         }
     }
 }

@@ -13,6 +13,7 @@ mod error;
 pub mod estimate;
 pub(crate) mod examples;
 pub mod floor;
+pub mod floor_sweep;
 mod format;
 pub mod jobs;
 pub mod link_log;

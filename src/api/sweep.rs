@@ -119,60 +119,75 @@ impl SweepRequest {
     /// The sweep's parameters, checked against the request document `doc`.
     pub fn axes(&self, doc: &Value) -> Result<Vec<StudyAxis>, ValidationError> {
         let s = &self.sweep;
-        let one_d = s.parameter.is_some()
-            || s.complement.is_some()
-            || s.values.is_some()
-            || s.from.is_some()
-            || s.to.is_some()
-            || s.steps.is_some();
-        match (&s.parameters, one_d) {
-            (Some(_), true) => Err(ValidationError::new(
-                "sweep.parameters",
-                "give parameter (with its values) or parameters, not both",
-            )),
-            (Some(list), false) => {
-                if list.len() != 2 {
-                    return Err(ValidationError::new(
-                        "sweep.parameters",
-                        format!(
-                            "a grid has exactly two parameters, got {}; use parameter for one",
-                            list.len()
-                        ),
-                    ));
-                }
-                list.iter()
-                    .enumerate()
-                    .map(|(i, a)| {
-                        study_axis(
-                            &format!("sweep.parameters[{i}]"),
-                            &a.parameter,
-                            a.complement.as_deref(),
-                            (a.values.as_deref(), a.from, a.to, a.steps),
-                            doc,
-                        )
-                    })
-                    .collect()
+        sweep_axes(
+            s.parameter.as_deref(),
+            s.complement.as_deref(),
+            (s.values.as_deref(), s.from, s.to, s.steps),
+            s.parameters.as_deref(),
+            doc,
+        )
+    }
+}
+
+/// The parameters of a study given under `sweep`: one (`parameter`, its `complement` and its
+/// values) or a grid of two (`parameters`), checked against the request document `doc`.
+pub fn sweep_axes(
+    parameter: Option<&str>,
+    complement: Option<&str>,
+    values: AxisValues,
+    parameters: Option<&[SweepAxisDto]>,
+    doc: &Value,
+) -> Result<Vec<StudyAxis>, ValidationError> {
+    let one_d = parameter.is_some()
+        || complement.is_some()
+        || values.0.is_some()
+        || values.1.is_some()
+        || values.2.is_some()
+        || values.3.is_some();
+    match (parameters, one_d) {
+        (Some(_), true) => Err(ValidationError::new(
+            "sweep.parameters",
+            "give parameter (with its values) or parameters, not both",
+        )),
+        (Some(list), false) => {
+            if list.len() != 2 {
+                return Err(ValidationError::new(
+                    "sweep.parameters",
+                    format!(
+                        "a grid has exactly two parameters, got {}; use parameter for one",
+                        list.len()
+                    ),
+                ));
             }
-            (None, _) => {
-                let parameter = s.parameter.as_deref().ok_or_else(|| {
-                    ValidationError::new(
-                        "sweep.parameter",
-                        "is required (or parameters, for a grid of two)",
+            list.iter()
+                .enumerate()
+                .map(|(i, a)| {
+                    study_axis(
+                        &format!("sweep.parameters[{i}]"),
+                        &a.parameter,
+                        a.complement.as_deref(),
+                        (a.values.as_deref(), a.from, a.to, a.steps),
+                        doc,
                     )
-                })?;
-                Ok(vec![study_axis(
-                    "sweep",
-                    parameter,
-                    s.complement.as_deref(),
-                    (s.values.as_deref(), s.from, s.to, s.steps),
-                    doc,
-                )?])
-            }
+                })
+                .collect()
+        }
+        (None, _) => {
+            let parameter = parameter.ok_or_else(|| {
+                ValidationError::new(
+                    "sweep.parameter",
+                    "is required (or parameters, for a grid of two)",
+                )
+            })?;
+            Ok(vec![study_axis(
+                "sweep", parameter, complement, values, doc,
+            )?])
         }
     }
 }
 
-type AxisValues<'a> = (Option<&'a [f64]>, Option<f64>, Option<f64>, Option<usize>);
+/// An axis's values as given: `values`, or `from`, `to` and `steps`.
+pub type AxisValues<'a> = (Option<&'a [f64]>, Option<f64>, Option<f64>, Option<usize>);
 
 /// One axis given under `field`.
 pub fn study_axis(
@@ -454,18 +469,20 @@ pub fn axis_label(parameter: &str) -> String {
 
 /// The index of the series `query.series` names (the first by default).
 pub fn pick_series(series: &[SeriesDto], query: &PlotQuery) -> Result<usize, ApiError> {
+    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
+    pick_named(&names, query)
+}
+
+/// The index of the name `query.series` gives among `names` (the first by default).
+pub fn pick_named(names: &[&str], query: &PlotQuery) -> Result<usize, ApiError> {
     match &query.series {
         None => Ok(0),
-        Some(name) => series.iter().position(|s| &s.name == name).ok_or_else(|| {
+        Some(name) => names.iter().position(|s| s == name).ok_or_else(|| {
             bad_query(
                 "series",
                 format!(
                     "unknown series {name:?}; this answer has {}",
-                    series
-                        .iter()
-                        .map(|s| s.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    names.join(", ")
                 ),
             )
         }),
@@ -624,31 +641,46 @@ impl Tabular for SweepResponse {
 
 impl SweepResponse {
     fn heatmap(&self, k: usize) -> Result<String, ApiError> {
-        let mut xs: Vec<f64> = Vec::new();
-        let mut ys: Vec<f64> = Vec::new();
-        for p in &self.points {
-            if !ys.contains(&p.values[0]) {
-                ys.push(p.values[0]);
-            }
-            if !xs.contains(&p.values[1]) {
-                xs.push(p.values[1]);
-            }
-        }
-        let mut z = vec![vec![None; xs.len()]; ys.len()];
-        for p in &self.points {
-            let i = ys.iter().position(|v| *v == p.values[0]).unwrap_or(0);
-            let j = xs.iter().position(|v| *v == p.values[1]).unwrap_or(0);
-            z[i][j] = p.results[k].cost;
-        }
-        render_heatmap(&Heatmap {
-            title: format!("Optimal cost ({})", self.series[k].name),
-            x_label: axis_label(&self.parameters[1]),
-            y_label: axis_label(&self.parameters[0]),
-            z_label: "cost".into(),
-            x: xs,
-            y: ys,
-            z,
-        })
-        .map_err(ApiError::from)
+        cost_heatmap(
+            format!("Optimal cost ({})", self.series[k].name),
+            &self.parameters,
+            self.points
+                .iter()
+                .map(|p| (p.values[0], p.values[1], p.results[k].cost)),
+        )
     }
+}
+
+/// A heat map of the cost over a grid of `parameters`, from each point's two values and cost.
+pub fn cost_heatmap(
+    title: String,
+    parameters: &[String],
+    points: impl Iterator<Item = (f64, f64, Option<f64>)> + Clone,
+) -> Result<String, ApiError> {
+    let mut xs: Vec<f64> = Vec::new();
+    let mut ys: Vec<f64> = Vec::new();
+    for (y, x, _) in points.clone() {
+        if !ys.contains(&y) {
+            ys.push(y);
+        }
+        if !xs.contains(&x) {
+            xs.push(x);
+        }
+    }
+    let mut z = vec![vec![None; xs.len()]; ys.len()];
+    for (y, x, cost) in points {
+        let i = ys.iter().position(|v| *v == y).unwrap_or(0);
+        let j = xs.iter().position(|v| *v == x).unwrap_or(0);
+        z[i][j] = cost;
+    }
+    render_heatmap(&Heatmap {
+        title,
+        x_label: axis_label(&parameters[1]),
+        y_label: axis_label(&parameters[0]),
+        z_label: "cost".into(),
+        x: xs,
+        y: ys,
+        z,
+    })
+    .map_err(ApiError::from)
 }

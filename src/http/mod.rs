@@ -65,6 +65,7 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::codesign::codesign_handler))
         .routes(routes!(routes::floor::floor_codesign))
         .routes(routes!(routes::floor::floor_stability))
+        .routes(routes!(routes::floor::floor_sweep))
         .routes(routes!(routes::simulate::simulate_handler))
         .routes(routes!(routes::simulate::simulate_mati_handler))
         .routes(routes!(routes::simulate::simulate_mati_sweep_handler))

@@ -5,10 +5,12 @@
 //! - [`run`]: each operation's use case;
 //! - [`answer`]: an answer in the form a caller asks for;
 //! - [`study`]: the runner of the planning studies;
+//! - [`floor_sweep`]: the runner of a floor's sweep;
 //! - [`tasks`]: how a job of each kind splits into tasks and how their answers join.
 
 mod answer;
 pub mod estimate;
+pub mod floor_sweep;
 mod operation;
 mod require;
 mod run;

@@ -10,6 +10,7 @@ use super::{Answer, run};
 use crate::api::codesign::CodesignRequest;
 use crate::api::estimate::EstimateRequest;
 use crate::api::floor::{FloorCodesignRequest, FloorStabilityRequest};
+use crate::api::floor_sweep::FloorSweepRequest;
 use crate::api::mati::MatiRequest;
 use crate::api::rayleigh::RayleighRequest;
 use crate::api::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest, SimulateRequest};
@@ -47,10 +48,12 @@ pub enum Operation {
     FloorCodesign,
     /// Every loop's certificates on a floor under given policies.
     FloorStability,
+    /// Floor co-designs at every value of one or two numbers of the floor.
+    FloorSweep,
 }
 
 /// Every operation, in the order `--help` lists them.
-pub const OPERATIONS: [Operation; 12] = [
+pub const OPERATIONS: [Operation; 13] = [
     Operation::Codesign,
     Operation::Stability,
     Operation::Mati,
@@ -63,6 +66,7 @@ pub const OPERATIONS: [Operation; 12] = [
     Operation::Tradeoff,
     Operation::FloorCodesign,
     Operation::FloorStability,
+    Operation::FloorSweep,
 ];
 
 impl Operation {
@@ -81,6 +85,7 @@ impl Operation {
             Operation::Tradeoff => "tradeoff",
             Operation::FloorCodesign => "floor_codesign",
             Operation::FloorStability => "floor_stability",
+            Operation::FloorSweep => "floor_sweep",
         }
     }
 
@@ -99,6 +104,7 @@ impl Operation {
             Operation::Tradeoff => "/v1/tradeoff",
             Operation::FloorCodesign => "/v1/floor/codesign",
             Operation::FloorStability => "/v1/floor/stability",
+            Operation::FloorSweep => "/v1/floor/sweep",
         }
     }
 
@@ -121,6 +127,7 @@ impl Operation {
             Operation::FloorStability => {
                 "every loop's certificates on a floor under given policies"
             }
+            Operation::FloorSweep => "floor co-designs at every value of one or two parameters",
         }
     }
 
@@ -193,6 +200,8 @@ pub enum Request {
     FloorCodesign(Box<FloorCodesignRequest>),
     /// `floor_stability`.
     FloorStability(Box<FloorStabilityRequest>),
+    /// `floor_sweep`, with its document.
+    FloorSweep(Box<FloorSweepRequest>, Value),
 }
 
 /// The document a study's request was read from.
@@ -219,6 +228,7 @@ impl Request {
             Operation::Tradeoff => Request::Tradeoff(parse(bytes)?, document(bytes)?),
             Operation::FloorCodesign => Request::FloorCodesign(parse(bytes)?),
             Operation::FloorStability => Request::FloorStability(parse(bytes)?),
+            Operation::FloorSweep => Request::FloorSweep(parse(bytes)?, document(bytes)?),
         })
     }
 
@@ -237,6 +247,7 @@ impl Request {
             Request::Tradeoff(..) => Operation::Tradeoff,
             Request::FloorCodesign(_) => Operation::FloorCodesign,
             Request::FloorStability(_) => Operation::FloorStability,
+            Request::FloorSweep(..) => Operation::FloorSweep,
         }
     }
 
@@ -260,6 +271,7 @@ impl Request {
             Request::Tradeoff(req, doc) => run::tradeoff(*req, &doc, cx).map(Answer::tabular),
             Request::FloorCodesign(req) => run::floor_codesign(*req, cx).map(Answer::json),
             Request::FloorStability(req) => run::floor_stability(*req, cx).map(Answer::json),
+            Request::FloorSweep(req, doc) => run::floor_sweep(*req, &doc, cx).map(Answer::tabular),
         }
     }
 }

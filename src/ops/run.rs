@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use super::Context;
+use super::floor_sweep::{plan_floor_sweep, solve_floor_sweep};
 use super::require::gate;
 use super::study::{
     Solved, base_document, breakpoints, mati_sweep, pareto, run_study, sweep_study, tradeoff_axis,
@@ -20,6 +21,7 @@ use crate::api::codesign::{CodesignRequest, CodesignResponse};
 use crate::api::floor::{
     FloorCodesignRequest, FloorCodesignResponse, FloorStabilityRequest, FloorStabilityResponse,
 };
+use crate::api::floor_sweep::{FloorSweepRequest, FloorSweepResponse, loop_names};
 use crate::api::mati::{MatiRequest, MatiResponse};
 use crate::api::mati_sweep::MatiSweepResponse;
 use crate::api::posterior::{CredibleDto, PosteriorDto};
@@ -133,6 +135,23 @@ pub fn floor_codesign(
         observe(&method, &wire(out.status), started.elapsed());
     }
     Ok(out)
+}
+
+/// `floor_sweep`.
+pub fn floor_sweep(
+    req: FloorSweepRequest,
+    doc: &Value,
+    cx: &Context,
+) -> Result<FloorSweepResponse, ApiError> {
+    let started = Instant::now();
+    let plan = plan_floor_sweep(&req, doc, cx.settings)?;
+    solve_floor_sweep(
+        &plan,
+        loop_names(&req),
+        cx.settings,
+        &cx.stop.flag(),
+        started,
+    )
 }
 
 /// `floor_stability`.

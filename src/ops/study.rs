@@ -75,7 +75,7 @@ fn point_request(
 
 /// `doc` with each axis at its value, read as the request `T` is read from a body; a failure
 /// says which axis's edit failed (`None`: the request as a whole) and why.
-fn edited<T: serde::de::DeserializeOwned>(
+pub fn edited<T: serde::de::DeserializeOwned>(
     mut doc: Value,
     axes: &[(usize, &StudyAxis)],
 ) -> Result<T, (Option<usize>, String)> {
@@ -100,6 +100,28 @@ pub fn error_text(e: &ApiError) -> String {
     }
 }
 
+/// Every point of the grid of `axes`, when its points times `n_series` are at most
+/// [`MAX_SOLVES`] solves; else a 422 at `field`.
+pub fn study_grid(
+    axes: &[StudyAxis],
+    n_series: usize,
+    field: &str,
+) -> Result<Vec<Vec<usize>>, ValidationError> {
+    let points = grid(axes);
+    let solves = points.len().saturating_mul(n_series);
+    if solves > MAX_SOLVES {
+        return Err(ValidationError::new(
+            field,
+            format!(
+                "too many points: {} points x {n_series} series = {solves} solves, at most \
+                 {MAX_SOLVES}",
+                points.len(),
+            ),
+        ));
+    }
+    Ok(points)
+}
+
 /// Validates every point and series of the study. A failure is a 422 on the value at fault:
 /// the axis whose value alone breaks the request, else the last axis of the point.
 pub fn plan(
@@ -109,47 +131,43 @@ pub fn plan(
     settings: &Settings,
     field: &str,
 ) -> Result<Planned, ApiError> {
-    let points = grid(axes);
-    let solves = points.len().saturating_mul(series.len());
-    if solves > MAX_SOLVES {
-        return Err(ValidationError::new(
-            field,
-            format!(
-                "too many points: {} points x {} series = {solves} solves, at most {MAX_SOLVES}",
-                points.len(),
-                series.len()
-            ),
-        )
-        .into());
-    }
+    let points = study_grid(axes, series.len(), field)?;
+    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
+    let inputs = check_points(axes, &points, &names, |at, s| {
+        point_request(base, at, Some(&series[s]), settings)
+    })?;
+    Ok(Planned { points, inputs })
+}
+
+/// What `build` makes of every point of `points` and every series (named `series`), in
+/// parallel, point by point and series by series within a point. A failure is a 422 on the
+/// value at fault: the axis whose value alone breaks the request, else the last axis of the
+/// point.
+pub fn check_points<T: Send>(
+    axes: &[StudyAxis],
+    points: &[Vec<usize>],
+    series: &[&str],
+    build: impl Fn(&[(usize, &StudyAxis)], usize) -> Result<T, (Option<usize>, String)> + Sync,
+) -> Result<Vec<T>, ApiError> {
+    let at =
+        |point: &[usize]| -> Vec<(usize, &StudyAxis)> { point.iter().copied().zip(axes).collect() };
     let jobs: Vec<(usize, usize)> = (0..points.len())
         .flat_map(|p| (0..series.len()).map(move |s| (p, s)))
         .collect();
     let results: Vec<_> = jobs
         .par_iter()
-        .map(|&(p, s)| {
-            let at: Vec<(usize, &StudyAxis)> = points[p].iter().copied().zip(axes).collect();
-            point_request(base, &at, Some(&series[s]), settings)
-        })
+        .map(|&(p, s)| build(&at(&points[p]), s))
         .collect();
-    let mut inputs = Vec::with_capacity(results.len());
+    let mut built = Vec::with_capacity(results.len());
     for ((p, s), result) in jobs.iter().zip(results) {
         match result {
-            Ok(input) => inputs.push(input),
+            Ok(t) => built.push(t),
             Err((axis, message)) => {
                 let point = &points[*p];
                 let blamed = axis.unwrap_or_else(|| {
                     // The first axis whose value alone breaks the request, else the last.
                     (0..axes.len())
-                        .find(|&k| {
-                            point_request(
-                                base,
-                                &[(point[k], &axes[k])],
-                                Some(&series[*s]),
-                                settings,
-                            )
-                            .is_err()
-                        })
+                        .find(|&k| build(&[(point[k], &axes[k])], *s).is_err())
                         .unwrap_or(axes.len() - 1)
                 });
                 let a = &axes[blamed];
@@ -158,14 +176,14 @@ pub fn plan(
                     format!(
                         "at {} (series {}): {message}",
                         describe(axes, point),
-                        series[*s].name
+                        series[*s]
                     ),
                 )
                 .into());
             }
         }
     }
-    Ok(Planned { points, inputs })
+    Ok(built)
 }
 
 /// Solves every planned input in parallel, each under its own time limit and all before

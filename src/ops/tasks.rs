@@ -130,6 +130,10 @@ pub fn plan_job(
             req.to_input(&settings.limits, max_time)?;
             one()
         }
+        Request::FloorSweep(req, _) => {
+            super::floor_sweep::plan_floor_sweep(&req, request, settings)?;
+            one()
+        }
         Request::Stability(_)
         | Request::Mati(_)
         | Request::Rayleigh(_)

@@ -4,9 +4,10 @@ use axum::response::Response;
 use crate::api::floor::{
     FloorCodesignRequest, FloorCodesignResponse, FloorStabilityRequest, FloorStabilityResponse,
 };
-use crate::http::openapi::{BodyProblems, BusyProblem};
+use crate::api::floor_sweep::{FloorSweepRequest, FloorSweepResponse};
+use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
 use crate::http::operate::{JsonBody, operate};
-use crate::http::{ApiError, AppState, Problem};
+use crate::http::{ApiError, AppState, Negotiated, Problem};
 use crate::ops::Operation;
 
 /// Co-designs a floor: the environment policy `pi(a | s)` that every loop shares and each loop's
@@ -43,4 +44,36 @@ pub async fn floor_stability(
     body: JsonBody,
 ) -> Result<Response, ApiError> {
     operate(&state, Operation::FloorStability, None, body).await
+}
+
+/// Solves a floor co-design at every value of one number of the floor, or on a grid of two,
+/// for each method of `sweep`.
+///
+/// The parameter is a JSON Pointer: a loop's interval (`/loops/0/stability/interval_s`), its
+/// weight, a channel entry (with `complement`), an environment cost. Every point is validated as `/v1/floor/codesign` would validate it before any is solved; a
+/// value that breaks the request is a 422 naming it. The points run in parallel in one
+/// computation slot. `Accept: text/csv` gives one row per point; `Accept: image/svg+xml` a
+/// chart: `?plot=cost` (default; a heat map on a grid), `mati` (each loop's certified MATI) or
+/// `policy` (the environment policy), of the `?series=` method.
+#[utoipa::path(post, path = "/v1/floor/sweep", tag = "studies", request_body = FloorSweepRequest,
+    params(
+        ("plot" = Option<String>, Query, description = "SVG only: `cost` (default), `mati` or `policy`"),
+        ("series" = Option<String>, Query, description = "SVG only: the method a heat map, MATI or policy plot shows (default the first)"),
+    ),
+    responses(
+        (status = 200, description = "Every point's result per method; CSV and SVG by Accept",
+            content(
+                (FloorSweepResponse = "application/json"),
+                (String = "text/csv"),
+                (String = "image/svg+xml"),
+            )),
+        (status = 422, description = "Invalid field: a parameter that is not a JSON Pointer, an unknown pointer, a value that breaks the floor (named `sweep.values[j]`), too many points", body = Problem, content_type = "application/problem+json"),
+        BodyProblems, BusyProblem, NotAcceptableProblem,
+    ))]
+pub async fn floor_sweep(
+    State(state): State<AppState>,
+    negotiated: Negotiated,
+    body: JsonBody,
+) -> Result<Response, ApiError> {
+    operate(&state, Operation::FloorSweep, Some(negotiated), body).await
 }
