@@ -616,3 +616,110 @@ async fn bad_floor_sweeps_name_their_field() {
     let (field, _) = refused(json!({"parameter": "/loops/0/weight", "values": [-1.0]})).await;
     assert_eq!(field, "sweep.values[0]");
 }
+
+/// `maximize_interval` on loop1: the largest interval it is certified at while the others keep
+/// theirs, and the cheapest design there. SCIP 10.0 on the fixed-interval floor: optimal
+/// 1.390470744 at 0.1838880502 s, infeasible at 0.18389 s.
+#[tokio::test]
+async fn a_loop_maximizes_its_interval_and_the_floor_is_cheapest_there() {
+    for method in ["exact", "lp"] {
+        let mut body = three_loops();
+        body["method"] = json!(method);
+        body["loops"][0]["stability"] = json!({"maximize_interval": true});
+        let answer = floor(&body).await;
+        assert_eq!(answer["status"], "optimal", "{method}: {answer}");
+        assert_verified(&answer);
+        let loop1 = &answer["loops"][0];
+        let t = number(loop1, "interval_s");
+        assert!((0.1838880502..0.18389).contains(&t), "{method}: {t}");
+        let bound = number(loop1, "largest_interval_bound_s");
+        assert!(
+            bound >= t && bound <= t * (1.0 + 1e-6),
+            "{method}: {t} {bound}"
+        );
+        // The design certifies what it says, on every closed class.
+        let certified = number(&loop1["verification"]["certificates"], "almost_sure_mati_s");
+        assert!(
+            certified >= t * (1.0 - 1e-12),
+            "{method}: {certified} < {t}"
+        );
+        assert!(
+            (number(&answer, "cost") - 1.390470744).abs() <= 1e-6 * 1.390470744,
+            "{method}: {answer}"
+        );
+        for other in &answer["loops"].as_array().unwrap()[1..] {
+            assert_eq!(other["interval_s"], json!(-0.0));
+            assert!(other.get("largest_interval_bound_s").is_none());
+        }
+    }
+
+    // The others keep their intervals: loop3 at 0.25 s costs the floor more at loop1's largest
+    // (SCIP 10.0: 1.404037705 with loop1 at 0.1838880502 s).
+    let mut body = three_loops();
+    body["loops"][0]["stability"] = json!({"maximize_interval": true});
+    body["loops"][2]["stability"]["interval_s"] = json!(0.25);
+    let answer = floor(&body).await;
+    assert_eq!(answer["status"], "optimal", "{answer}");
+    assert_verified(&answer);
+    let t = number(&answer["loops"][0], "interval_s");
+    assert!((0.1838880502..0.18389).contains(&t), "{t}");
+    let loop3 = &answer["loops"][2]["verification"]["certificates"];
+    assert!(
+        number(loop3, "almost_sure_mati_s") >= 0.25 * (1.0 - 1e-12),
+        "{loop3}"
+    );
+    assert!(
+        (number(&answer, "cost") - 1.404037705).abs() <= 1e-6 * 1.404037705,
+        "{answer}"
+    );
+
+    // No design certifies loop1 when another loop cannot be: infeasible, as a fixed interval.
+    body["loops"][1]["stability"]["interval_s"] = json!(1.0);
+    let answer = floor(&body).await;
+    assert_eq!(answer["status"], "infeasible", "{answer}");
+}
+
+#[tokio::test]
+async fn maximize_interval_is_one_loop_of_a_codesign() {
+    let mut body = three_loops();
+    body["loops"][0]["stability"] = json!({"maximize_interval": true});
+    body["loops"][2]["stability"] = json!({"maximize_interval": true});
+    assert_eq!(
+        problem(&body).await,
+        (
+            "loops[2].stability.maximize_interval".into(),
+            "loops[2].stability.maximize_interval: loops[0] maximizes its interval already: one \
+             loop of a floor may, the others give interval_s"
+                .into()
+        )
+    );
+    let mut body = three_loops();
+    body["loops"][1]["stability"]["maximize_interval"] = json!(true);
+    assert_eq!(
+        problem(&body).await,
+        (
+            "loops[1].stability.interval_s".into(),
+            "loops[1].stability.interval_s: give interval_s or maximize_interval, not both".into()
+        )
+    );
+    let mut body = three_loops();
+    body["loops"][1]["stability"] = json!({"certificate": "almost_sure"});
+    assert_eq!(
+        problem(&body).await,
+        (
+            "loops[1].stability.interval_s".into(),
+            "loops[1].stability.interval_s: is required (or maximize_interval, in a co-design)"
+                .into()
+        )
+    );
+    let mut body = support::example("floor-stability.json");
+    body["loops"][0]["stability"] = json!({"maximize_interval": true});
+    let reply = post_json(default_app(), "/v1/floor/stability", &body).await;
+    assert_eq!(reply.status, 422, "{}", reply.body);
+    assert_eq!(reply.body["field"], "loops[0].stability.maximize_interval");
+    assert_eq!(
+        reply.body["detail"],
+        "loops[0].stability.maximize_interval: is for /v1/floor/codesign: an evaluation \
+         certifies each loop at its interval_s"
+    );
+}

@@ -16,8 +16,8 @@ use super::tables::{by_name, distribution, named, table2};
 use crate::analysis::{BoxCertificates, LinearLoop};
 use crate::model::{Distribution, Growth, SizeLimits, Spec, ValidationError};
 use crate::solve::{
-    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign,
-    MAX_EXACT_ACTIONS, SolveOptions, evaluated_cost,
+    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LargestInterval, LoopCheck,
+    LoopDesign, MAX_EXACT_ACTIONS, SolveOptions, evaluated_cost,
 };
 
 /// Which method solves a floor.
@@ -78,9 +78,15 @@ pub struct LoopStabilityDto {
     #[serde(default)]
     pub certificate: Option<CertificateDto>,
     /// The interval the loop must be certified at, seconds, `>= 0` (with `L_b = 1` it is the
-    /// log-contraction per transmission the loop needs).
+    /// log-contraction per transmission the loop needs). Required unless `maximize_interval`.
+    #[serde(default)]
     #[schema(minimum = 0)]
-    pub interval_s: f64,
+    pub interval_s: Option<f64>,
+    /// Co-design only, for one loop of the floor: design for the largest interval this loop can
+    /// be certified at while every other loop keeps its own, and the cheapest design there
+    /// (instead of `interval_s`).
+    #[serde(default)]
+    pub maximize_interval: Option<bool>,
     /// How the box grows (default `norm`).
     #[serde(default)]
     pub growth: Option<GrowthDto>,
@@ -143,12 +149,23 @@ pub struct FloorStabilityRequest {
     pub initial_state: Option<String>,
 }
 
+/// Whether a loop may ask for the largest interval (a co-design) or must give its own (an
+/// evaluation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Intervals {
+    /// One loop may maximise its interval.
+    MayMaximize,
+    /// Every loop gives `interval_s`.
+    Given,
+}
+
 /// Validates the floor: each loop as `loops[i]`, the environment once.
 pub fn floor_from_parts(
     limits: &SizeLimits,
     environment: &EnvironmentDto,
     loops: &[FloorLoopDto],
     initial_state: Option<&str>,
+    intervals: Intervals,
 ) -> Result<Floor, ValidationError> {
     if loops.is_empty() {
         return Err(ValidationError::new(
@@ -167,6 +184,29 @@ pub fn floor_from_parts(
                 ),
             ));
         }
+    }
+    let mut maximized = None;
+    for (i, l) in loops.iter().enumerate() {
+        if l.stability.maximize_interval != Some(true) {
+            continue;
+        }
+        let field = format!("loops[{i}].stability.maximize_interval");
+        if intervals == Intervals::Given {
+            return Err(ValidationError::new(
+                field,
+                "is for /v1/floor/codesign: an evaluation certifies each loop at its interval_s",
+            ));
+        }
+        if let Some(j) = maximized {
+            return Err(ValidationError::new(
+                field,
+                format!(
+                    "loops[{j}] maximizes its interval already: one loop of a floor may, the \
+                     others give interval_s"
+                ),
+            ));
+        }
+        maximized = Some(i);
     }
     let mut parsed = Vec::with_capacity(loops.len());
     let mut variables = 0usize;
@@ -208,6 +248,7 @@ pub fn floor_from_parts(
     Ok(Floor {
         loops: parsed,
         initial_state,
+        maximized,
     })
 }
 
@@ -224,7 +265,23 @@ fn loop_from_parts(i: usize, l: &FloorLoopDto, spec: Spec) -> Result<FloorLoop, 
             "a floor certifies each loop almost surely: give almost_sure (the default)",
         ));
     }
-    let interval_s = stability.interval_s;
+    let maximize = stability.maximize_interval == Some(true);
+    let interval_s = match (stability.interval_s, maximize) {
+        (Some(_), true) => {
+            return Err(ValidationError::new(
+                field("stability.interval_s"),
+                "give interval_s or maximize_interval, not both",
+            ));
+        }
+        (Some(t), false) => t,
+        (None, true) => 0.0,
+        (None, false) => {
+            return Err(ValidationError::new(
+                field("stability.interval_s"),
+                "is required (or maximize_interval, in a co-design)",
+            ));
+        }
+    };
     if !interval_s.is_finite() || interval_s < 0.0 {
         return Err(ValidationError::new(
             field("stability.interval_s"),
@@ -277,6 +334,7 @@ impl FloorCodesignRequest {
             &self.environment,
             &self.loops,
             self.initial_state.as_deref(),
+            Intervals::MayMaximize,
         )?;
         let options = self
             .options
@@ -311,6 +369,7 @@ impl FloorStabilityRequest {
             &self.environment,
             &self.loops,
             self.initial_state.as_deref(),
+            Intervals::Given,
         )?;
         let env = floor.environment();
         let (states, actions) = (env.states(), env.actions());
@@ -478,8 +537,13 @@ pub struct LoopDesignDto {
     pub rate_frequency: IndexMap<String, f64>,
     /// The almost-sure MATI of those frequencies, `sum_r m_r ln(1/lambda_r) / L_b`, seconds.
     pub mati_s: f64,
-    /// The interval asked for, seconds.
+    /// The interval designed for, seconds: the one asked for, or with `maximize_interval` the
+    /// largest found.
     pub interval_s: f64,
+    /// With `maximize_interval`: no decentralised design certifies this loop at more than this,
+    /// seconds (the search's bound; `interval_s` itself is certified).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub largest_interval_bound_s: Option<f64>,
     /// `(rate, state)` rows without mass, steered toward the visited ones, as `rate/state`.
     pub steered: Vec<String>,
     /// The loop re-evaluated from the returned policies: its costs and the certificates of
@@ -574,7 +638,11 @@ impl FloorCodesignResponse {
             .loops
             .iter()
             .zip(&design.loops)
-            .map(|(l, d)| loop_design(l, d))
+            .enumerate()
+            .map(|(i, (l, d))| {
+                let largest = design.largest_interval.filter(|b| b.loop_index == i);
+                loop_design(l, d, largest)
+            })
             .collect();
         Self {
             status: design.status.into(),
@@ -601,7 +669,7 @@ impl FloorCodesignResponse {
     }
 }
 
-fn loop_design(l: &FloorLoop, d: &LoopDesign) -> LoopDesignDto {
+fn loop_design(l: &FloorLoop, d: &LoopDesign, largest: Option<LargestInterval>) -> LoopDesignDto {
     let (rates, states, _, _) = l.spec.names();
     LoopDesignDto {
         name: l.name.clone(),
@@ -610,7 +678,8 @@ fn loop_design(l: &FloorLoop, d: &LoopDesign) -> LoopDesignDto {
         weighted_cost: l.weight * d.communication_cost,
         rate_frequency: named(rates, d.rate_frequency.clone()),
         mati_s: d.mati_s,
-        interval_s: l.interval_s,
+        interval_s: largest.map_or(l.interval_s, |b| b.interval_s),
+        largest_interval_bound_s: largest.map(|b| b.bound_s),
         steered: d
             .steered
             .iter()

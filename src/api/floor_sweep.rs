@@ -101,7 +101,7 @@ pub struct FloorStudyLoopDto {
     pub weighted_cost: f64,
     /// The almost-sure MATI of its rate frequencies, seconds.
     pub mati_s: f64,
-    /// The interval it was designed for, seconds.
+    /// The interval it was designed for, seconds (with `maximize_interval`, the largest found).
     pub interval_s: f64,
 }
 
@@ -157,12 +157,16 @@ impl FloorStudyResultDto {
                 .loops
                 .iter()
                 .zip(&design.loops)
-                .map(|(l, d)| FloorStudyLoopDto {
+                .enumerate()
+                .map(|(i, (l, d))| FloorStudyLoopDto {
                     name: l.name.clone(),
                     communication_cost: d.communication_cost,
                     weighted_cost: l.weight * d.communication_cost,
                     mati_s: d.mati_s,
-                    interval_s: l.interval_s,
+                    interval_s: design
+                        .largest_interval
+                        .filter(|b| b.loop_index == i)
+                        .map_or(l.interval_s, |b| b.interval_s),
                 })
                 .collect(),
             nodes: design.nodes,

@@ -41,8 +41,8 @@ pub use codesign::{
 pub use credible::{Credibility, CredibleDesign, credible_codesign};
 pub use curve::{Curve, MAX_VERTICES, Vertex};
 pub use floor::{
-    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LoopCheck, LoopDesign,
-    MAX_EXACT_ACTIONS, check_floor, evaluated_cost, floor_codesign,
+    Floor, FloorDesign, FloorLoop, FloorMethod, FloorPolicy, LargestInterval, LoopCheck,
+    LoopDesign, MAX_EXACT_ACTIONS, check_floor, evaluated_cost, floor_codesign,
 };
 pub use input::CodesignInput;
 pub use interior::InteriorPoint;

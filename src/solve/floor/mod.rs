@@ -14,7 +14,8 @@ pub use problem::{Floor, FloorLoop};
 pub use verify::{FloorPolicy, LoopCheck, check_floor, check_loop, evaluated_cost};
 pub use vertices::MAX_EXACT_ACTIONS;
 
-use search::Incumbent;
+use program::Objective;
+use search::{Incumbent, SearchResult};
 
 use super::branch::relative_gap;
 use super::lp::LpEngine;
@@ -26,6 +27,10 @@ use crate::model::Distribution;
 
 /// Mass below this is round-off: the state is not visited.
 const NO_MASS: f64 = 1e-12;
+
+/// Relative slack kept below the largest interval found when the cheapest design at it is
+/// sought, so that the second search is not infeasible by round-off (as for one loop).
+const AT_THE_LARGEST: f64 = 1e-9;
 
 /// Which method solves a floor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,6 +86,20 @@ pub struct FloorDesign {
     pub lp_solves: u64,
     /// Wall-clock time.
     pub elapsed: Duration,
+    /// With a loop whose interval is maximised: the interval designed for and a proven bound on
+    /// every decentralised design's largest.
+    pub largest_interval: Option<LargestInterval>,
+}
+
+/// The largest interval a floor's maximised loop is certified at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LargestInterval {
+    /// The loop's index.
+    pub loop_index: usize,
+    /// The interval designed for, seconds: certified by the design found.
+    pub interval_s: f64,
+    /// No decentralised design certifies the loop at more than this, seconds.
+    pub bound_s: f64,
 }
 
 impl FloorDesign {
@@ -95,7 +114,9 @@ impl FloorDesign {
     }
 }
 
-/// Co-designs `floor` by `method` under `control`.
+/// Co-designs `floor` by `method` under `control`. With a maximised loop, first the largest
+/// interval it can be certified at (the same search under [`Objective::Contraction`]), then the
+/// cheapest design at it.
 pub fn floor_codesign(
     floor: &Floor,
     method: FloorMethod,
@@ -104,9 +125,52 @@ pub fn floor_codesign(
     engine: &dyn LpEngine,
 ) -> FloorDesign {
     let mut solver = Solver::new(engine, control);
-    let result = match method {
-        FloorMethod::Exact => search::branch_and_bound(floor, options, &mut solver),
-        FloorMethod::Lp => search::bounds(floor, options, &mut solver),
+    let search = |floor: &Floor, objective, start, solver: &mut Solver| match method {
+        FloorMethod::Exact => search::branch_and_bound(floor, objective, start, options, solver),
+        FloorMethod::Lp => search::bounds(floor, objective, start, options, solver),
+    };
+    let mut largest = None;
+    let result = match floor.maximized {
+        None => search(floor, Objective::Cost, None, &mut solver),
+        Some(j) => {
+            let widest = search(floor, Objective::Contraction(j), None, &mut solver);
+            let l = &floor.loops[j];
+            match widest.incumbent.as_ref().map(|i| -i.cost) {
+                // No design shrinks the loop's box: no positive interval is certified.
+                Some(contraction) if contraction > 0.0 => {
+                    let interval_s = contraction / l.growth_rate * (1.0 - AT_THE_LARGEST);
+                    let bound_s = widest
+                        .lower_bound
+                        .map_or(f64::INFINITY, |b| (-b / l.growth_rate).max(interval_s));
+                    largest = Some(LargestInterval {
+                        loop_index: j,
+                        interval_s,
+                        bound_s,
+                    });
+                    let mut at_largest = floor.clone();
+                    at_largest.loops[j].interval_s = interval_s;
+                    at_largest.maximized = None;
+                    // The widest design certifies the interval: the search starts from it.
+                    let cheapest = search(
+                        &at_largest,
+                        Objective::Cost,
+                        widest.incumbent.as_ref(),
+                        &mut solver,
+                    );
+                    after_widest(&widest, cheapest)
+                }
+                Some(_) => SearchResult {
+                    status: Status::Infeasible,
+                    incumbent: None,
+                    lower_bound: None,
+                    ..widest
+                },
+                None => SearchResult {
+                    lower_bound: None,
+                    ..widest
+                },
+            }
+        }
     };
     let mut design = FloorDesign {
         status: result.status,
@@ -119,11 +183,16 @@ pub fn floor_codesign(
         loops: Vec::new(),
         steered_states: Vec::new(),
         nodes: result.nodes,
-        lp_solves: result.lp_solves,
+        lp_solves: solver.solves,
         elapsed: Duration::ZERO,
+        largest_interval: largest,
     };
     if let Some(incumbent) = &result.incumbent {
-        fill_design(floor, incumbent, &mut design);
+        let mut designed = floor.clone();
+        if let Some(l) = largest {
+            designed.loops[l.loop_index].interval_s = l.interval_s;
+        }
+        fill_design(&designed, incumbent, &mut design);
     }
     design.gap = design
         .cost
@@ -131,6 +200,23 @@ pub fn floor_codesign(
         .map(|(c, b)| relative_gap(c, b));
     design.elapsed = control.elapsed();
     design
+}
+
+/// The cheapest design at the largest interval, after the search for that interval: its nodes
+/// are both searches', and where the first stopped at a limit the interval is not proven the
+/// largest, so that limit is the status.
+fn after_widest(widest: &SearchResult, cheapest: SearchResult) -> SearchResult {
+    let status = match widest.status {
+        Status::TimeLimit | Status::NodeLimit | Status::Cancelled | Status::NumericalError => {
+            widest.status
+        }
+        _ => cheapest.status,
+    };
+    SearchResult {
+        status,
+        nodes: widest.nodes + cheapest.nodes,
+        ..cheapest
+    }
 }
 
 /// The policies, costs and checks of `incumbent`.

@@ -35,6 +35,10 @@ pub struct Floor {
     pub loops: Vec<FloorLoop>,
     /// The environment's initial state.
     pub initial_state: usize,
+    /// The loop whose interval is maximised (its `interval_s` ignored): the design is the
+    /// cheapest at the largest interval it can be certified at while every other loop keeps
+    /// its own.
+    pub maximized: Option<usize>,
 }
 
 impl Floor {

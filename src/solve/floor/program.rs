@@ -4,9 +4,52 @@
 //! the LP bound (the vertices are the unit vectors), over one policy the fixed-policy LP, and
 //! between them a relaxation of the decentralised program that tightens as the box shrinks.
 
-use super::problem::Floor;
+use super::problem::{Floor, FloorLoop};
 use super::vertices::ActionBox;
+use crate::model::Environment;
 use crate::solve::lp::{LinearProgram, Sense};
+
+/// What a floor's program minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// The floor's cost: control plus every loop's weighted communication.
+    Cost,
+    /// Minus loop `j`'s log-contraction per transmission, its own certificate row left out:
+    /// the largest interval it can be certified at (times its `L_b`) while every other loop
+    /// keeps its own.
+    Contraction(usize),
+}
+
+impl Objective {
+    /// The cost of `Y(s, a)`.
+    pub fn environment(self, env: &Environment, s: usize, a: usize) -> f64 {
+        match self {
+            Objective::Cost => env.cost(s, a),
+            Objective::Contraction(_) => 0.0,
+        }
+    }
+
+    /// The cost of loop `i`'s mass at `(r, s, p)`.
+    pub fn mass(self, i: usize, l: &FloorLoop, r: usize, s: usize, p: usize) -> f64 {
+        match self {
+            Objective::Cost => l.weight * l.spec.comm_cost(r, s, p),
+            Objective::Contraction(j) if j == i => -l.log_contraction()[r],
+            Objective::Contraction(_) => 0.0,
+        }
+    }
+
+    /// The right-hand side of loop `i`'s certificate row: vacuous for the loop whose
+    /// contraction is the objective (its masses sum to 1, so its left-hand side is at least its
+    /// least contraction).
+    pub fn certificate(self, i: usize, l: &FloorLoop) -> f64 {
+        match self {
+            Objective::Contraction(j) if j == i => {
+                l.log_contraction().iter().fold(0.0_f64, |m, c| m.min(*c)) - 1.0
+            }
+            _ => l.growth_rate * l.interval_s,
+        }
+    }
+}
 
 /// A column of the program.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,8 +100,8 @@ impl FloorPoint {
     }
 }
 
-/// Builds the program over `boxes` (one per state).
-pub fn floor_lp(floor: &Floor, boxes: &[ActionBox]) -> FloorLp {
+/// Builds the program over `boxes` (one per state) under `objective`.
+pub fn floor_lp(floor: &Floor, boxes: &[ActionBox], objective: Objective) -> FloorLp {
     let env = floor.environment();
     let (ns, na) = (env.n_states(), env.n_actions());
     let vertices: Vec<Vec<Vec<f64>>> = boxes.iter().map(ActionBox::vertices).collect();
@@ -66,7 +109,7 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox]) -> FloorLp {
     let mut columns = Vec::new();
     for s in 0..ns {
         for a in 0..na {
-            lp.add_var(env.cost(s, a), 0.0, 1.0);
+            lp.add_var(objective.environment(env, s, a), 0.0, 1.0);
             columns.push(Column::Environment { s, a });
         }
     }
@@ -116,16 +159,12 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox]) -> FloorLp {
             rows.push((Vec::new(), Sense::Eq, 0.0));
         }
         let certificate = rows.len();
-        rows.push((
-            Vec::new(),
-            Sense::Ge,
-            lp_loop.growth_rate * lp_loop.interval_s,
-        ));
+        rows.push((Vec::new(), Sense::Ge, objective.certificate(i, lp_loop)));
         let contraction = lp_loop.log_contraction();
         for r in 0..m {
             for s in 0..ns {
                 for p in 0..np {
-                    let cost = lp_loop.weight * spec.comm_cost(r, s, p);
+                    let cost = objective.mass(i, lp_loop, r, s, p);
                     for (k, v) in vertices[s].iter().enumerate() {
                         let col = lp.add_var(cost, 0.0, 1.0);
                         columns.push(Column::Loop { i, r, s, p, k });
@@ -204,8 +243,14 @@ impl FloorLp {
 /// distribution is `nu`: variables `W_i(r, s, p)` at `(r * S + s) * P + p`, with
 /// `sum_{r, p} W_i(r, s, p) = nu(s)`, the pair balance under `sum_a pi(a | s) q(. | s, a)` on every
 /// rate but the last (the environment's balance implies its rows) and the loop's certificate.
-/// Its objective is the loop's weighted communication cost, divided by the returned scale.
-pub fn loop_lp(floor: &Floor, i: usize, pi: &[Vec<f64>], nu: &[f64]) -> (LinearProgram, f64) {
+/// Its objective is the loop's part of `objective`, divided by the returned scale.
+pub fn loop_lp(
+    floor: &Floor,
+    i: usize,
+    pi: &[Vec<f64>],
+    nu: &[f64],
+    objective: Objective,
+) -> (LinearProgram, f64) {
     let env = floor.environment();
     let ns = env.n_states();
     let l = &floor.loops[i];
@@ -220,7 +265,7 @@ pub fn loop_lp(floor: &Floor, i: usize, pi: &[Vec<f64>], nu: &[f64]) -> (LinearP
     for r in 0..m {
         for s in 0..ns {
             for p in 0..np {
-                let col = lp.add_var(l.weight * spec.comm_cost(r, s, p), 0.0, 1.0);
+                let col = lp.add_var(objective.mass(i, l, r, s, p), 0.0, 1.0);
                 marginal[s].push((col, 1.0));
                 if r < m - 1 {
                     balance[r * ns + s].push((col, 1.0));
@@ -245,7 +290,7 @@ pub fn loop_lp(floor: &Floor, i: usize, pi: &[Vec<f64>], nu: &[f64]) -> (LinearP
     for row in balance {
         lp.add_row(row, Sense::Eq, 0.0);
     }
-    lp.add_row(certificate, Sense::Ge, l.growth_rate * l.interval_s);
+    lp.add_row(certificate, Sense::Ge, objective.certificate(i, l));
     let largest = lp.cost.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
     let scale = if largest > 0.0 { largest } else { 1.0 };
     lp.cost.iter_mut().for_each(|c| *c /= scale);

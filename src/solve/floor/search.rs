@@ -9,7 +9,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use super::problem::Floor;
-use super::program::{FloorPoint, floor_lp, loop_lp};
+use super::program::{FloorPoint, Objective, floor_lp, loop_lp};
 use super::vertices::{ActionBox, MIN_WIDTH};
 use crate::control::Progress;
 use crate::solve::branch::relative_gap;
@@ -24,7 +24,7 @@ const DECENTRALISED: f64 = 1e-10;
 /// A design: its cost, environment policy (`pi[s][a]`) and occupation measures.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Incumbent {
-    /// Its long-run cost.
+    /// Its objective's value: its long-run cost, or minus a loop's log-contraction.
     pub cost: f64,
     /// `pi(a | s)` at `[s][a]`.
     pub pi: Vec<Vec<f64>>,
@@ -83,6 +83,7 @@ enum Solve {
 
 struct Search<'f, 's, 'a> {
     floor: &'f Floor,
+    objective: Objective,
     solver: &'s mut Solver<'a>,
     incumbent: Option<Incumbent>,
     failures: u64,
@@ -90,9 +91,10 @@ struct Search<'f, 's, 'a> {
 }
 
 impl<'f, 's, 'a> Search<'f, 's, 'a> {
-    fn new(floor: &'f Floor, solver: &'s mut Solver<'a>) -> Self {
+    fn new(floor: &'f Floor, objective: Objective, solver: &'s mut Solver<'a>) -> Self {
         Self {
             floor,
+            objective,
             solver,
             incumbent: None,
             failures: 0,
@@ -101,14 +103,18 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
     }
 
     /// The root: the program over the whole simplex at every state (the LP bound), with the
-    /// design at its `pi` tried as the first incumbent; the status when it has no optimum.
-    fn root(&mut self) -> Result<Node, Status> {
+    /// design at its `pi` tried as the first incumbent, and the design at `start`'s policy
+    /// too; the status when it has no optimum.
+    fn root(&mut self, start: Option<&Incumbent>) -> Result<Node, Status> {
         let env = self.floor.environment();
         let na = env.n_actions();
         let boxes = vec![ActionBox::simplex(na); env.n_states()];
         match self.solve(&boxes) {
             Solve::Optimal(bound, point) => {
                 self.try_policy(policy_of(&point, &boxes), &point.nu(na));
+                if let Some(start) = start {
+                    self.try_policy(start.pi.clone(), &start.point.nu(na));
+                }
                 Ok(Node {
                     bound,
                     boxes,
@@ -122,7 +128,7 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
     }
 
     fn solve(&mut self, boxes: &[ActionBox]) -> Solve {
-        let program = floor_lp(self.floor, boxes);
+        let program = floor_lp(self.floor, boxes, self.objective);
         match self.solver.solve(&program.lp) {
             LpOutcome::Optimal { x, objective } => Solve::Optimal(
                 objective * program.cost_scale,
@@ -151,11 +157,11 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
             .map(|sa| nu[sa / na] * pi[sa / na][sa % na])
             .collect();
         let mut cost: f64 = (0..ns * na)
-            .map(|sa| y[sa] * env.cost(sa / na, sa % na))
+            .map(|sa| y[sa] * self.objective.environment(env, sa / na, sa % na))
             .sum();
         let (mut w, mut z) = (Vec::new(), Vec::new());
         for (i, l) in self.floor.loops.iter().enumerate() {
-            let (lp, scale) = loop_lp(self.floor, i, &pi, nu);
+            let (lp, scale) = loop_lp(self.floor, i, &pi, nu, self.objective);
             let LpOutcome::Optimal { x, objective } = self.solver.solve(&lp) else {
                 return;
             };
@@ -170,7 +176,8 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
             }
             w.push(x.iter().map(|v| v.max(0.0)).collect());
             z.push(zi);
-            if self.upper() <= cost {
+            // Every part of the cost is at least 0: past the incumbent already, it stays past.
+            if self.objective == Objective::Cost && self.upper() <= cost {
                 return;
             }
         }
@@ -234,10 +241,16 @@ fn disagreement(floor: &Floor, point: &FloorPoint, pi: &[Vec<f64>]) -> Vec<f64> 
 }
 
 /// The LP method: the program without its decentralisation rows (a lower bound) and the design
-/// at its `pi` (an upper bound).
-pub fn bounds(floor: &Floor, options: &SolveOptions, solver: &mut Solver) -> SearchResult {
-    let mut search = Search::new(floor, solver);
-    let (status, lower_bound) = match search.root() {
+/// at its `pi` (an upper bound), or at `start`'s where that is cheaper.
+pub fn bounds(
+    floor: &Floor,
+    objective: Objective,
+    start: Option<&Incumbent>,
+    options: &SolveOptions,
+    solver: &mut Solver,
+) -> SearchResult {
+    let mut search = Search::new(floor, objective, solver);
+    let (status, lower_bound) = match search.root(start) {
         Ok(root) => {
             let status = match search.incumbent.as_ref() {
                 Some(best) if relative_gap(best.cost, root.bound) <= options.gap => Status::Optimal,
@@ -261,17 +274,20 @@ pub fn bounds(floor: &Floor, options: &SolveOptions, solver: &mut Solver) -> Sea
     }
 }
 
-/// The exact method: branch-and-bound to a relative gap of `options.gap`.
+/// The exact method: branch-and-bound to a relative gap of `options.gap`, `start`'s policy
+/// tried as an incumbent at the root.
 pub fn branch_and_bound(
     floor: &Floor,
+    objective: Objective,
+    start: Option<&Incumbent>,
     options: &SolveOptions,
     solver: &mut Solver,
 ) -> SearchResult {
     let env = floor.environment();
     let (ns, na) = (env.n_states(), env.n_actions());
-    let mut search = Search::new(floor, solver);
+    let mut search = Search::new(floor, objective, solver);
     let mut nodes = 1u64;
-    let first = match search.root() {
+    let first = match search.root(start) {
         Ok(root) => root,
         Err(status) => {
             return SearchResult {
