@@ -108,6 +108,12 @@ impl<'a> Solver<'a> {
         }
     }
 
+    /// A solver of its own with the same engine and control, for work beside this one's; its
+    /// solves are counted apart.
+    pub fn fork(&self) -> Solver<'a> {
+        Solver::new(self.engine, self.control)
+    }
+
     /// Solves `lp` with the time left (at least a millisecond, so that the engine answers).
     pub fn solve(&mut self, lp: &LinearProgram) -> LpOutcome {
         self.solve_from(lp, None).outcome

@@ -3,7 +3,8 @@
 //! whose `pi` lies in them from below; the fixed-policy program at the node's own `pi` is a
 //! design, an upper bound. Nodes are split at the state and action where the loops' occupations
 //! disagree most with the node's `pi`, at `pi`'s value, which cuts the node's point off in both
-//! children.
+//! children. The two children's programs are solved side by side (`rayon::join`), each with a
+//! solver of its own, and read in order, so the search is the same on one core or many.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -128,21 +129,40 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
     }
 
     fn solve(&mut self, boxes: &[ActionBox]) -> Solve {
-        let program = floor_lp(self.floor, boxes, self.objective);
-        match self.solver.solve(&program.lp) {
-            LpOutcome::Optimal { x, objective } => Solve::Optimal(
-                objective * program.cost_scale,
-                program.point(self.floor, &x),
-            ),
-            LpOutcome::Infeasible => Solve::Infeasible,
-            LpOutcome::Failed(LpFailure::TimeLimit) => {
-                self.stopped = true;
-                Solve::Stopped
+        let solved = solve_program(self.floor, self.objective, self.solver, boxes);
+        self.note(&solved);
+        solved
+    }
+
+    /// The programs over the boxes of both children of a node, side by side (each a solve of
+    /// its own, so the two cores of a small machine share a node's work), in order.
+    fn solve_pair(&mut self, children: &[Vec<ActionBox>]) -> Vec<Solve> {
+        let solved = match children {
+            [a, b] => {
+                let (floor, objective) = (self.floor, self.objective);
+                let mut other = self.solver.fork();
+                let (x, y) = rayon::join(
+                    || solve_program(floor, objective, self.solver, a),
+                    || solve_program(floor, objective, &mut other, b),
+                );
+                self.solver.solves += other.solves;
+                vec![x, y]
             }
-            LpOutcome::Failed(_) => {
-                self.failures += 1;
-                Solve::Failed
-            }
+            _ => children
+                .iter()
+                .map(|boxes| solve_program(self.floor, self.objective, self.solver, boxes))
+                .collect(),
+        };
+        solved.iter().for_each(|s| self.note(s));
+        solved
+    }
+
+    /// Counts a stopped or failed solve.
+    fn note(&mut self, solved: &Solve) {
+        match solved {
+            Solve::Stopped => self.stopped = true,
+            Solve::Failed => self.failures += 1,
+            Solve::Optimal(..) | Solve::Infeasible => {}
         }
     }
 
@@ -192,6 +212,24 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
 
     fn upper(&self) -> f64 {
         self.incumbent.as_ref().map_or(f64::INFINITY, |i| i.cost)
+    }
+}
+
+/// The program over `boxes` under `objective`, solved by `solver`.
+fn solve_program(
+    floor: &Floor,
+    objective: Objective,
+    solver: &mut Solver,
+    boxes: &[ActionBox],
+) -> Solve {
+    let program = floor_lp(floor, boxes, objective);
+    match solver.solve(&program.lp) {
+        LpOutcome::Optimal { x, objective } => {
+            Solve::Optimal(objective * program.cost_scale, program.point(floor, &x))
+        }
+        LpOutcome::Infeasible => Solve::Infeasible,
+        LpOutcome::Failed(LpFailure::TimeLimit) => Solve::Stopped,
+        LpOutcome::Failed(_) => Solve::Failed,
     }
 }
 
@@ -359,11 +397,20 @@ pub fn branch_and_bound(
         } else {
             0.5 * (lo + hi)
         };
-        for child in node.boxes[s].split(a, at).into_iter().flatten() {
-            let mut boxes = node.boxes.clone();
-            boxes[s] = child;
+        let children: Vec<Vec<ActionBox>> = node.boxes[s]
+            .split(a, at)
+            .into_iter()
+            .flatten()
+            .map(|child| {
+                let mut boxes = node.boxes.clone();
+                boxes[s] = child;
+                boxes
+            })
+            .collect();
+        let solved = search.solve_pair(&children);
+        for (boxes, solved) in children.into_iter().zip(solved) {
             nodes += 1;
-            match search.solve(&boxes) {
+            match solved {
                 Solve::Optimal(bound, point) => {
                     if relative_gap(search.upper(), bound) > options.gap {
                         search.try_policy(policy_of(&point, &boxes), &point.nu(na));
