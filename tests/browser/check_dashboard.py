@@ -14,11 +14,15 @@ a running service:
 5. on the worked instance again: the Trade-off tab without a plant says so before sending;
    "Add the batch reactor plant" sets the method the almost-sure design takes (lp), and the
    co-design then answers (cost 1.404810 at 10 ms, mathematics section 9);
-6. saves a screenshot of the sweep.
+6. estimates the channel from the example link log in the Estimate tab: every entry's posterior
+   mean and credible interval as `/v1/channels/estimate` answers them, then "Use the estimate in
+   the spec" and a co-design on it, whose cost is the service's for that channel;
+7. saves a screenshot of the sweep.
 """
 
 import json
 import sys
+import urllib.request
 
 from selenium import webdriver
 from selenium.webdriver.chrome.options import Options
@@ -43,6 +47,13 @@ def run_and_wait():
     wait.until(lambda d: d.find_element(By.ID, "run").is_enabled()
                and not d.find_element(By.ID, "status").text.startswith("running"))
     return driver.find_element(By.ID, "status").text
+
+
+def post(path, body, content_type):
+    data = body if isinstance(body, bytes) else json.dumps(body).encode()
+    req = urllib.request.Request(base + path, data=data, headers={"content-type": content_type})
+    with urllib.request.urlopen(req, timeout=60) as res:
+        return json.load(res)
 
 
 def table_rows():
@@ -140,6 +151,47 @@ try:
     assert status.startswith("done"), status
     assert cell("status") == "optimal" and cell("cost") == "1.40481", (cell("status"), cell("cost"))
     print("defaults: the trade-off asks for a plant first; with it the co-design answers", cell("cost"))
+
+    # 6. The channel from a link log, then a co-design on it.
+    driver.find_element(By.ID, "reset").click()
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="estimate"]').click()
+    driver.find_element(By.ID, "load-log").click()
+    log = driver.find_element(By.ID, "est-log").get_attribute("value")
+    assert log.startswith("trace,state,action,power,rate\n") and log.count("\n") == 2001, log[:80]
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    query = "rates=r1,r2&powers=L,H&states=s1,s2&actions=stay,go&credibility=0.95"
+    curl = driver.find_element(By.ID, "curl").text
+    assert query in curl and "--data-binary @link-log.csv" in curl, curl
+    want = post("/v1/channels/estimate?" + query, log.encode(), "text/csv")
+    entries = {}
+    for row in table_rows()[1:]:
+        cells = [c.text for c in row.find_elements(By.TAG_NAME, "td")]
+        entries[cells[0]] = [float(v) for v in cells[1:]]
+    assert len(entries) == 16 + 8, sorted(entries)
+    for r, by_state in want["channel"].items():
+        for st, by_power in by_state.items():
+            for p, row in by_power.items():
+                for to, mean in row.items():
+                    low, high = want["intervals"]["channel"][r][st][p][to]
+                    got = entries[f"P({to} | {r}, {st}, {p})"]
+                    expected = [mean, low, high, want["slots"]["channel"][r][st][p]]
+                    for g, e in zip(got, expected):
+                        assert abs(g - e) <= 1e-6 * max(abs(e), 1e-3), (r, st, p, to, got, expected)
+    summary = driver.find_element(By.ID, "estimate-summary").text
+    assert summary.startswith(f"{want['logged_slots']} slots in {want['traces']} traces"), summary
+    driver.find_element(By.ID, "use-estimate").click()
+    doc = json.loads(driver.find_element(By.ID, "spec").get_attribute("value"))
+    assert doc["channel"] == want["channel"], doc["channel"]
+    assert doc["environment"]["transitions"] == want["environment"]["transitions"]
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="codesign"]').click()
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    doc["method"] = driver.find_element(By.ID, "cd-method").get_attribute("value")
+    alone = post("/v1/codesign", doc, "application/json")
+    assert cell("status") == alone["status"], (cell("status"), alone["status"])
+    assert abs(float(cell("cost")) - alone["cost"]) <= 1e-6 * alone["cost"], (cell("cost"), alone["cost"])
+    print("estimate: 24 entries as the service gives them;", summary, "; co-design on it", cell("cost"))
     print("screenshot:", screenshot)
 except BaseException:
     driver.save_screenshot(screenshot)

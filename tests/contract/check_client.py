@@ -13,16 +13,16 @@ base, client_parent, root = sys.argv[1], sys.argv[2], Path(sys.argv[3])
 sys.path.insert(0, client_parent)
 
 from client import Client  # noqa: E402
-from client.api.analysis import mati, stability  # noqa: E402
+from client.api.analysis import floor_stability, mati, stability  # noqa: E402
 from client.api.channels import estimate, rayleigh  # noqa: E402
-from client.api.codesign import codesign_handler  # noqa: E402
+from client.api.codesign import codesign_handler, floor_codesign  # noqa: E402
 from client.api.service import healthz, readyz  # noqa: E402
 from client.api.simulation import (  # noqa: E402
     simulate_handler,
     simulate_mati_handler,
     simulate_mati_sweep_handler,
 )
-from client.api.studies import sweep_handler, tradeoff_handler  # noqa: E402
+from client.api.studies import floor_sweep, sweep_handler, tradeoff_handler  # noqa: E402
 from client import models  # noqa: E402
 
 
@@ -169,6 +169,46 @@ CASES = [
         load("examples/requests/simulate-mati-sweep-fig4.json"),
         200,
         models.MatiSweepResponse,
+    ),
+    (
+        "floor codesign",
+        floor_codesign,
+        models.FloorCodesignRequest,
+        load("examples/requests/floor-three-loops.json"),
+        200,
+        models.FloorCodesignResponse,
+    ),
+    (
+        "floor codesign maximize interval",
+        floor_codesign,
+        models.FloorCodesignRequest,
+        load("examples/requests/floor-maximize-interval.json"),
+        200,
+        models.FloorCodesignResponse,
+    ),
+    (
+        "floor codesign 422",
+        floor_codesign,
+        models.FloorCodesignRequest,
+        load("tests/golden/floor-error-duplicate-name.json")["request"]["body"],
+        422,
+        models.Problem,
+    ),
+    (
+        "floor stability",
+        floor_stability,
+        models.FloorStabilityRequest,
+        load("examples/requests/floor-stability.json"),
+        200,
+        models.FloorStabilityResponse,
+    ),
+    (
+        "floor sweep",
+        floor_sweep,
+        models.FloorSweepRequest,
+        load("examples/requests/floor-sweep.json"),
+        200,
+        models.FloorSweepResponse,
     ),
 ]
 

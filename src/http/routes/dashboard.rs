@@ -3,7 +3,8 @@ use std::sync::LazyLock;
 use axum::http::header::{CACHE_CONTROL, CONTENT_SECURITY_POLICY, CONTENT_TYPE};
 use axum::response::{IntoResponse, Response};
 
-/// The page, with the worked instance and the batch reactor inlined as JSON.
+/// The page, with the worked instance, the batch reactor and the three-loop floor inlined as
+/// JSON, and the example link log as CSV.
 static PAGE: LazyLock<String> = LazyLock::new(|| {
     let reactor = crate::api::examples::simulate();
     let reactor = serde_json::json!({
@@ -20,6 +21,11 @@ static PAGE: LazyLock<String> = LazyLock::new(|| {
             "__FLOOR_EXAMPLE__",
             &inline(&crate::api::examples::floor_codesign()),
         )
+        // Names, numbers and commas: nothing in a link log can close its `<script>` early.
+        .replace(
+            "__LINK_LOG__",
+            include_str!("../../../examples/link-log.csv"),
+        )
 });
 
 /// JSON safe inside a `<script>` element: no `</` can close it early.
@@ -29,8 +35,9 @@ fn inline(value: &serde_json::Value) -> String {
 
 /// The planning dashboard: one self-contained page (no external scripts, styles or fonts, so it
 /// works on a plant network without internet) with the worked instance preloaded. It runs
-/// co-designs, sweeps, trade-offs, simulations and floors of many loops against this service,
-/// shows tables and the SVG charts, downloads CSV, and gives the equivalent `curl` command.
+/// co-designs, sweeps, trade-offs, simulations, floors of many loops and estimates from link logs
+/// against this service, shows tables and the SVG charts, downloads CSV, and gives the equivalent
+/// `curl` command.
 #[utoipa::path(get, path = "/", tag = "service",
     responses((status = 200, description = "The dashboard page", body = String, content_type = "text/html")))]
 pub async fn dashboard() -> Response {
