@@ -87,3 +87,45 @@ fn every_request_object_refuses_unknown_fields() {
     }
     assert!(strict >= 20, "strict objects found: {strict}");
 }
+
+/// A job's submission is one schema per kind, told apart by `kind`: each kind of job the service
+/// runs has one, and its `request` is the request schema of that kind's own route.
+#[test]
+fn a_job_submission_is_typed_by_its_kind() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    let schemas = &doc["components"]["schemas"];
+    let submit = &schemas["SubmitJobRequest"];
+    assert_eq!(submit["discriminator"]["propertyName"], "kind");
+    let mapping = submit["discriminator"]["mapping"].as_object().unwrap();
+    let kinds: Vec<&str> = sdmc_codesign::ops::OPERATIONS
+        .into_iter()
+        .filter(|o| o.is_job_kind())
+        .map(|o| o.name())
+        .collect();
+    let mut mapped: Vec<&str> = mapping.keys().map(String::as_str).collect();
+    let mut expected = kinds.clone();
+    mapped.sort_unstable();
+    expected.sort_unstable();
+    assert_eq!(mapped, expected);
+    assert_eq!(submit["oneOf"].as_array().unwrap().len(), kinds.len());
+    for operation in sdmc_codesign::ops::OPERATIONS
+        .into_iter()
+        .filter(|o| o.is_job_kind())
+    {
+        let reference = mapping[operation.name()].as_str().unwrap();
+        let variant = &schemas[reference.trim_start_matches("#/components/schemas/")];
+        assert_eq!(
+            variant["properties"]["kind"]["enum"],
+            serde_json::json!([operation.name()])
+        );
+        let route = &doc["paths"][operation.path()]["post"]["requestBody"]["content"]["application/json"]
+            ["schema"]["$ref"];
+        assert_eq!(
+            variant["properties"]["request"]["$ref"],
+            *route,
+            "{}",
+            operation.name()
+        );
+        assert_eq!(variant["additionalProperties"], false);
+    }
+}

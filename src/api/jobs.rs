@@ -2,7 +2,11 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use utoipa::{IntoParams, ToSchema};
+use utoipa::openapi::schema::{
+    AdditionalProperties, Discriminator, ObjectBuilder, OneOfBuilder, Schema, Type,
+};
+use utoipa::openapi::{Ref, RefOr};
+use utoipa::{IntoParams, PartialSchema, ToSchema};
 
 use crate::jobs::{JobRecord, JobState};
 use crate::model::ValidationError;
@@ -45,17 +49,93 @@ impl JobKindDto {
     }
 }
 
-/// A job to run: the kind, and the body its synchronous route would take.
-#[derive(Debug, Clone, Deserialize, ToSchema)]
+/// A job to run: the kind, and the body its synchronous route would take. The body is read
+/// here as JSON and validated, as that route would, once the kind is known (a bad one is a 422
+/// naming `request.<field>`); the document describes it as one schema per kind (see the
+/// `ToSchema` impl below), so that a generated client types `request` by `kind`.
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-#[schema(examples(crate::api::examples::job))]
 pub struct SubmitJobRequest {
     /// Which route's work.
     pub kind: JobKindDto,
-    /// The request body that route takes; validated now, as that route would (a bad one is a
-    /// 422 naming `request.<field>`).
-    #[schema(value_type = Object)]
+    /// The request body that route takes.
     pub request: Value,
+}
+
+/// Each kind of job: its name, the component of its submission, and its route's request schema.
+macro_rules! job_kinds {
+    ($($kind:literal => $variant:literal, $request:ty;)*) => {
+        /// The document's schema of a submission of each kind, and every schema they use.
+        fn job_kind_schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
+            $(
+                schemas.push(($variant.into(), submission($kind, &<$request as ToSchema>::name())));
+                schemas.push((<$request as ToSchema>::name().into(), <$request as PartialSchema>::schema()));
+                <$request as ToSchema>::schemas(schemas);
+            )*
+        }
+        /// `(kind, component)` of every kind of job.
+        const JOB_KINDS: &[(&str, &str)] = &[$(($kind, $variant)),*];
+    };
+}
+
+job_kinds! {
+    "codesign" => "SubmitCodesignJob", crate::api::codesign::CodesignRequest;
+    "simulate" => "SubmitSimulateJob", crate::api::simulate::SimulateRequest;
+    "simulate_mati" => "SubmitSimulateMatiJob", crate::api::simulate::SimulateMatiRequest;
+    "simulate_mati_sweep" => "SubmitSimulateMatiSweepJob", crate::api::simulate::SimulateMatiSweepRequest;
+    "sweep" => "SubmitSweepJob", crate::api::sweep::SweepRequest;
+    "tradeoff" => "SubmitTradeoffJob", crate::api::tradeoff::TradeoffRequest;
+    "floor_codesign" => "SubmitFloorCodesignJob", crate::api::floor::FloorCodesignRequest;
+    "floor_sweep" => "SubmitFloorSweepJob", crate::api::floor_sweep::FloorSweepRequest;
+}
+
+/// `{kind: <kind>, request: <the route's request>}`.
+fn submission(kind: &str, request: &str) -> RefOr<Schema> {
+    ObjectBuilder::new()
+        .description(Some(format!(
+            "A job of kind `{kind}`: `request` is the body its route takes."
+        )))
+        .property(
+            "kind",
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some([kind])),
+        )
+        .required("kind")
+        .property("request", Ref::from_schema_name(request))
+        .required("request")
+        .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        .into()
+}
+
+impl PartialSchema for SubmitJobRequest {
+    fn schema() -> RefOr<Schema> {
+        let mut discriminator = Discriminator::new("kind");
+        let mut one_of = OneOfBuilder::new().description(Some(
+            "A job to run: the kind, and the body its synchronous route would take; validated \
+             now, as that route would (a bad one is a 422 naming `request.<field>`).",
+        ));
+        for (kind, variant) in JOB_KINDS {
+            discriminator
+                .mapping
+                .insert((*kind).into(), format!("#/components/schemas/{variant}"));
+            one_of = one_of.item(Ref::from_schema_name(*variant));
+        }
+        one_of
+            .discriminator(Some(discriminator))
+            .examples([crate::api::examples::job()])
+            .into()
+    }
+}
+
+impl ToSchema for SubmitJobRequest {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "SubmitJobRequest".into()
+    }
+
+    fn schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
+        job_kind_schemas(schemas);
+    }
 }
 
 /// Where a job is.
