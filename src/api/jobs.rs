@@ -207,19 +207,88 @@ pub struct JobDto {
     pub tasks: JobTasksDto,
     /// Progress: a co-design's `nodes`, `incumbent`, `bound`, `gap`; a simulation's `runs_done`
     /// of `runs`; a sweep's `points_done` of `points`.
-    #[schema(value_type = Option<Object>)]
+    #[schema(value_type = Option<JobProgressDto>)]
     pub progress: Option<Value>,
     /// The answer, as the synchronous route gives it (a sweep's points joined); for a
     /// cancelled job, what was found.
     #[schema(value_type = Option<Object>)]
     pub result: Option<Value>,
     /// The problem of a failed job (RFC 9457).
-    #[schema(value_type = Option<Object>)]
+    #[schema(value_type = Option<crate::api::Problem>)]
     pub problem: Option<Value>,
     /// Whether a cancellation was asked for.
     pub cancel_requested: bool,
     /// Links.
     pub links: JobLinksDto,
+}
+
+/// How far a job has come: one of three forms, told apart by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum JobProgressDto {
+    /// A branch-and-bound search (a co-design's `exact` or `separation`, a floor's `exact`).
+    Search {
+        /// Nodes processed so far.
+        nodes: u64,
+        /// LP solves so far.
+        lp_solves: u64,
+        /// Cost of the best design so far.
+        incumbent: Option<f64>,
+        /// Best proven lower bound so far.
+        bound: Option<f64>,
+        /// `(incumbent - bound) / incumbent`, when both are known.
+        gap: Option<f64>,
+        /// Milliseconds since the work started.
+        elapsed_ms: f64,
+    },
+    /// Monte Carlo runs.
+    Runs {
+        /// Runs finished so far.
+        runs_done: u64,
+        /// Runs asked for.
+        runs: u64,
+        /// Milliseconds since the work started.
+        elapsed_ms: f64,
+    },
+    /// A job of several tasks (a sweep's points).
+    Points {
+        /// Tasks finished.
+        points_done: i64,
+        /// Tasks in all.
+        points: i64,
+    },
+}
+
+impl From<&crate::control::Progress> for JobProgressDto {
+    fn from(progress: &crate::control::Progress) -> Self {
+        use crate::control::Progress;
+        match *progress {
+            Progress::Search {
+                nodes,
+                lp_solves,
+                incumbent,
+                bound,
+                gap,
+                elapsed,
+            } => JobProgressDto::Search {
+                nodes,
+                lp_solves,
+                incumbent,
+                bound,
+                gap,
+                elapsed_ms: elapsed.as_secs_f64() * 1e3,
+            },
+            Progress::Runs {
+                done,
+                total,
+                elapsed,
+            } => JobProgressDto::Runs {
+                runs_done: done,
+                runs: total,
+                elapsed_ms: elapsed.as_secs_f64() * 1e3,
+            },
+        }
+    }
 }
 
 /// A page of jobs.
@@ -351,11 +420,11 @@ pub fn rfc3339(ms: i64) -> String {
 impl From<&JobRecord> for JobDto {
     fn from(j: &JobRecord) -> Self {
         let progress = if j.tasks_total > 1 {
-            Some(serde_json::json!({
-                "kind": "points",
-                "points_done": j.tasks_done,
-                "points": j.tasks_total,
-            }))
+            serde_json::to_value(JobProgressDto::Points {
+                points_done: j.tasks_done,
+                points: j.tasks_total,
+            })
+            .ok()
         } else {
             j.progress.clone()
         };

@@ -230,34 +230,7 @@ pub fn merge(kind: &str, request: &Value, outcomes: &[TaskOutcome]) -> Option<Ta
 
 /// A progress report as the job shows it.
 pub fn progress_json(progress: &Progress) -> Value {
-    match progress {
-        Progress::Search {
-            nodes,
-            lp_solves,
-            incumbent,
-            bound,
-            gap,
-            elapsed,
-        } => json!({
-            "kind": "search",
-            "nodes": nodes,
-            "lp_solves": lp_solves,
-            "incumbent": incumbent,
-            "bound": bound,
-            "gap": gap,
-            "elapsed_ms": elapsed.as_secs_f64() * 1e3,
-        }),
-        Progress::Runs {
-            done,
-            total,
-            elapsed,
-        } => json!({
-            "kind": "runs",
-            "runs_done": done,
-            "runs": total,
-            "elapsed_ms": elapsed.as_secs_f64() * 1e3,
-        }),
-    }
+    serde_json::to_value(crate::api::jobs::JobProgressDto::from(progress)).unwrap_or(Value::Null)
 }
 
 /// Runs `task` (`{path, body}`) under the job caps `settings`, with the job's cancellation

@@ -1,12 +1,14 @@
 """Calls every endpoint of a running service through a Python client generated from its OpenAPI
 document, with the README's examples, and checks that each answer parses into the generated model
-and converts back to exactly the JSON the service sent (nothing dropped, every enum value known).
+and converts back to exactly the JSON the service sent (nothing dropped, every enum value known);
+then submits a job through its kind's typed body and follows it to its end the same way.
 
 Usage: python check_client.py BASE_URL CLIENT_PARENT_DIR REPO_ROOT
 """
 
 import json
 import sys
+import time
 from pathlib import Path
 
 base, client_parent, root = sys.argv[1], sys.argv[2], Path(sys.argv[3])
@@ -23,6 +25,7 @@ from client.api.simulation import (  # noqa: E402
     simulate_mati_sweep_handler,
 )
 from client.api.studies import floor_sweep, sweep_handler, tradeoff_handler  # noqa: E402
+from client.api.jobs import get_job, submit_job  # noqa: E402
 from client import models  # noqa: E402
 
 
@@ -234,5 +237,41 @@ with Client(base_url=base, timeout=120.0) as client:
         else:
             print(f"ok   {name}")
 
-print(f"client: {len(CASES) - failed} passed, {failed} failed")
+    # A job submitted through its kind's typed body, followed to its end through `get_job`: the
+    # answers parse into `JobDto` (its progress and result included) and convert back exactly.
+    job_body = load("examples/requests/job-floor-sweep.json")
+    submitted = submit_job.sync_detailed(
+        client=client, body=models.SubmitFloorSweepJob.from_dict(job_body)
+    )
+    problems = []
+    if submitted.status_code != 202 or not isinstance(submitted.parsed, models.JobDto):
+        problems.append(f"submit: status {submitted.status_code}, {type(submitted.parsed).__name__}")
+    else:
+        job_id, seen = submitted.parsed.id, 0
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            reply = get_job.sync_detailed(job_id, client=client)
+            seen += 1
+            if not isinstance(reply.parsed, models.JobDto):
+                problems.append(f"get: parsed as {type(reply.parsed).__name__}")
+                break
+            if reply.parsed.to_dict() != json.loads(reply.content):
+                problems.append(f"get: the JobDto model does not round-trip {reply.content[:200]!r}")
+                break
+            if reply.parsed.state.value in ("succeeded", "failed", "cancelled"):
+                if reply.parsed.state.value != "succeeded":
+                    problems.append(f"the job ended {reply.parsed.state.value}")
+                elif json.loads(reply.content)["result"]["points"][0]["results"][0]["status"] != "optimal":
+                    problems.append("the job's first point is not optimal")
+                break
+            time.sleep(0.05)
+        else:
+            problems.append("the job did not end within 60 s")
+    if problems:
+        failed += 1
+        print(f"FAIL floor sweep job: {'; '.join(problems)}")
+    else:
+        print(f"ok   floor sweep job ({seen} polls)")
+
+print(f"client: {len(CASES) + 1 - failed} passed, {failed} failed")
 sys.exit(1 if failed else 0)
