@@ -129,3 +129,37 @@ fn a_job_submission_is_typed_by_its_kind() {
         assert_eq!(variant["additionalProperties"], false);
     }
 }
+
+/// A job is one schema per kind too: what every job has, and `result` the answer schema of that
+/// kind's route.
+#[test]
+fn a_job_answer_is_typed_by_its_kind() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    let schemas = &doc["components"]["schemas"];
+    let job = &schemas["JobDto"];
+    assert_eq!(job["discriminator"]["propertyName"], "kind");
+    let mapping = job["discriminator"]["mapping"].as_object().unwrap();
+    let operations: Vec<_> = sdmc_codesign::ops::OPERATIONS
+        .into_iter()
+        .filter(|o| o.is_job_kind())
+        .collect();
+    assert_eq!(mapping.len(), operations.len());
+    for operation in operations {
+        let reference = mapping[operation.name()].as_str().unwrap();
+        let variant = &schemas[reference.trim_start_matches("#/components/schemas/")];
+        assert_eq!(
+            variant["allOf"][0]["$ref"],
+            "#/components/schemas/JobFieldsDto"
+        );
+        let own = &variant["allOf"][1]["properties"];
+        assert_eq!(own["kind"]["enum"], serde_json::json!([operation.name()]));
+        let answer = &doc["paths"][operation.path()]["post"]["responses"]["200"]["content"]["application/json"]
+            ["schema"]["$ref"];
+        assert_eq!(
+            own["result"]["oneOf"][1]["$ref"],
+            *answer,
+            "{}",
+            operation.name()
+        );
+    }
+}

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::openapi::schema::{
-    AdditionalProperties, Discriminator, ObjectBuilder, OneOfBuilder, Schema, Type,
+    AdditionalProperties, AllOfBuilder, Discriminator, ObjectBuilder, OneOfBuilder, Schema, Type,
 };
 use utoipa::openapi::{Ref, RefOr};
 use utoipa::{IntoParams, PartialSchema, ToSchema};
@@ -62,31 +62,102 @@ pub struct SubmitJobRequest {
     pub request: Value,
 }
 
-/// Each kind of job: its name, the component of its submission, and its route's request schema.
+/// Each kind of job: its name, the components of its submission and of the job, and its route's
+/// request and answer schemas.
 macro_rules! job_kinds {
-    ($($kind:literal => $variant:literal, $request:ty;)*) => {
-        /// The document's schema of a submission of each kind, and every schema they use.
+    ($($kind:literal => $submit:literal, $request:ty; $job:literal, $answer:ty;)*) => {
+        /// The document's schemas of a submission and of a job of each kind, and every schema
+        /// they use.
         fn job_kind_schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
             $(
-                schemas.push(($variant.into(), submission($kind, &<$request as ToSchema>::name())));
+                schemas.push(($submit.into(), submission($kind, &<$request as ToSchema>::name())));
                 schemas.push((<$request as ToSchema>::name().into(), <$request as PartialSchema>::schema()));
                 <$request as ToSchema>::schemas(schemas);
+                schemas.push(($job.into(), job_of_kind($kind, &<$answer as ToSchema>::name())));
+                schemas.push((<$answer as ToSchema>::name().into(), <$answer as PartialSchema>::schema()));
+                <$answer as ToSchema>::schemas(schemas);
             )*
+            schemas.push((<JobFieldsDto as ToSchema>::name().into(), <JobFieldsDto as PartialSchema>::schema()));
+            <JobFieldsDto as ToSchema>::schemas(schemas);
         }
-        /// `(kind, component)` of every kind of job.
-        const JOB_KINDS: &[(&str, &str)] = &[$(($kind, $variant)),*];
+        /// `(kind, submission component, job component)` of every kind of job.
+        const JOB_KINDS: &[(&str, &str, &str)] = &[$(($kind, $submit, $job)),*];
     };
 }
 
 job_kinds! {
     "codesign" => "SubmitCodesignJob", crate::api::codesign::CodesignRequest;
+        "CodesignJob", crate::api::codesign::CodesignResponse;
     "simulate" => "SubmitSimulateJob", crate::api::simulate::SimulateRequest;
+        "SimulateJob", crate::api::simulate::SimulateResponse;
     "simulate_mati" => "SubmitSimulateMatiJob", crate::api::simulate::SimulateMatiRequest;
+        "SimulateMatiJob", crate::api::simulate::SimulateMatiResponse;
     "simulate_mati_sweep" => "SubmitSimulateMatiSweepJob", crate::api::simulate::SimulateMatiSweepRequest;
+        "SimulateMatiSweepJob", crate::api::mati_sweep::MatiSweepResponse;
     "sweep" => "SubmitSweepJob", crate::api::sweep::SweepRequest;
+        "SweepJob", crate::api::sweep::SweepResponse;
     "tradeoff" => "SubmitTradeoffJob", crate::api::tradeoff::TradeoffRequest;
+        "TradeoffJob", crate::api::tradeoff::TradeoffResponse;
     "floor_codesign" => "SubmitFloorCodesignJob", crate::api::floor::FloorCodesignRequest;
+        "FloorCodesignJob", crate::api::floor::FloorCodesignResponse;
     "floor_sweep" => "SubmitFloorSweepJob", crate::api::floor_sweep::FloorSweepRequest;
+        "FloorSweepJob", crate::api::floor_sweep::FloorSweepResponse;
+}
+
+/// A job of kind `kind`: what every job has, `kind`, and `result` the route's answer `answer`.
+fn job_of_kind(kind: &str, answer: &str) -> RefOr<Schema> {
+    let own = ObjectBuilder::new()
+        .property(
+            "kind",
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some([kind]))
+                .description(Some("The kind.")),
+        )
+        .required("kind")
+        .property(
+            "result",
+            OneOfBuilder::new()
+                .item(ObjectBuilder::new().schema_type(Type::Null))
+                .item(Ref::from_schema_name(answer))
+                .description(Some(
+                    "The answer, as the route gives it (a sweep's points joined); for a \
+                     cancelled job, what was found; for a failed one whose answer missed its \
+                     `require`, that answer.",
+                )),
+        )
+        .required("result");
+    AllOfBuilder::new()
+        .description(Some(format!("A job of kind `{kind}`.")))
+        .item(Ref::from_schema_name("JobFieldsDto"))
+        .item(own)
+        .into()
+}
+
+impl PartialSchema for JobDto {
+    fn schema() -> RefOr<Schema> {
+        let mut discriminator = Discriminator::new("kind");
+        let mut one_of = OneOfBuilder::new().description(Some(
+            "A job: its kind, its result typed by that kind, and what every job has.",
+        ));
+        for (kind, _, job) in JOB_KINDS {
+            discriminator
+                .mapping
+                .insert((*kind).into(), format!("#/components/schemas/{job}"));
+            one_of = one_of.item(Ref::from_schema_name(*job));
+        }
+        one_of.discriminator(Some(discriminator)).into()
+    }
+}
+
+impl ToSchema for JobDto {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "JobDto".into()
+    }
+
+    fn schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
+        job_kind_schemas(schemas);
+    }
 }
 
 /// `{kind: <kind>, request: <the route's request>}`.
@@ -115,7 +186,7 @@ impl PartialSchema for SubmitJobRequest {
             "A job to run: the kind, and the body its synchronous route would take; validated \
              now, as that route would (a bad one is a 422 naming `request.<field>`).",
         ));
-        for (kind, variant) in JOB_KINDS {
+        for (kind, variant, _) in JOB_KINDS {
             discriminator
                 .mapping
                 .insert((*kind).into(), format!("#/components/schemas/{variant}"));
@@ -185,14 +256,27 @@ pub struct JobLinksDto {
     pub events: String,
 }
 
-/// A job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+/// A job: its kind and result, and what every job has. The document describes it as one schema
+/// per kind (see the `ToSchema` impl below), so that a generated client types `result` by
+/// `kind`.
+#[derive(Debug, Clone, Serialize)]
 pub struct JobDto {
+    /// The kind.
+    pub kind: String,
+    /// The answer, as the synchronous route gives it (a sweep's points joined); for a
+    /// cancelled job, what was found; for a failed one whose answer missed its `require`, that
+    /// answer.
+    pub result: Option<Value>,
+    /// What every job has.
+    #[serde(flatten)]
+    pub job: JobFieldsDto,
+}
+
+/// What every job has, whatever its kind.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobFieldsDto {
     /// 128 random bits, hexadecimal.
     pub id: String,
-    /// The kind.
-    #[schema(value_type = JobKindDto)]
-    pub kind: String,
     /// The state.
     pub state: JobStateDto,
     /// When it was accepted (RFC 3339, UTC).
@@ -209,10 +293,6 @@ pub struct JobDto {
     /// of `runs`; a sweep's `points_done` of `points`.
     #[schema(value_type = Option<JobProgressDto>)]
     pub progress: Option<Value>,
-    /// The answer, as the synchronous route gives it (a sweep's points joined); for a
-    /// cancelled job, what was found.
-    #[schema(value_type = Option<Object>)]
-    pub result: Option<Value>,
     /// The problem of a failed job (RFC 9457).
     #[schema(value_type = Option<crate::api::Problem>)]
     pub problem: Option<Value>,
@@ -428,9 +508,8 @@ impl From<&JobRecord> for JobDto {
         } else {
             j.progress.clone()
         };
-        Self {
+        let job = JobFieldsDto {
             id: j.id.clone(),
-            kind: j.kind.clone(),
             state: j.state.into(),
             created_at: rfc3339(j.created_ms),
             started_at: j.started_ms.map(rfc3339),
@@ -441,13 +520,17 @@ impl From<&JobRecord> for JobDto {
                 done: j.tasks_done,
             },
             progress,
-            result: j.result.clone(),
             problem: j.problem.clone(),
             cancel_requested: j.cancel_requested,
             links: JobLinksDto {
                 self_: format!("/v1/jobs/{}", j.id),
                 events: format!("/v1/jobs/{}/events", j.id),
             },
+        };
+        Self {
+            kind: j.kind.clone(),
+            result: j.result.clone(),
+            job,
         }
     }
 }

@@ -238,13 +238,14 @@ with Client(base_url=base, timeout=120.0) as client:
             print(f"ok   {name}")
 
     # A job submitted through its kind's typed body, followed to its end through `get_job`: the
-    # answers parse into `JobDto` (its progress and result included) and convert back exactly.
+    # answers parse into that kind's job model (`FloorSweepJob`: its progress, and its result a
+    # `FloorSweepResponse`) and convert back exactly.
     job_body = load("examples/requests/job-floor-sweep.json")
     submitted = submit_job.sync_detailed(
         client=client, body=models.SubmitFloorSweepJob.from_dict(job_body)
     )
     problems = []
-    if submitted.status_code != 202 or not isinstance(submitted.parsed, models.JobDto):
+    if submitted.status_code != 202 or not isinstance(submitted.parsed, models.FloorSweepJob):
         problems.append(f"submit: status {submitted.status_code}, {type(submitted.parsed).__name__}")
     else:
         job_id, seen = submitted.parsed.id, 0
@@ -252,16 +253,18 @@ with Client(base_url=base, timeout=120.0) as client:
         while time.monotonic() < deadline:
             reply = get_job.sync_detailed(job_id, client=client)
             seen += 1
-            if not isinstance(reply.parsed, models.JobDto):
+            if not isinstance(reply.parsed, models.FloorSweepJob):
                 problems.append(f"get: parsed as {type(reply.parsed).__name__}")
                 break
             if reply.parsed.to_dict() != json.loads(reply.content):
-                problems.append(f"get: the JobDto model does not round-trip {reply.content[:200]!r}")
+                problems.append(f"get: the job model does not round-trip {reply.content[:200]!r}")
                 break
             if reply.parsed.state.value in ("succeeded", "failed", "cancelled"):
                 if reply.parsed.state.value != "succeeded":
                     problems.append(f"the job ended {reply.parsed.state.value}")
-                elif json.loads(reply.content)["result"]["points"][0]["results"][0]["status"] != "optimal":
+                elif not isinstance(reply.parsed.result, models.FloorSweepResponse):
+                    problems.append(f"the result parsed as {type(reply.parsed.result).__name__}")
+                elif reply.parsed.result.points[0].results[0].status.value != "optimal":
                     problems.append("the job's first point is not optimal")
                 break
             time.sleep(0.05)
