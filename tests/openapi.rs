@@ -163,3 +163,57 @@ fn a_job_answer_is_typed_by_its_kind() {
         );
     }
 }
+
+/// Every header and status the job routes can answer is in the document: `Prefer` and its 202
+/// (a job, with `Location` and `Preference-Applied`) on each route whose work can be a job,
+/// `Location` on a submission, `Retry-After` on every 503 and 429.
+#[test]
+fn the_asynchronous_answers_and_their_headers_are_documented() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    for operation in sdmc_codesign::ops::OPERATIONS
+        .into_iter()
+        .filter(|o| o.is_job_kind())
+    {
+        let op = &doc["paths"][operation.path()]["post"];
+        let headers: Vec<&str> = op["parameters"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["in"] == "header")
+            .map(|p| p["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            headers,
+            ["Prefer", "Idempotency-Key"],
+            "{}",
+            operation.path()
+        );
+        let accepted = &op["responses"]["202"];
+        assert_eq!(
+            accepted["content"]["application/json"]["schema"]["$ref"],
+            "#/components/schemas/JobDto"
+        );
+        for header in ["Location", "Preference-Applied"] {
+            assert!(
+                accepted["headers"].get(header).is_some(),
+                "{} {header}",
+                operation.path()
+            );
+        }
+    }
+    let submit = &doc["paths"]["/v1/jobs"]["post"]["responses"];
+    assert!(submit["202"]["headers"].get("Location").is_some());
+    for (path, method) in [
+        ("/v1/jobs", "post"),
+        ("/v1/jobs/{id}", "get"),
+        ("/v1/codesign", "post"),
+    ] {
+        let responses = &doc["paths"][path][method]["responses"];
+        assert!(
+            responses["503"]["headers"].get("Retry-After").is_some(),
+            "{path} 503"
+        );
+    }
+    let limited = &doc["paths"]["/v1/codesign"]["post"]["responses"]["429"];
+    assert!(limited["headers"].get("Retry-After").is_some());
+}

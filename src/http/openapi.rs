@@ -65,7 +65,8 @@ pub enum BodyProblems {
     #[response(
         status = 429,
         description = "The token's rate limit is reached; see Retry-After",
-        content_type = "application/problem+json"
+        content_type = "application/problem+json",
+        headers(("Retry-After" = u32, description = "Seconds until the token may send again"))
     )]
     RateLimited(Problem),
 }
@@ -78,9 +79,42 @@ pub enum BusyProblem {
     #[response(
         status = 503,
         description = "Busy; see Retry-After",
-        content_type = "application/problem+json"
+        content_type = "application/problem+json",
+        headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))
     )]
     Busy(Problem),
+}
+
+/// `Prefer: respond-async` (RFC 7240) on a route whose work can run as a job.
+#[derive(utoipa::IntoParams)]
+#[into_params(parameter_in = Header)]
+#[allow(dead_code)]
+pub struct AsyncParams {
+    /// `respond-async`: run the request as a job and answer 202 with it (as `POST /v1/jobs`
+    /// does), instead of answering when the work is done.
+    #[param(rename = "Prefer")]
+    prefer: Option<String>,
+    /// With `Prefer: respond-async`: submitting the same key and body again returns the same
+    /// job.
+    #[param(rename = "Idempotency-Key")]
+    idempotency_key: Option<String>,
+}
+
+/// The answers of `Prefer: respond-async`.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+pub enum AsyncJob {
+    /// The request became a job.
+    #[response(
+        status = 202,
+        description = "With `Prefer: respond-async`: the request is a job now; follow Location",
+        content_type = "application/json",
+        headers(
+            ("Location" = String, description = "The job, `/v1/jobs/{id}`"),
+            ("Preference-Applied" = String, description = "`respond-async`")
+        )
+    )]
+    Accepted(crate::api::jobs::JobDto),
 }
 
 /// `Accept` names no form the route answers in.

@@ -2,7 +2,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::api::codesign::{CodesignRequest, CodesignResponse};
-use crate::http::openapi::{BodyProblems, BusyProblem};
+use crate::http::openapi::{AsyncJob, AsyncParams, BodyProblems, BusyProblem};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Problem};
 use crate::ops::Operation;
@@ -15,10 +15,11 @@ use crate::ops::Operation;
 /// (the paper's baseline). Infeasible and time- or node-limited solves are 200 answers with that
 /// `status`. A client that disconnects stops its solve.
 #[utoipa::path(post, path = "/v1/codesign", tag = "codesign", request_body = CodesignRequest,
+    params(AsyncParams),
     responses(
         (status = 200, description = "The answer, whatever its status", body = CodesignResponse),
         (status = 422, description = "Invalid field, or a method this instance does not support; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem,
+        AsyncJob, BodyProblems, BusyProblem,
     ))]
 pub async fn codesign_handler(
     State(state): State<AppState>,

@@ -5,7 +5,9 @@ use crate::api::floor::{
     FloorCodesignRequest, FloorCodesignResponse, FloorStabilityRequest, FloorStabilityResponse,
 };
 use crate::api::floor_sweep::{FloorSweepRequest, FloorSweepResponse};
-use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
+use crate::http::openapi::{
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
 use crate::ops::Operation;
@@ -19,10 +21,11 @@ use crate::ops::Operation;
 /// policy). Each loop's answer carries its re-evaluation from the returned policies. Infeasible
 /// and limited solves are 200 answers with that `status`.
 #[utoipa::path(post, path = "/v1/floor/codesign", tag = "codesign", request_body = FloorCodesignRequest,
+    params(AsyncParams),
     responses(
         (status = 200, description = "The answer, whatever its status", body = FloorCodesignResponse),
         (status = 422, description = "Invalid field, named as `loops[i]....`", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem,
+        AsyncJob, BodyProblems, BusyProblem,
     ))]
 pub async fn floor_codesign(
     State(state): State<AppState>,
@@ -56,7 +59,7 @@ pub async fn floor_stability(
 /// chart: `?plot=cost` (default; a heat map on a grid), `mati` (each loop's certified MATI) or
 /// `policy` (the environment policy), of the `?series=` method.
 #[utoipa::path(post, path = "/v1/floor/sweep", tag = "studies", request_body = FloorSweepRequest,
-    params(
+    params(AsyncParams,
         ("plot" = Option<String>, Query, description = "SVG only: `cost` (default), `mati` or `policy`"),
         ("series" = Option<String>, Query, description = "SVG only: the method a heat map, MATI or policy plot shows (default the first)"),
     ),
@@ -68,7 +71,7 @@ pub async fn floor_stability(
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: a parameter that is not a JSON Pointer, an unknown pointer, a value that breaks the floor (named `sweep.values[j]`), too many points", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn floor_sweep(
     State(state): State<AppState>,

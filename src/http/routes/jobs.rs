@@ -105,10 +105,11 @@ fn accepted(record: &JobRecord, created: bool) -> Result<Response, ApiError> {
 #[utoipa::path(post, path = "/v1/jobs", tag = "jobs", request_body = SubmitJobRequest,
     params(("Idempotency-Key" = Option<String>, Header, description = "Submitting the same key and body again returns the same job")),
     responses(
-        (status = 202, description = "Accepted; follow Location", body = JobDto),
+        (status = 202, description = "Accepted; follow Location", body = JobDto,
+            headers(("Location" = String, description = "The job, `/v1/jobs/{id}`"))),
         (status = 200, description = "The job this Idempotency-Key and body made before", body = JobDto),
         (status = 422, description = "Invalid field of the request, an unknown kind, or an Idempotency-Key used with another body", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The job store is unavailable or the queue is full; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable or the queue is full; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
         BodyProblems,
     ))]
 pub async fn submit_job(
@@ -209,7 +210,7 @@ async fn find(state: &AppState, id: &str, owner: &Owner) -> Result<JobRecord, Ap
     responses(
         (status = 200, description = "The job", body = JobDto),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
     ))]
 pub async fn get_job(
     State(state): State<AppState>,
@@ -227,7 +228,7 @@ pub async fn get_job(
     responses(
         (status = 200, description = "The job, its cancellation asked for", body = JobDto),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
     ))]
 pub async fn cancel_job(
     State(state): State<AppState>,
@@ -248,7 +249,7 @@ pub async fn cancel_job(
     responses(
         (status = 200, description = "A page of jobs", body = JobPageDto),
         (status = 422, description = "A bad state, limit or cursor", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
     ))]
 pub async fn list_jobs(
     State(state): State<AppState>,
@@ -280,7 +281,7 @@ pub async fn list_jobs(
     responses(
         (status = 200, description = "A stream of `text/event-stream` events, each with the job (a `JobDto`) as its `data`", body = JobEventDto, content_type = "text/event-stream"),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
     ))]
 pub async fn job_events(
     State(state): State<AppState>,

@@ -6,7 +6,9 @@ use crate::api::simulate::{
     SimulateMatiRequest, SimulateMatiResponse, SimulateMatiSweepRequest, SimulateRequest,
     SimulateResponse,
 };
-use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
+use crate::http::openapi::{
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
 use crate::ops::Operation;
@@ -17,6 +19,7 @@ use crate::ops::Operation;
 /// Give `policy` (pasted from a `/v1/codesign` response, with `powers`, `environment` and
 /// `channel`) or `rate_law` (`{"iid": {rate: p}}`). The same seed gives the same output.
 #[utoipa::path(post, path = "/v1/simulate", tag = "simulation", request_body = SimulateRequest,
+    params(AsyncParams),
     responses(
         (status = 200, description = "Envelopes, divergences, empirical against predicted values; `text/csv` gives the envelopes per sample time, `image/svg+xml` the max/min envelope on a log axis (Fig. 3)",
             content(
@@ -25,7 +28,7 @@ use crate::ops::Operation;
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_handler(
     State(state): State<AppState>,
@@ -38,6 +41,7 @@ pub async fn simulate_handler(
 /// The empirical (necessary) MATI of the paper's Fig. 4: bisection on the interval within
 /// `[lo_s, hi_s]` for the largest at which at most `tolerance` of the runs diverge.
 #[utoipa::path(post, path = "/v1/simulate/mati", tag = "simulation", request_body = SimulateMatiRequest,
+    params(AsyncParams),
     responses(
         (status = 200, description = "The empirical MATI and every probe; `text/csv` gives the probes, `image/svg+xml` draws them",
             content(
@@ -46,7 +50,7 @@ pub async fn simulate_handler(
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_mati_handler(
     State(state): State<AppState>,
@@ -61,6 +65,7 @@ pub async fn simulate_mati_handler(
 /// draws it; `text/csv` gives a row per value). The points run one after another, each search
 /// using every core; the whole sweep is held to `SDMC_MAX_SIM_STEPS`.
 #[utoipa::path(post, path = "/v1/simulate/mati/sweep", tag = "simulation", request_body = SimulateMatiSweepRequest,
+    params(AsyncParams),
     responses(
         (status = 200, description = "Each value's empirical and sufficient MATIs; CSV and SVG by Accept",
             content(
@@ -69,7 +74,7 @@ pub async fn simulate_mati_handler(
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: a bad parameter or value, too many points, more work than the service allows", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_mati_sweep_handler(
     State(state): State<AppState>,

@@ -2,7 +2,9 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::api::sweep::{SweepRequest, SweepResponse};
-use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
+use crate::http::openapi::{
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
 use crate::ops::Operation;
@@ -16,7 +18,7 @@ use crate::ops::Operation;
 /// `Accept: image/svg+xml` a chart: `?plot=cost` (default; a heat map on a grid), `policy`
 /// (the key probabilities) or `mati` (every certificate's MATI of the `?series=` policy).
 #[utoipa::path(post, path = "/v1/sweep", tag = "studies", request_body = SweepRequest,
-    params(
+    params(AsyncParams,
         ("plot" = Option<String>, Query, description = "SVG only: `cost` (default), `policy` or `mati`"),
         ("series" = Option<String>, Query, description = "SVG only: the series a heat map or MATI plot shows (default the first)"),
     ),
@@ -28,7 +30,7 @@ use crate::ops::Operation;
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: an unknown pointer, a non-numeric target, a value that breaks a row, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn sweep_handler(
     State(state): State<AppState>,

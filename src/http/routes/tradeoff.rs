@@ -2,7 +2,9 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::api::tradeoff::{TradeoffRequest, TradeoffResponse};
-use crate::http::openapi::{BodyProblems, BusyProblem, NotAcceptableProblem};
+use crate::http::openapi::{
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
 use crate::ops::Operation;
@@ -15,7 +17,7 @@ use crate::ops::Operation;
 /// `Accept: image/svg+xml` a chart: `?plot=cost` (default; the almost-sure curve with its
 /// feasible region shaded), `pareto` or `mati`.
 #[utoipa::path(post, path = "/v1/tradeoff", tag = "studies", request_body = TradeoffRequest,
-    params(
+    params(AsyncParams,
         ("plot" = Option<String>, Query, description = "`cost` (default), `pareto`, `mati`; for CSV also `breakpoints`"),
         ("series" = Option<String>, Query, description = "SVG only: the series a MATI plot shows (default the first)"),
     ),
@@ -27,7 +29,7 @@ use crate::ops::Operation;
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: a value that no request could take, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn tradeoff_handler(
     State(state): State<AppState>,
