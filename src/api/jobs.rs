@@ -258,8 +258,9 @@ pub struct JobLinksDto {
 
 /// A job: its kind and result, and what every job has. The document describes it as one schema
 /// per kind (see the `ToSchema` impl below), so that a generated client types `result` by
-/// `kind`.
-#[derive(Debug, Clone, Serialize)]
+/// `kind`. It is written with its keys in one fixed order, `id` first (see the `Serialize`
+/// impl): scripts read the id off the front of the answer.
+#[derive(Debug, Clone)]
 pub struct JobDto {
     /// The kind.
     pub kind: String,
@@ -268,8 +269,29 @@ pub struct JobDto {
     /// answer.
     pub result: Option<Value>,
     /// What every job has.
-    #[serde(flatten)]
     pub job: JobFieldsDto,
+}
+
+impl Serialize for JobDto {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let j = &self.job;
+        let mut map = serializer.serialize_map(Some(13))?;
+        map.serialize_entry("id", &j.id)?;
+        map.serialize_entry("kind", &self.kind)?;
+        map.serialize_entry("state", &j.state)?;
+        map.serialize_entry("created_at", &j.created_at)?;
+        map.serialize_entry("started_at", &j.started_at)?;
+        map.serialize_entry("finished_at", &j.finished_at)?;
+        map.serialize_entry("attempts", &j.attempts)?;
+        map.serialize_entry("tasks", &j.tasks)?;
+        map.serialize_entry("progress", &j.progress)?;
+        map.serialize_entry("result", &self.result)?;
+        map.serialize_entry("problem", &j.problem)?;
+        map.serialize_entry("cancel_requested", &j.cancel_requested)?;
+        map.serialize_entry("links", &j.links)?;
+        map.end()
+    }
 }
 
 /// What every job has, whatever its kind.
@@ -537,7 +559,56 @@ impl From<&JobRecord> for JobDto {
 
 #[cfg(test)]
 mod tests {
-    use super::rfc3339;
+    use super::*;
+
+    /// Every key of a job, `id` first, in the order the answer has always had: scripts read the
+    /// id off its front (the README's CI gate does, with `sed`).
+    #[test]
+    fn a_job_is_written_id_first_with_every_field_once() {
+        let job = JobDto {
+            kind: "codesign".into(),
+            result: None,
+            job: JobFieldsDto {
+                id: "ab".into(),
+                state: JobStateDto::Queued,
+                created_at: rfc3339(0),
+                started_at: None,
+                finished_at: None,
+                attempts: 0,
+                tasks: JobTasksDto { total: 1, done: 0 },
+                progress: None,
+                problem: None,
+                cancel_requested: false,
+                links: JobLinksDto {
+                    self_: "/v1/jobs/ab".into(),
+                    events: "/v1/jobs/ab/events".into(),
+                },
+            },
+        };
+        let text = serde_json::to_string(&job).unwrap();
+        assert!(
+            text.starts_with(r#"{"id":"ab","kind":"codesign","state":"queued","#),
+            "{text}"
+        );
+        let value: Value = serde_json::from_str(&text).unwrap();
+        let mut keys: Vec<&str> = value
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        keys.sort_unstable();
+        let mut fields: Vec<String> = serde_json::to_value(&job.job)
+            .unwrap()
+            .as_object()
+            .unwrap()
+            .keys()
+            .cloned()
+            .chain(["kind".to_string(), "result".to_string()])
+            .collect();
+        fields.sort_unstable();
+        assert_eq!(keys, fields);
+    }
 
     #[test]
     fn formats_times_as_rfc3339() {
