@@ -5,6 +5,8 @@
 #   scripts/install-deps.sh runtime   what the release binary needs at run time (the Dockerfile's
 #                                     runtime stage)
 #   scripts/install-deps.sh browser   Chromium and ChromeDriver, for the dashboard's browser test
+#   scripts/install-deps.sh node      Node.js and npm, for the TypeScript client example (skipped
+#                                     when a `node` and an `npm` are on PATH, whatever their source)
 # Installs only what is missing, so a second run does nothing.
 set -euo pipefail
 
@@ -14,11 +16,15 @@ case "${1:-build}" in
   build) packages=(curl ca-certificates libopenblas-dev) ;;
   runtime) packages=(curl ca-certificates libopenblas0-pthread libgfortran5) ;;
   browser) packages=(chromium chromium-driver) ;;
-  *) echo "usage: $0 build|runtime|browser" >&2; exit 2 ;;
+  node)
+    packages=(nodejs npm)
+    if command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1; then packages=(); fi
+    ;;
+  *) echo "usage: $0 build|runtime|browser|node" >&2; exit 2 ;;
 esac
 
 missing=()
-for p in "${packages[@]}"; do
+for p in "${packages[@]+"${packages[@]}"}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
 done
 if [ ${#missing[@]} -gt 0 ]; then

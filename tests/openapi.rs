@@ -217,3 +217,39 @@ fn the_asynchronous_answers_and_their_headers_are_documented() {
     let limited = &doc["paths"]["/v1/codesign"]["post"]["responses"]["429"];
     assert!(limited["headers"].get("Retry-After").is_some());
 }
+
+/// A `requirement-not-met` problem carries the refused answer: `Problem.answer` lists exactly
+/// the answers of the routes whose request takes a `require`, so a typed client reads it.
+#[test]
+fn a_refused_answer_is_typed_as_the_answers_a_require_gates() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    let schemas = &doc["components"]["schemas"];
+    let name = |r: &serde_json::Value| {
+        r["$ref"]
+            .as_str()
+            .and_then(|r| r.strip_prefix("#/components/schemas/"))
+            .map(str::to_owned)
+    };
+    let mut gated: Vec<String> = doc["paths"]
+        .as_object()
+        .unwrap()
+        .values()
+        .filter_map(|item| item.get("post"))
+        .filter_map(|post| {
+            let request = name(&post["requestBody"]["content"]["application/json"]["schema"])?;
+            schemas[&request]["properties"].get("require")?;
+            name(&post["responses"]["200"]["content"]["application/json"]["schema"])
+        })
+        .collect();
+    gated.sort();
+    gated.dedup();
+    let mut answer: Vec<String> = schemas["Problem"]["properties"]["answer"]["anyOf"]
+        .as_array()
+        .expect("Problem.answer is an anyOf")
+        .iter()
+        .map(|r| name(r).unwrap())
+        .collect();
+    answer.sort();
+    assert_eq!(answer, gated);
+    assert_eq!(answer.len(), 6, "{answer:?}");
+}

@@ -2,6 +2,8 @@
 
 use serde::Serialize;
 use utoipa::ToSchema;
+use utoipa::openapi::schema::{AnyOfBuilder, Schema};
+use utoipa::openapi::{Ref, RefOr};
 
 use super::require::UnmetDto;
 
@@ -90,8 +92,28 @@ pub struct Problem {
     pub unmet: Option<Vec<UnmetDto>>,
     /// `requirement-not-met`: the whole answer, as a 200 would have sent it.
     #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Object)]
+    #[schema(schema_with = gated_answer)]
     pub answer: Option<Box<serde_json::Value>>,
+}
+
+/// The answers a `require` can gate (`ops::require::gate`), so that a typed client reads
+/// `answer.cost` of a refused co-design without a cast: `anyOf`, as the answers share no
+/// discriminating field and one body may fit several of their schemas.
+fn gated_answer() -> RefOr<Schema> {
+    let mut any_of = AnyOfBuilder::new().description(Some(
+        "`requirement-not-met`: the whole answer, as a 200 would have sent it.",
+    ));
+    for answer in [
+        "CodesignResponse",
+        "StabilityResponse",
+        "SimulateResponse",
+        "SimulateMatiResponse",
+        "SweepResponse",
+        "TradeoffResponse",
+    ] {
+        any_of = any_of.item(Ref::from_schema_name(answer));
+    }
+    any_of.into()
 }
 
 /// The media type of problem documents.

@@ -3,6 +3,8 @@ document, with the README's examples, and checks that each answer parses into th
 and converts back to exactly the JSON the service sent (nothing dropped, every enum value known);
 then submits a job through its kind's typed body and follows it to its end the same way.
 
+Every answer is also checked against the schema its route documents (clients/python/contract.py).
+
 Usage: python check_client.py BASE_URL CLIENT_PARENT_DIR REPO_ROOT
 """
 
@@ -13,6 +15,7 @@ from pathlib import Path
 
 base, client_parent, root = sys.argv[1], sys.argv[2], Path(sys.argv[3])
 sys.path.insert(0, client_parent)
+sys.path.insert(0, str(root / "clients/python"))
 
 from client import Client  # noqa: E402
 from client.api.analysis import floor_stability, mati, stability  # noqa: E402
@@ -27,6 +30,7 @@ from client.api.simulation import (  # noqa: E402
 from client.api.studies import floor_sweep, sweep_handler, tradeoff_handler  # noqa: E402
 from client.api.jobs import get_job, submit_job  # noqa: E402
 from client import models  # noqa: E402
+from contract import Contract  # noqa: E402
 
 
 def load(path):
@@ -90,6 +94,14 @@ CASES = [
         codesign_handler,
         models.CodesignRequest,
         load("tests/golden/codesign-error-sdp-three-rates.json")["request"]["body"],
+        422,
+        models.Problem,
+    ),
+    (
+        "codesign require unmet 422",
+        codesign_handler,
+        models.CodesignRequest,
+        load("examples/requests/codesign-gate-unmet.json"),
         422,
         models.Problem,
     ),
@@ -216,14 +228,21 @@ CASES = [
 ]
 
 failed = 0
-with Client(base_url=base, timeout=120.0) as client:
+contract = Contract(root / "openapi/openapi.json")
+hooks = {"event_hooks": {"response": [contract.check]}}
+with Client(base_url=base, timeout=120.0, httpx_args=hooks) as client:
     for name, op, request_model, body, status, response_model in CASES:
         kwargs = {} if request_model is None else {"body": request_model.from_dict(body)}
         if request_model is not None and kwargs["body"].to_dict() != body:
             print(f"FAIL {name}: the request model does not round-trip the example")
             failed += 1
             continue
-        reply = op.sync_detailed(client=client, **kwargs)
+        try:
+            reply = op.sync_detailed(client=client, **kwargs)
+        except AssertionError as broken:
+            print(f"FAIL {name}: {broken}")
+            failed += 1
+            continue
         problems = []
         if reply.status_code != status:
             problems.append(f"status {reply.status_code}, expected {status}")
@@ -276,5 +295,5 @@ with Client(base_url=base, timeout=120.0) as client:
     else:
         print(f"ok   floor sweep job ({seen} polls)")
 
-print(f"client: {len(CASES) + 1 - failed} passed, {failed} failed")
+print(f"client: {len(CASES) + 1 - failed} passed, {failed} failed; {contract.checked} answers matched their schemas")
 sys.exit(1 if failed else 0)
