@@ -298,3 +298,107 @@ fn a_credible_design_holds_on_the_true_channel_at_its_credibility() {
     assert!(credible_holds >= 190, "{credible_holds} of {reps}");
     assert!(mean_fails >= 120, "{mean_fails} of {reps}");
 }
+
+/// The batch reactor's MATI question over the rate chain logged in `examples/link-log.csv`.
+fn chain_posterior_request() -> sdmc_codesign::api::mati::MatiRequest {
+    let text = include_str!("../examples/requests/mati-posterior.json");
+    serde_json::from_str(text).unwrap()
+}
+
+fn chain_posterior_of(
+    req: &sdmc_codesign::api::mati::MatiRequest,
+    threads: usize,
+) -> sdmc_codesign::analysis::PosteriorCertificates {
+    use sdmc_codesign::analysis::{MatiQuestion, StabilityParams, posterior_chain_certificates};
+    let (l, zeta, question, names) = req
+        .question(&sdmc_codesign::model::SizeLimits::default())
+        .unwrap();
+    let MatiQuestion::Chain {
+        lambdas,
+        initial,
+        linear,
+        ..
+    } = question
+    else {
+        panic!("a rate chain question");
+    };
+    let (posterior, draws, interval_s) = req.posterior(&names.unwrap()).unwrap().unwrap();
+    let params = StabilityParams {
+        growth: Some((l, zeta)),
+        linear,
+        interval_s,
+        ..StabilityParams::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| posterior_chain_certificates(&lambdas, initial, &params, &posterior, draws))
+}
+
+/// A logged rate chain's certificates: the same for the same seed on one thread and on
+/// several, `probability_certified` at a certificate's posterior median is one half, and a
+/// chain logged for a million transitions concentrates on the chain itself: the i.i.d. law
+/// 0.2/0.8 of `mati-certificates-iid`, whose recorded certificates the medians meet.
+#[test]
+fn a_logged_rate_chains_certificates_concentrate_on_the_chain_it_was_logged_from() {
+    let req = chain_posterior_request();
+    let one = chain_posterior_of(&req, 1);
+    assert_eq!(one, chain_posterior_of(&req, 2));
+    let names: Vec<&str> = one.certificates.iter().map(|c| c.certificate).collect();
+    assert_eq!(names, ["almost_sure", "first_moment", "mean_square"]);
+    for c in &one.certificates {
+        let [q05, q50, q95] = c.quantiles;
+        assert!(q05 < q50 && q50 < q95, "{c:?}");
+    }
+    let mut at_median = req.clone();
+    let median = one.certificates[0].quantiles[1];
+    at_median.pbar_posterior.as_mut().unwrap().interval_s = Some(median);
+    let half = chain_posterior_of(&at_median, 2).certificates[0]
+        .probability_certified
+        .unwrap();
+    assert!((half - 0.5).abs() <= 0.002, "{half}");
+
+    let mut iid = req.clone();
+    let posterior = iid.pbar_posterior.as_mut().unwrap();
+    for row in posterior.counts.values_mut() {
+        *row = [("r1".to_string(), 200_000), ("r2".to_string(), 800_000)].into();
+    }
+    let golden = std::fs::read_to_string("tests/golden/mati-certificates-iid.json").unwrap();
+    let golden: serde_json::Value = serde_json::from_str(&golden).unwrap();
+    let recorded = &golden["response"]["body"]["certificates"]["mati_s"];
+    let narrow = chain_posterior_of(&iid, 2);
+    for c in &narrow.certificates {
+        let [q05, q50, q95] = c.quantiles;
+        let t = recorded[c.certificate].as_f64().unwrap();
+        assert!((q50 / t - 1.0).abs() < 1e-3, "{c:?} vs {t}");
+        assert!(q95 - q05 < 0.01 * t, "{c:?}");
+    }
+}
+
+/// `rate_counts` is the logged rate chain: `counts.channel` summed over state and power, one
+/// transition per pair of consecutive slots of a trace.
+#[tokio::test]
+async fn the_rate_counts_are_the_channel_counts_summed_over_state_and_power() {
+    let text = include_str!("../examples/requests/estimate.json");
+    let body: serde_json::Value = serde_json::from_str(text).unwrap();
+    let reply = support::post_json(support::default_app(), "/v1/channels/estimate", &body).await;
+    assert_eq!(reply.status, 200, "{}", reply.text);
+    let b = &reply.body;
+    let mut total = 0;
+    for (from, row) in b["rate_counts"].as_object().unwrap() {
+        for (to, n) in row.as_object().unwrap() {
+            let summed: u64 = b["counts"]["channel"][from]
+                .as_object()
+                .unwrap()
+                .values()
+                .flat_map(|by_power| by_power.as_object().unwrap().values())
+                .map(|row| row[to].as_u64().unwrap())
+                .sum();
+            assert_eq!(n.as_u64().unwrap(), summed, "{from} -> {to}");
+            total += summed;
+        }
+    }
+    let transitions = b["logged_slots"].as_u64().unwrap() - b["traces"].as_u64().unwrap();
+    assert_eq!(total, transitions);
+}

@@ -55,6 +55,12 @@ async fn full_pool_answers_503_with_retry_after() {
     let mati = json!({"L": 1.0, "zeta": 2.0, "lambda_bar": 0.5});
     let reply = post_json(app(state.clone()), "/v1/mati", &mati).await;
     assert_eq!(reply.status, 200);
+    // A MATI question over a chain's posterior draws is work: it waits for a slot like any.
+    let text = include_str!("../examples/requests/mati-posterior.json");
+    let posterior: serde_json::Value = serde_json::from_str(text).unwrap();
+    let reply = post_json(app(state.clone()), "/v1/mati", &posterior).await;
+    assert_eq!(reply.status, 503);
+    assert_eq!(reply.body["type"], "urn:sdmc-codesign:problem:busy");
     let text = include_str!("../examples/requests/rayleigh.json");
     let rayleigh: serde_json::Value = serde_json::from_str(text).unwrap();
     let reply = post_json(app(state.clone()), "/v1/channels/rayleigh", &rayleigh).await;
@@ -692,7 +698,8 @@ async fn mati_initial_rate_needs_a_rate_chain() {
     assert_eq!(reply.body["field"], "initial_rate");
     assert_eq!(
         reply.body["detail"],
-        "initial_rate: is used with rates and pbar (or rate_law): it is where the rate chain starts"
+        "initial_rate: is used with rates and pbar (or rate_law, or pbar_posterior): it is where \
+         the rate chain starts"
     );
     // An unknown one with a chain names it too.
     let (_, mut mati) = one_chain_bodies(&[1.0, 0.25], &[vec![0.5, 0.5], vec![0.5, 0.5]], 0);

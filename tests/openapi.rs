@@ -17,9 +17,9 @@ fn committed_openapi_is_current() {
 fn every_endpoint_documents_its_problem_responses() {
     let doc = serde_json::to_value(openapi()).unwrap();
     // The endpoints that take a computation slot can be busy (503); the microsecond ones never
-    // are.
+    // are. `/v1/mati` takes one for a question over a chain's posterior draws.
     for (path, can_be_busy) in [
-        ("/v1/mati", false),
+        ("/v1/mati", true),
         ("/v1/channels/rayleigh", false),
         ("/v1/channels/estimate", true),
         ("/v1/stability", true),

@@ -121,7 +121,7 @@ pub fn answer_mati(
 }
 
 /// The box-quantizer certificates of the rate chain `pbar` itself (a state per rate).
-fn chain_certificates(
+pub(super) fn chain_certificates(
     pbar: &RateTransitions,
     factors: &[f64],
     initial: usize,

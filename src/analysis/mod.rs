@@ -38,5 +38,7 @@ pub use params::{
     lambda_bar_for_interval,
 };
 pub use pbar::RateTransitions;
-pub use posterior::{MatiQuantiles, PosteriorCertificates, posterior_certificates};
+pub use posterior::{
+    MatiQuantiles, PosteriorCertificates, posterior_certificates, posterior_chain_certificates,
+};
 pub use stationary::{StationaryError, closed_classes, stationary};

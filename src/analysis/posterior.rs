@@ -1,11 +1,16 @@
 //! A policy's certificates under a channel known only through its posterior: the distribution of
 //! each certificate's MATI over posterior draws, and the share of draws that certify an interval.
+//! The same for a rate chain known only through its logged transitions.
 
 use rayon::prelude::*;
 
-use super::{CertifiedMatis, StabilityParams, certifies, evaluate, policy_certificates};
+use super::mati_question::chain_certificates;
+use super::{
+    CertifiedMatis, RateTransitions, StabilityParams, certifies, evaluate, policy_certificates,
+    required_lambda_bar,
+};
 use crate::channel::ChannelPosterior;
-use crate::model::{Policy, Spec};
+use crate::model::{Channel, Policy, Spec};
 
 /// Each certificate's MATI over the draws: its 5%, 50% and 95% quantiles.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,13 +76,78 @@ pub fn posterior_certificates(
                 .and_then(|l| policy_certificates(&drawn, policy, initial, l.growth_rate).ok());
             let matis =
                 CertifiedMatis::new(params, eval.required_lambda_bar, certificates.as_ref());
-            let named = matis.named();
-            names
-                .iter()
-                .map(|n| named.iter().find(|(m, _)| m == n).map_or(0.0, |(_, t)| *t))
-                .collect()
+            by_name(&names, &matis)
         })
         .collect();
+    summarize(&names, draws, params.interval_s)
+}
+
+/// Every certificate's MATI for the rate chain of `lambdas` started in `initial`, with its
+/// transitions replaced by each of `samples` draws of `posterior` (a posterior of one state and
+/// one power: `P(r' | r)`), for the certificates that apply at the posterior mean. `params`
+/// carries `L` and `zeta`, the linear plant (for the box-quantizer certificates) and the interval
+/// asked about. A draw whose level is 1 or more certifies nothing (MATI 0).
+pub fn posterior_chain_certificates(
+    lambdas: &[f64],
+    initial: usize,
+    params: &StabilityParams,
+    posterior: &ChannelPosterior,
+    (samples, seed): (usize, u64),
+) -> PosteriorCertificates {
+    let names: Vec<&'static str> = chain_matis(lambdas, &posterior.mean(), initial, params)
+        .named()
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
+    let draws = (0..samples as u64)
+        .into_par_iter()
+        .map(|k| {
+            by_name(
+                &names,
+                &chain_matis(lambdas, &posterior.draw(seed, k), initial, params),
+            )
+        })
+        .collect();
+    summarize(&names, draws, params.interval_s)
+}
+
+/// The certificates' MATIs of the rate chain `channel` (one state, one power) started in
+/// `initial`, as `/v1/mati` gives them for a chain.
+fn chain_matis(
+    lambdas: &[f64],
+    channel: &Channel,
+    initial: usize,
+    params: &StabilityParams,
+) -> CertifiedMatis {
+    let full = RateTransitions::from_rows(
+        (0..lambdas.len())
+            .map(|r| Some(channel.next_rate(r, 0, 0).to_vec()))
+            .collect(),
+    );
+    let level = required_lambda_bar(lambdas, &full.clone().from_start(initial));
+    let certificates = params
+        .linear
+        .and_then(|l| chain_certificates(&full, lambdas, initial, l.growth_rate).ok());
+    CertifiedMatis::new(params, level, certificates.as_ref())
+}
+
+/// The MATIs of `names` in `matis`, 0 for one that does not apply in this draw.
+fn by_name(names: &[&'static str], matis: &CertifiedMatis) -> Vec<f64> {
+    let named = matis.named();
+    names
+        .iter()
+        .map(|n| named.iter().find(|(m, _)| m == n).map_or(0.0, |(_, t)| *t))
+        .collect()
+}
+
+/// The quantiles of each certificate's MATI over `draws` (`draws[k][i]`: certificate `i` in draw
+/// `k`), and the share of draws that certify `interval_s`.
+fn summarize(
+    names: &[&'static str],
+    draws: Vec<Vec<f64>>,
+    interval_s: Option<f64>,
+) -> PosteriorCertificates {
+    let samples = draws.len();
     let certificates = names
         .iter()
         .enumerate()
@@ -87,7 +157,7 @@ pub fn posterior_certificates(
             MatiQuantiles {
                 certificate,
                 quantiles: [0.05, 0.5, 0.95].map(|q| quantile(&values, q)),
-                probability_certified: params.interval_s.map(|t| {
+                probability_certified: interval_s.map(|t| {
                     values.iter().filter(|&&m| certifies(m, t)).count() as f64 / samples as f64
                 }),
             }

@@ -428,6 +428,10 @@ pub struct EstimateResponse {
     #[schema(value_type = Object)]
     pub intervals:
         RowFiguresDto<Intervals4, IndexMap<String, IndexMap<String, IndexMap<String, [f64; 2]>>>>,
+    /// `rate_counts[from][to]`: the rate transitions counted, whatever the state and power
+    /// (`counts.channel` summed over them): the logged rate chain, for `/v1/mati`'s
+    /// `pbar_posterior`.
+    pub rate_counts: IndexMap<String, IndexMap<String, u64>>,
     /// The transitions observed from each row.
     #[schema(value_type = Object)]
     pub slots: RowFiguresDto<
@@ -583,6 +587,12 @@ impl EstimateResponse {
                 }),
                 environment: env_intervals,
             },
+            rate_counts: nest2(rates, rates, |r, j| {
+                (0..states.len())
+                    .flat_map(|s| (0..powers.len()).map(move |p| (s, p)))
+                    .map(|(s, p)| row(r, s, p).counts[j])
+                    .sum()
+            }),
             slots: RowFiguresDto {
                 channel: nest3(rates, states, powers, |r, s, p| row(r, s, p).slots),
                 environment: env_slots,

@@ -5,11 +5,13 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::certificates::CertificatesDto;
+use super::posterior::{PbarPosteriorDto, PosteriorDto};
 use super::simulate::RateLawDto;
 use super::spec::{GrowthDto, PlantDto, RateDto, check_box_rate_dtos};
 use super::tables::{Table2, by_name, distribution};
 
 use crate::analysis::{LinearLoop, MatiAnswer, MatiQuestion, RateTransitions, Regime};
+use crate::channel::ChannelPosterior;
 use crate::model::{Names, Rate, SizeLimits, ValidationError, positive};
 
 /// `L` (or a `plant`, whose `||A||_inf` it is) and `zeta`, plus exactly one question:
@@ -44,9 +46,14 @@ pub struct MatiRequest {
     /// Instead of `pbar`: rates drawn i.i.d. from `rate_law.iid` (every row of `Pbar` is it).
     #[serde(default)]
     pub rate_law: Option<RateLawDto>,
+    /// Instead of `pbar`: the chain known from its link log, as rate transitions counted
+    /// (`/v1/channels/estimate`'s `rate_counts`). The answer is then the posterior mean's, and
+    /// `posterior` gives each certificate's MATI over posterior draws.
+    #[serde(default)]
+    pub pbar_posterior: Option<PbarPosteriorDto>,
     /// A linear plant, for the certificates of its box-quantizer loop beside Theorem 1 (with
-    /// `rates` and `pbar` or `rate_law`); the rates' `bits` say how far each packet shrinks the
-    /// box.
+    /// `rates` and `pbar`, `rate_law` or `pbar_posterior`); the rates' `bits` say how far each
+    /// packet shrinks the box.
     #[serde(default)]
     pub plant: Option<PlantDto>,
     /// How the box grows (default `norm`), with `plant`.
@@ -110,6 +117,9 @@ pub struct MatiResponse {
     /// classes reachable from the initial rate.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certificates: Option<CertificatesDto>,
+    /// With `pbar_posterior`: each certificate's MATI over the posterior draws of the chain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub posterior: Option<PosteriorDto>,
 }
 
 impl MatiRequest {
@@ -136,32 +146,38 @@ impl MatiRequest {
             }
         };
         let zeta = positive("zeta", self.zeta)?;
-        if self.plant.is_some()
-            && (self.rates.is_none() || (self.pbar.is_none() && self.rate_law.is_none()))
-        {
-            return Err(ValidationError::new(
-                "plant",
-                "is used with rates and pbar (or rate_law): the certificates of a linear plant \
-                 are about a rate chain",
-            ));
-        }
-        if self.initial_rate.is_some() && self.rates.is_none() {
-            return Err(ValidationError::new(
-                "initial_rate",
-                "is used with rates and pbar (or rate_law): it is where the rate chain starts",
-            ));
-        }
-        let pbar = match (&self.pbar, &self.rate_law) {
-            (Some(_), Some(_)) => {
+        let pbar = match (&self.pbar, &self.rate_law, &self.pbar_posterior) {
+            (Some(_), Some(_), _) => {
                 return Err(ValidationError::new(
                     "rate_law",
                     "give pbar or rate_law, not both",
                 ));
             }
-            (Some(p), None) => Some(Chain::Pbar(p)),
-            (None, Some(law)) => Some(Chain::Iid(&law.iid)),
-            (None, None) => None,
+            (Some(_), None, Some(_)) | (None, Some(_), Some(_)) => {
+                return Err(ValidationError::new(
+                    "pbar_posterior",
+                    "give one of pbar, rate_law and pbar_posterior: each is the rate chain",
+                ));
+            }
+            (Some(p), None, None) => Some(Chain::Pbar(p)),
+            (None, Some(law), None) => Some(Chain::Iid(&law.iid)),
+            (None, None, Some(posterior)) => Some(Chain::Posterior(posterior)),
+            (None, None, None) => None,
         };
+        if self.plant.is_some() && (self.rates.is_none() || pbar.is_none()) {
+            return Err(ValidationError::new(
+                "plant",
+                "is used with rates and pbar (or rate_law, or pbar_posterior): the certificates \
+                 of a linear plant are about a rate chain",
+            ));
+        }
+        if self.initial_rate.is_some() && self.rates.is_none() {
+            return Err(ValidationError::new(
+                "initial_rate",
+                "is used with rates and pbar (or rate_law, or pbar_posterior): it is where the \
+                 rate chain starts",
+            ));
+        }
         let mut names = None;
         let question = match (self.lambda_bar, self.interval_s, &self.rates, pbar) {
             (Some(lb), None, None, None) => MatiQuestion::Level(lb),
@@ -187,7 +203,10 @@ impl MatiRequest {
                 }
             }
             (None, None, Some(_), None) => {
-                return Err(ValidationError::new("pbar", "is required with rates"));
+                return Err(ValidationError::new(
+                    "pbar",
+                    "is required with rates (or rate_law, or pbar_posterior)",
+                ));
             }
             (None, None, None, Some(_)) => {
                 return Err(ValidationError::new("rates", "is required with pbar"));
@@ -200,6 +219,23 @@ impl MatiRequest {
             }
         };
         Ok((l, zeta, question, names))
+    }
+
+    /// With `pbar_posterior`: the chain's posterior over the rates `names`, its draws and seed,
+    /// and the interval asked about.
+    pub fn posterior(
+        &self,
+        names: &Names,
+    ) -> Result<Option<(ChannelPosterior, (usize, u64), Option<f64>)>, ValidationError> {
+        let Some(dto) = &self.pbar_posterior else {
+            return Ok(None);
+        };
+        let (posterior, samples, seed) = dto.to_posterior(names)?;
+        let interval_s = dto
+            .interval_s
+            .map(|t| positive("pbar_posterior.interval_s", t))
+            .transpose()?;
+        Ok(Some((posterior, (samples, seed), interval_s)))
     }
 }
 
@@ -218,6 +254,7 @@ impl MatiResponse {
                     CertificatesDto::new(params, certificates, report, (names, None))
                 },
             ),
+            posterior: None,
         }
     }
 }
@@ -229,6 +266,8 @@ enum Chain<'a> {
     Pbar(&'a Table2),
     /// Every row the same law.
     Iid(&'a IndexMap<String, f64>),
+    /// The posterior mean of logged transitions.
+    Posterior(&'a PbarPosteriorDto),
 }
 
 fn rates_and_pbar(
@@ -249,6 +288,12 @@ fn rates_and_pbar(
         Chain::Iid(law) => {
             let law = distribution("rate_law.iid", Some(law), &names, "rate")?;
             vec![Some(law.to_dense()); names.len()]
+        }
+        Chain::Posterior(dto) => {
+            let mean = dto.to_posterior(&names)?.0.mean();
+            (0..names.len())
+                .map(|r| Some(mean.next_rate(r, 0, 0).to_vec()))
+                .collect()
         }
     };
     Ok((parsed, names, RateTransitions::from_rows(rows)))

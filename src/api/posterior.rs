@@ -9,7 +9,7 @@ use super::estimate::{Counts4, PriorDto};
 use super::tables::by_name;
 use crate::analysis::PosteriorCertificates;
 use crate::channel::ChannelPosterior;
-use crate::model::{Spec, ValidationError};
+use crate::model::{Names, Spec, ValidationError};
 use crate::solve::{Credibility, CredibleDesign};
 
 /// Most posterior draws one request may ask for.
@@ -54,32 +54,12 @@ impl ChannelPosteriorDto {
     ) -> Result<(ChannelPosterior, usize, u64), ValidationError> {
         let (rates, states, _, powers) = spec.names();
         let (m, ns, np) = (rates.len(), states.len(), powers.len());
-        let samples = self.samples.unwrap_or(1000);
-        if !(1..=MAX_SAMPLES).contains(&samples) {
-            return Err(ValidationError::new(
-                "channel_posterior.samples",
-                format!("must be between 1 and {MAX_SAMPLES}, got {samples}"),
-            ));
-        }
-        let n = (m * ns) as f64;
-        if (samples * passes) as f64 * n.powi(3) > MAX_WORK {
-            return Err(ValidationError::new(
-                "channel_posterior.samples",
-                format!(
-                    "{samples} draws of a {} x {} chain are more work than this service does in \
-                     one request: ask for fewer",
-                    m * ns,
-                    m * ns
-                ),
-            ));
-        }
-        let prior = self.prior.unwrap_or_default().dirichlet;
-        if !(prior.is_finite() && prior > 0.0) {
-            return Err(ValidationError::new(
-                "channel_posterior.prior.dirichlet",
-                format!("must be a positive number, got {prior}"),
-            ));
-        }
+        let (samples, prior) = draws_and_prior(
+            "channel_posterior",
+            (self.samples, self.prior),
+            m * ns,
+            passes,
+        )?;
         let mut counts = vec![0u64; m * ns * np * m];
         let field = "channel_posterior.counts";
         for (r, by_state) in by_name(field, &self.counts, rates, "rate")?
@@ -114,6 +94,94 @@ impl ChannelPosteriorDto {
     }
 }
 
+/// The number of draws (default 1000) and the prior's parameter (default Jeffreys) of the
+/// posterior block at `field`, for work that evaluates the draws of an `n`-state chain `passes`
+/// times.
+fn draws_and_prior(
+    field: &str,
+    (samples, prior): (Option<usize>, Option<PriorDto>),
+    n: usize,
+    passes: usize,
+) -> Result<(usize, f64), ValidationError> {
+    let samples = samples.unwrap_or(1000);
+    if !(1..=MAX_SAMPLES).contains(&samples) {
+        return Err(ValidationError::new(
+            format!("{field}.samples"),
+            format!("must be between 1 and {MAX_SAMPLES}, got {samples}"),
+        ));
+    }
+    if (samples * passes) as f64 * (n as f64).powi(3) > MAX_WORK {
+        return Err(ValidationError::new(
+            format!("{field}.samples"),
+            format!(
+                "{samples} draws of a {n} x {n} chain are more work than this service does in \
+                 one request: ask for fewer"
+            ),
+        ));
+    }
+    let prior = prior.unwrap_or_default().dirichlet;
+    if !(prior.is_finite() && prior > 0.0) {
+        return Err(ValidationError::new(
+            format!("{field}.prior.dirichlet"),
+            format!("must be a positive number, got {prior}"),
+        ));
+    }
+    Ok((samples, prior))
+}
+
+/// A rate chain's posterior, as logged rate transitions and a prior: `/v1/mati`'s question
+/// about a chain known only from its link log.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PbarPosteriorDto {
+    /// `counts[from][to]`: the rate transitions counted, as `/v1/channels/estimate` returns
+    /// them in `rate_counts` (absent entries 0).
+    pub counts: IndexMap<String, IndexMap<String, u64>>,
+    /// The prior the counts update (default Jeffreys, 0.5 per entry).
+    #[serde(default)]
+    pub prior: Option<PriorDto>,
+    /// Posterior draws to evaluate (default 1000, at most 100,000).
+    #[serde(default)]
+    #[schema(minimum = 1, maximum = 100000)]
+    pub samples: Option<usize>,
+    /// The draws' seed (default 0): the same seed gives the same answer, whatever the threads.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// The interval whose probability of being certified to report, seconds.
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0)]
+    pub interval_s: Option<f64>,
+}
+
+impl PbarPosteriorDto {
+    /// The posterior over the chain of `rates` (a posterior of one state and one power), the
+    /// number of draws and the seed.
+    pub fn to_posterior(
+        &self,
+        rates: &Names,
+    ) -> Result<(ChannelPosterior, usize, u64), ValidationError> {
+        let m = rates.len();
+        let (samples, prior) = draws_and_prior("pbar_posterior", (self.samples, self.prior), m, 1)?;
+        let mut counts = vec![0u64; m * m];
+        let field = "pbar_posterior.counts";
+        for (r, row) in by_name(field, &self.counts, rates, "rate")?
+            .into_iter()
+            .enumerate()
+        {
+            let Some(row) = row else { continue };
+            let at = format!("{field}.{}", rates.name(r));
+            for (j, c) in by_name(&at, row, rates, "rate")?.into_iter().enumerate() {
+                counts[r * m + j] = c.copied().unwrap_or(0);
+            }
+        }
+        Ok((
+            ChannelPosterior::new((m, 1, 1), &counts, prior),
+            samples,
+            self.seed.unwrap_or(0),
+        ))
+    }
+}
+
 /// A certificate's MATI over the posterior draws.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct MatiQuantilesDto {
@@ -134,7 +202,8 @@ pub struct PosteriorDto {
     pub seed: u64,
     /// Each certificate's MATI over the draws (0 in a draw that certifies nothing).
     pub mati_s: IndexMap<String, MatiQuantilesDto>,
-    /// The interval asked about (`stability.interval_s`).
+    /// The interval asked about (`stability.interval_s`; `pbar_posterior.interval_s` for
+    /// `/v1/mati`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interval_s: Option<f64>,
     /// The share of draws each certificate certifies `interval_s` in.

@@ -35,7 +35,7 @@ pub async fn operate(
     JsonBody(body): JsonBody,
 ) -> Result<Response, ApiError> {
     let request = Request::parse(operation, &body)?;
-    let answer = if operation.needs_slot() {
+    let answer = if request.needs_slot() {
         let (settings, metrics) = (state.settings.clone(), state.metrics.clone());
         run_cancellable(state, move |stop| {
             let observe = |m: &str, s: &str, e| metrics.observe_solve(m, s, e);

@@ -152,12 +152,6 @@ impl Operation {
                 | Operation::FloorStability
         )
     }
-
-    /// Whether it needs a computation slot; the others are microseconds of work, answered on
-    /// the request's own task so that long solves holding every slot do not turn them away.
-    pub fn needs_slot(self) -> bool {
-        !matches!(self, Operation::Mati | Operation::Rayleigh)
-    }
 }
 
 /// Told of a co-design solve: its method, its status and how long it took.
@@ -210,6 +204,17 @@ fn document(bytes: &[u8]) -> Result<Value, ApiError> {
 }
 
 impl Request {
+    /// Whether it needs a computation slot. The others are microseconds of work, answered on
+    /// the request's own task so that long solves holding every slot do not turn them away: a
+    /// Rayleigh channel, and a MATI question unless it draws from a chain's posterior.
+    pub fn needs_slot(&self) -> bool {
+        match self {
+            Request::Rayleigh(_) => false,
+            Request::Mati(req) => req.pbar_posterior.is_some(),
+            _ => true,
+        }
+    }
+
     /// Reads `bytes` as a request of `operation`: strict JSON, every failure a problem naming
     /// the place.
     pub fn parse(operation: Operation, bytes: &[u8]) -> Result<Self, ApiError> {

@@ -13,8 +13,8 @@ use super::study::{
     tradeoff_study,
 };
 use crate::analysis::{
-    CertificateReport, LevelVerdict, answer_mati, evaluate, policy_certificates,
-    posterior_certificates,
+    CertificateReport, LevelVerdict, MatiQuestion, StabilityParams, answer_mati, evaluate,
+    policy_certificates, posterior_certificates, posterior_chain_certificates,
 };
 use crate::api::ApiError;
 use crate::api::codesign::{CodesignRequest, CodesignResponse};
@@ -219,8 +219,35 @@ pub fn stability(req: StabilityRequest, cx: &Context) -> Result<StabilityRespons
 /// `mati`.
 pub fn mati(req: MatiRequest, cx: &Context) -> Result<MatiResponse, ApiError> {
     let (l, zeta, question, names) = req.question(&cx.settings.limits)?;
+    let chain = match &question {
+        MatiQuestion::Chain {
+            lambdas,
+            initial,
+            linear,
+            ..
+        } => Some((lambdas.clone(), *initial, *linear)),
+        _ => None,
+    };
     let answer = answer_mati(l, zeta, question)?;
-    Ok(MatiResponse::new(&answer, names.as_ref()))
+    let mut out = MatiResponse::new(&answer, names.as_ref());
+    let posterior = names
+        .as_ref()
+        .map(|n| req.posterior(n))
+        .transpose()?
+        .flatten();
+    if let (Some((posterior, draws, interval_s)), Some((lambdas, initial, linear))) =
+        (posterior, chain)
+    {
+        let params = StabilityParams {
+            growth: Some((l, zeta)),
+            linear,
+            interval_s,
+            ..StabilityParams::default()
+        };
+        let p = posterior_chain_certificates(&lambdas, initial, &params, &posterior, draws);
+        out.posterior = Some(PosteriorDto::new(&p, draws.1, interval_s));
+    }
+    Ok(out)
 }
 
 /// `rayleigh`.

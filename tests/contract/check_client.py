@@ -114,6 +114,14 @@ CASES = [
         models.MatiResponse,
     ),
     (
+        "mati over a logged chain",
+        mati,
+        models.MatiRequest,
+        load("examples/requests/mati-posterior.json"),
+        200,
+        models.MatiResponse,
+    ),
+    (
         "stability certificates",
         stability,
         models.StabilityRequest,

@@ -92,6 +92,13 @@ for (const body of [
   expect(mati.regime.length > 0, "mati names its regime");
   ok(`POST /v1/mati: regime ${mati.regime}, MATI ${mati.mati_s ?? "none"} s`);
 }
+const logged = must(
+  await client.POST("/v1/mati", { body: contract.load("MatiRequest", example("mati-posterior.json")) }),
+  "mati over a logged chain",
+);
+const almostSure = logged.posterior?.probability_certified?.["almost_sure"];
+expect(almostSure !== undefined && almostSure > 0.9, "the logged chain certifies 37 ms in most draws");
+ok(`POST /v1/mati (pbar_posterior): 37 ms certified in ${almostSure} of the draws`);
 const refused = await client.POST("/v1/mati", { body: { ...MATI, lambda_bar: 1.2 } });
 expect(refused.response.status === 422, "lambda_bar 1.2 is refused");
 expect(refused.error?.type === "urn:sdmc-codesign:problem:invalid-field", "as an invalid field");
