@@ -153,7 +153,59 @@ on_both_stores!(
     an_unmet_requirement_fails_the_job_and_keeps_the_answer,
     a_sweep_job_is_judged_whole_by_its_requirement,
     a_job_belongs_to_the_token_that_submitted_it,
+    a_job_whose_tasks_have_all_ended_always_ends,
 );
+
+/// A task's answer and its job's count of ended tasks are one write, and a job whose tasks have
+/// all ended ends: an answer recorded twice (a retry after a reply lost on a commit that went
+/// through) counts once and the job ends; another replica's answer to a task it does not hold
+/// is dropped; and a job left open by a replica that stopped between its last task's answer and
+/// the job's end is ended by the sweep every replica runs.
+async fn a_job_whose_tasks_have_all_ended_always_ends(url: String) {
+    use sdmc_codesign::jobs::{JobState, NewJob, Store, TaskOutcome};
+    let store = Store::open(&url).await.unwrap();
+    let job = NewJob {
+        kind: "codesign".into(),
+        request: json!({}),
+        tasks: vec![json!({})],
+        idempotency: None,
+        owner: String::new(),
+    };
+    let lease = Duration::from_secs(30);
+    store.submit("a", &job, 10).await.unwrap();
+    let task = store.claim("r1", lease, 3).await.unwrap().0.unwrap();
+    let answer = TaskOutcome::Succeeded(json!({"cost": 1.5}));
+    assert!(!store.complete(&task, "r2", &answer, None).await.unwrap());
+    assert!(store.complete(&task, "r1", &answer, None).await.unwrap());
+    assert!(store.complete(&task, "r1", &answer, None).await.unwrap());
+    let a = store.get("a").await.unwrap().unwrap();
+    assert_eq!((a.state, a.tasks_done), (JobState::Succeeded, 1));
+    assert_eq!(a.result, Some(json!({"cost": 1.5})));
+
+    store.submit("b", &job, 10).await.unwrap();
+    let task = store.claim("r1", lease, 3).await.unwrap().0.unwrap();
+    assert_eq!(task.job_id, "b");
+    assert!(store.finish_ended().await.unwrap().is_empty());
+    // What the replica's committed answer leaves when it stops before ending the job.
+    let mut db = <sqlx::AnyConnection as sqlx::Connection>::connect(&url)
+        .await
+        .unwrap();
+    for sql in [
+        "UPDATE tasks SET state = 'succeeded', result = '{\"cost\": 2.5}' WHERE job_id = 'b'",
+        "UPDATE jobs SET tasks_done = 1 WHERE id = 'b'",
+    ] {
+        sqlx::query(sql).execute(&mut db).await.unwrap();
+    }
+    assert_eq!(
+        store.get("b").await.unwrap().unwrap().state,
+        JobState::Running
+    );
+    assert_eq!(store.finish_ended().await.unwrap(), ["b"]);
+    let b = store.get("b").await.unwrap().unwrap();
+    assert_eq!(b.state, JobState::Succeeded);
+    assert_eq!(b.result, Some(json!({"cost": 2.5})));
+    assert!(store.finish_ended().await.unwrap().is_empty());
+}
 
 async fn a_codesign_job_answers_as_its_route(url: String) {
     let app = service(url, Settings::default()).await;

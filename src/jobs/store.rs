@@ -369,12 +369,15 @@ impl Store {
     /// their next lease renewal. The job as it then stands, if stored.
     pub async fn cancel(&self, id: &str) -> Result<Option<JobRecord>, StoreError> {
         let now = now_ms();
+        // The request, the queued tasks' end and the job's count of ended tasks in one
+        // transaction, so that the count always says when every task has ended.
+        let mut tx = self.pool.begin().await?;
         let changed = sqlx::query(
             "UPDATE jobs SET cancel_requested = 1, version = version + 1 \
              WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0",
         )
         .bind(id)
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?
         .rows_affected();
         if changed > 0 {
@@ -382,7 +385,7 @@ impl Store {
                 "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued'",
             )
             .bind(id)
-            .execute(&self.pool)
+            .execute(&mut *tx)
             .await?
             .rows_affected();
             if ended > 0 {
@@ -392,9 +395,10 @@ impl Store {
                 )
                 .bind(id)
                 .bind(ended as i64)
-                .execute(&self.pool)
+                .execute(&mut *tx)
                 .await?;
             }
+            tx.commit().await?;
             self.finish_if_done(id, now).await?;
         }
         self.get(id).await
@@ -411,6 +415,9 @@ impl Store {
         max_attempts: u32,
     ) -> Result<(Option<Claimed>, Vec<String>), StoreError> {
         let now = now_ms();
+        // A task failed and its job's count of ended tasks in one transaction: a job whose
+        // tasks have all ended always says so, and [`Store::finish_ended`] ends it.
+        let mut tx = self.pool.begin().await?;
         let abandoned: Vec<String> = sqlx::query(
             "UPDATE tasks SET state = 'failed', problem = $3, lease_owner = NULL \
              WHERE state = 'running' AND lease_until_ms < $1 AND attempts >= $2 \
@@ -429,7 +436,7 @@ impl Store {
             })
             .to_string(),
         )
-        .fetch_all(&self.pool)
+        .fetch_all(&mut *tx)
         .await?
         .iter()
         .map(|r| r.try_get("job_id"))
@@ -439,9 +446,10 @@ impl Store {
                 "UPDATE jobs SET tasks_done = tasks_done + 1, version = version + 1 WHERE id = $1",
             )
             .bind(job)
-            .execute(&self.pool)
+            .execute(&mut *tx)
             .await?;
         }
+        tx.commit().await?;
         let lock = if self.backend == Backend::Postgres {
             "FOR UPDATE SKIP LOCKED"
         } else {
@@ -532,7 +540,7 @@ impl Store {
 
     /// Records how `owner`'s task ended; false when the lease was no longer `owner`'s (the
     /// answer is then dropped: the task's new holder writes its own). The job ends with its
-    /// last task.
+    /// last task. Safe to retry after an error: a try that was written counts as done.
     pub async fn complete(
         &self,
         task: &Claimed,
@@ -546,6 +554,9 @@ impl Store {
             TaskOutcome::Cancelled(v) => ("cancelled", v.as_ref().map(Value::to_string), None),
         };
         let progress = progress.map(Value::to_string);
+        // The task's answer and its job's count of ended tasks in one transaction: either both
+        // are written or neither, so a retry after an error starts from a consistent store.
+        let mut tx = self.pool.begin().await?;
         let written = sqlx::query(
             "UPDATE tasks SET state = $1, result = $2, problem = $3, lease_until_ms = NULL, \
              progress = COALESCE($7, progress) \
@@ -558,11 +569,27 @@ impl Store {
         .bind(task.idx)
         .bind(owner)
         .bind(progress.clone())
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?
         .rows_affected();
         if written == 0 {
-            return Ok(false);
+            drop(tx);
+            // Written already, by an earlier try whose commit went through but whose reply was
+            // lost: the job may still have to end.
+            let ended = sqlx::query(
+                "SELECT 1 AS n FROM tasks WHERE job_id = $1 AND idx = $2 AND lease_owner = $3 \
+                 AND state IN ('succeeded', 'failed', 'cancelled')",
+            )
+            .bind(&task.job_id)
+            .bind(task.idx)
+            .bind(owner)
+            .fetch_optional(&self.pool)
+            .await?
+            .is_some();
+            if ended {
+                self.finish_if_done(&task.job_id, now_ms()).await?;
+            }
+            return Ok(ended);
         }
         sqlx::query(
             "UPDATE jobs SET tasks_done = tasks_done + 1, version = version + 1, \
@@ -571,10 +598,31 @@ impl Store {
         )
         .bind(&task.job_id)
         .bind(progress)
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?;
+        tx.commit().await?;
         self.finish_if_done(&task.job_id, now_ms()).await?;
         Ok(true)
+    }
+
+    /// Ends every open job whose tasks have all ended (see [`Store::finish_if_done`]): those
+    /// whose last answer was recorded by a replica that stopped, or lost the database, before
+    /// it could end the job. Their ids.
+    pub async fn finish_ended(&self) -> Result<Vec<String>, StoreError> {
+        let ids: Vec<String> = sqlx::query(
+            "SELECT id FROM jobs WHERE state IN ('queued', 'running') \
+             AND tasks_done >= tasks_total",
+        )
+        .fetch_all(&self.pool)
+        .await?
+        .iter()
+        .map(|r| r.try_get("id"))
+        .collect::<Result<_, _>>()?;
+        let now = now_ms();
+        for id in &ids {
+            self.finish_if_done(id, now).await?;
+        }
+        Ok(ids)
     }
 
     /// Ends the job when none of its tasks is left to run: cancelled when a cancellation was

@@ -18,6 +18,11 @@ use super::store::{Claimed, Renewal, Store};
 /// cancellation looked for: a job cancelled from another replica stops within about this.
 pub const HEARTBEAT: Duration = Duration::from_millis(40);
 
+/// How often a replica looks for open jobs whose tasks have all ended (a job is ended by the
+/// replica that records its last answer; this ends it when that replica stopped or lost the
+/// database in between).
+pub const FINISH_SWEEP: Duration = Duration::from_secs(1);
+
 /// How a replica runs jobs.
 #[derive(Debug, Clone)]
 pub struct WorkerSettings {
@@ -88,7 +93,7 @@ impl Worker {
         &self.store
     }
 
-    /// Starts the workers and the expiry of ended jobs.
+    /// Starts the workers, the expiry of ended jobs and the sweep for jobs left open.
     pub fn start(&self) {
         for _ in 0..self.settings.workers.max(1) {
             let worker = self.clone();
@@ -96,6 +101,8 @@ impl Worker {
         }
         let worker = self.clone();
         tokio::spawn(async move { worker.expire().await });
+        let worker = self.clone();
+        tokio::spawn(async move { worker.finish_ended().await });
     }
 
     /// Wakes an idle worker: a task was just queued.
@@ -230,6 +237,17 @@ impl Worker {
             if flags.is_empty() {
                 running.remove(job);
             }
+        }
+    }
+
+    async fn finish_ended(&self) {
+        while !self.stopping.load(Ordering::Relaxed) {
+            match self.store.finish_ended().await {
+                Ok(ended) if ended.is_empty() => {}
+                Ok(ended) => tracing::info!(?ended, "ended jobs whose tasks had all ended"),
+                Err(err) => tracing::warn!(%err, "looking for jobs left open"),
+            }
+            tokio::time::sleep(FINISH_SWEEP).await;
         }
     }
 
