@@ -171,13 +171,36 @@ async fn served_openapi_is_the_generated_one() {
 
 #[tokio::test]
 async fn swagger_ui_is_served_with_embedded_assets() {
-    let reply = send(default_app(), "GET", "/docs/", None, Vec::new()).await;
+    // At `/docs` itself, not a redirect that `curl` without `-L` prints nothing of; its relative
+    // links resolve against `/docs/`.
+    for path in ["/docs", "/docs/"] {
+        let reply = send(default_app(), "GET", path, None, Vec::new()).await;
+        assert_eq!(reply.status, 200, "{path}");
+        assert!(
+            reply.text.contains("swagger-ui") && reply.text.contains("<base href=\"/docs/\">"),
+            "{}",
+            &reply.text[..reply.text.len().min(400)]
+        );
+    }
+    let reply = send(
+        default_app(),
+        "GET",
+        "/docs/swagger-initializer.js",
+        None,
+        Vec::new(),
+    )
+    .await;
     assert_eq!(reply.status, 200);
-    assert!(
-        reply.text.contains("swagger-ui"),
-        "{}",
-        &reply.text[..reply.text.len().min(200)]
-    );
+    assert!(reply.text.contains("/openapi.json"), "{}", reply.text);
+    let reply = send(
+        default_app(),
+        "GET",
+        "/docs/no-such-file.js",
+        None,
+        Vec::new(),
+    )
+    .await;
+    assert_eq!(reply.status, 404);
     let reply = send(
         default_app(),
         "GET",

@@ -1,6 +1,7 @@
 //! The committed OpenAPI document must match the one generated from the handlers.
 
 use sdmc_codesign::http::openapi;
+use serde_json::json;
 
 #[test]
 fn committed_openapi_is_current() {
@@ -252,4 +253,30 @@ fn a_refused_answer_is_typed_as_the_answers_a_require_gates() {
     answer.sort();
     assert_eq!(answer, gated);
     assert_eq!(answer.len(), 6, "{answer:?}");
+}
+
+/// Every operation says whether it takes the bearer token: none for the page and the probes,
+/// which stay open whatever the tokens, the `bearer` scheme for every other; and the document is
+/// served relative to where it is read.
+#[test]
+fn every_operation_says_whether_it_takes_the_bearer_token() {
+    let doc = serde_json::to_value(openapi()).unwrap();
+    assert_eq!(doc["servers"][0]["url"], "/");
+    let scheme = &doc["components"]["securitySchemes"]["bearer"];
+    assert_eq!(
+        (&scheme["type"], &scheme["scheme"]),
+        (&json!("http"), &json!("bearer"))
+    );
+    let mut open = Vec::new();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, operation) in item.as_object().unwrap() {
+            let security = &operation["security"];
+            if security == &json!([]) {
+                open.push(path.as_str());
+            } else {
+                assert_eq!(security, &json!([{"bearer": []}]), "{method} {path}");
+            }
+        }
+    }
+    assert_eq!(open, ["/", "/healthz", "/readyz"]);
 }

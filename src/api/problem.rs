@@ -74,6 +74,13 @@ pub enum ProblemType {
 
 /// An RFC 9457 problem document (`application/problem+json`).
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[schema(example = json!({
+    "type": "urn:sdmc-codesign:problem:invalid-field",
+    "title": "Invalid field",
+    "status": 422,
+    "detail": "lambda_bar: must satisfy 0 < lambda_bar < 1, got 1.2",
+    "field": "lambda_bar"
+}))]
 pub struct Problem {
     /// A URN naming the kind of problem.
     #[serde(rename = "type")]
@@ -81,6 +88,7 @@ pub struct Problem {
     /// Short summary of the kind of problem.
     pub title: String,
     /// The HTTP status code.
+    #[schema(minimum = 400, maximum = 599)]
     pub status: u16,
     /// What went wrong in this request, naming the field and value at fault.
     pub detail: String,

@@ -30,7 +30,7 @@ pub fn limiter(per_second: u32, burst: u32) -> Option<Arc<Limiter>> {
 
 /// Paths that stay open without a token: the dashboard page (its calls carry the token),
 /// probes and the API's own description.
-fn is_open(path: &str) -> bool {
+pub(crate) fn is_open(path: &str) -> bool {
     matches!(path, "/" | "/healthz" | "/readyz" | "/openapi.json") || path.starts_with("/docs")
 }
 

@@ -5,6 +5,7 @@ pub mod access;
 mod blocking;
 mod compute;
 mod connections;
+mod docs;
 mod encoding;
 mod error;
 mod extract;
@@ -36,7 +37,6 @@ use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use tracing::Level;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
-use utoipa_swagger_ui::SwaggerUi;
 
 pub use crate::api::{ApiError, PROBLEM_JSON, Problem, ProblemType, parse};
 pub use blocking::{run_blocking, run_cancellable};
@@ -54,7 +54,7 @@ pub const REQUEST_ID: &str = "x-request-id";
 
 /// The routes with their OpenAPI description, before state and middleware.
 fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
-    OpenApiRouter::with_openapi(openapi::base())
+    let (router, api) = OpenApiRouter::with_openapi(openapi::base())
         .routes(routes!(routes::dashboard::dashboard))
         .routes(routes!(routes::health::healthz))
         .routes(routes!(routes::health::readyz))
@@ -75,7 +75,8 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::jobs::get_job, routes::jobs::cancel_job))
         .routes(routes!(routes::jobs::job_events))
         .routes(routes!(routes::jobs::metrics))
-        .split_for_parts()
+        .split_for_parts();
+    (router, openapi::finish(api))
 }
 
 /// Opens the job store (`SDMC_DATABASE_URL`, else the SQLite file in `SDMC_DATA_DIR`) and
@@ -133,7 +134,7 @@ pub fn app(state: AppState) -> Router {
         })
         .on_response(DefaultOnResponse::new().level(Level::INFO));
     let router = router
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
+        .merge(docs::router(&api))
         .fallback(|uri: Uri| async move { ApiError::NotFound(uri.path().to_string()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(DefaultBodyLimit::max(settings.body_limit_bytes))

@@ -28,6 +28,53 @@ pub fn base() -> utoipa::openapi::OpenApi {
     ApiDoc::openapi()
 }
 
+/// The name of the bearer-token scheme in the document.
+const BEARER: &str = "bearer";
+
+/// The document once the routes are in: served from where it is read (a relative server), and
+/// the bearer tokens described, each operation saying whether it takes one (those
+/// `access::is_open` lets through take none), so that Swagger UI offers its Authorize button and
+/// a client generator knows which calls carry the token.
+pub fn finish(mut api: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
+    use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityRequirement};
+    use utoipa::openapi::server::ServerBuilder;
+    let server = ServerBuilder::new()
+        .url("/")
+        .description(Some("the service that serves this document"))
+        .build();
+    api.servers = Some(vec![server]);
+    let scheme = HttpBuilder::new()
+        .scheme(HttpAuthScheme::Bearer)
+        .description(Some(
+            "`Authorization: Bearer <token>`, when the service has tokens (`SDMC_API_TOKENS`); \
+             without them every route is open",
+        ))
+        .build();
+    api.components
+        .get_or_insert_with(Default::default)
+        .add_security_scheme(
+            BEARER,
+            utoipa::openapi::security::SecurityScheme::Http(scheme),
+        );
+    for (path, item) in api.paths.paths.iter_mut() {
+        let operations = [
+            &mut item.get,
+            &mut item.put,
+            &mut item.post,
+            &mut item.delete,
+            &mut item.patch,
+        ];
+        for operation in operations.into_iter().flatten() {
+            operation.security = Some(if super::access::is_open(path) {
+                Vec::new()
+            } else {
+                vec![SecurityRequirement::new(BEARER, Vec::<String>::new())]
+            });
+        }
+    }
+    api
+}
+
 /// The problems of every route that reads a JSON body, as the OpenAPI document lists them: one
 /// place for the rows the routes share (each route adds its own 200 and 422).
 #[derive(utoipa::IntoResponses)]

@@ -17,7 +17,9 @@ a running service:
 6. estimates the channel from the example link log in the Estimate tab: every entry's posterior
    mean and credible interval as `/v1/channels/estimate` answers them, then "Use the estimate in
    the spec" and a co-design on it, whose cost is the service's for that channel;
-7. saves a screenshot of the sweep.
+7. opens Swagger UI at `/docs` (no redirect): it renders the document, one block per
+   operation, with its Authorize button for the bearer tokens;
+8. saves a screenshot of the sweep (taken after step 2).
 """
 
 import json
@@ -192,6 +194,15 @@ try:
     assert cell("status") == alone["status"], (cell("status"), alone["status"])
     assert abs(float(cell("cost")) - alone["cost"]) <= 1e-6 * alone["cost"], (cell("cost"), alone["cost"])
     print("estimate: 24 entries as the service gives them;", summary, "; co-design on it", cell("cost"))
+
+    # 7. Swagger UI at /docs itself, its assets resolved against /docs/.
+    document = json.load(urllib.request.urlopen(base + "/openapi.json"))
+    operations = sum(len(item) for item in document["paths"].values())
+    driver.get(base + "/docs")
+    wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, ".opblock")) == operations)
+    assert driver.current_url == base + "/docs", driver.current_url
+    assert driver.find_elements(By.CSS_SELECTOR, ".btn.authorize"), "no Authorize button"
+    print(f"docs: Swagger UI at /docs shows all {operations} operations")
     print("screenshot:", screenshot)
 except BaseException:
     driver.save_screenshot(screenshot)

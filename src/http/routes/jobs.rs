@@ -303,7 +303,11 @@ pub async fn job_events(
 /// Prometheus metrics: requests by route and status, latency, co-design solve time by method
 /// and status, computation slots in use, jobs by state, queued tasks and task attempts.
 #[utoipa::path(get, path = "/metrics", tag = "service",
-    responses((status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain")))]
+    responses(
+        (status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain"),
+        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds until the token may send again"))),
+    ))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let body = state.metrics.render(&state).await;
     (
