@@ -109,6 +109,9 @@ pub struct Settings {
     /// for a fleet of replicas. Default `sqlite://` + `SDMC_DATA_DIR/jobs.db`;
     /// `SDMC_DATABASE_URL`.
     pub database_url: Option<String>,
+    /// Connections this replica opens to the job store at most. Default 0: 4 for SQLite, 8
+    /// for PostgreSQL; `SDMC_DATABASE_POOL`.
+    pub database_pool: usize,
     /// Folder of the default SQLite job store, created when missing. Default `data`;
     /// `SDMC_DATA_DIR`.
     pub data_dir: String,
@@ -162,6 +165,7 @@ impl Default for Settings {
             data_dir: "data".into(),
             job_ttl_s: 86_400,
             max_open_jobs: 1000,
+            database_pool: 0,
             job_workers: 1,
             job_lease_ms: 5_000,
             job_max_attempts: 3,
@@ -264,6 +268,7 @@ impl Settings {
         }
         s.job_ttl_s = number("SDMC_JOB_TTL", s.job_ttl_s as usize)? as u64;
         s.max_open_jobs = number("SDMC_MAX_OPEN_JOBS", s.max_open_jobs)?;
+        s.database_pool = number("SDMC_DATABASE_POOL", s.database_pool)?;
         s.job_workers = number("SDMC_JOB_WORKERS", s.job_workers)?;
         s.job_lease_ms = number("SDMC_JOB_LEASE_MS", s.job_lease_ms as usize)? as u64;
         s.job_max_attempts = u32::try_from(number(
@@ -370,6 +375,12 @@ impl Settings {
             return Err(SettingsError::new(
                 "SDMC_MAX_JOB_SIM_STEPS",
                 "SDMC_MAX_JOB_SIM_STEPS must be at least SDMC_MAX_SIM_STEPS",
+            ));
+        }
+        if self.database_pool > 1000 {
+            return Err(SettingsError::new(
+                "SDMC_DATABASE_POOL",
+                "SDMC_DATABASE_POOL must be at most 1000 connections",
             ));
         }
         if self.max_concurrent == 0 {

@@ -160,14 +160,20 @@ impl Jobs {
         }
     }
 
-    /// Opens the store at `url` (retrying every two seconds while it does not answer) and
-    /// starts `settings.workers` workers that run tasks with `runner`.
-    pub fn start(&self, url: String, runner: Arc<dyn Runner>, settings: WorkerSettings) {
+    /// Opens the store at `url` with at most `pool` connections (retrying every two seconds
+    /// while it does not answer) and starts `settings.workers` workers that run tasks with
+    /// `runner`.
+    pub fn start(
+        &self,
+        (url, pool): (String, Option<u32>),
+        runner: Arc<dyn Runner>,
+        settings: WorkerSettings,
+    ) {
         self.configured.store(true, Ordering::Relaxed);
         let jobs = self.clone();
         tokio::spawn(async move {
             loop {
-                match Store::open(&url).await {
+                match Store::open_pooled(&url, pool).await {
                     Ok(store) => {
                         let store = store.with_merge(Arc::new(merge));
                         let worker = Worker::new(store, runner, settings);

@@ -98,7 +98,8 @@ pub fn start_jobs(state: &AppState) -> Result<(), crate::config::SettingsError> 
         settings: Arc::new(s.for_jobs()),
         metrics: state.metrics.clone(),
     };
-    state.jobs.start(url, Arc::new(runner), workers);
+    let pool = u32::try_from(s.database_pool).ok().filter(|&n| n > 0);
+    state.jobs.start((url, pool), Arc::new(runner), workers);
     Ok(())
 }
 

@@ -171,8 +171,15 @@ fn job_from(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
 
 impl Store {
     /// Opens the store at `url` (`sqlite://PATH`, the file created when missing, or
-    /// `postgres://...`) and brings its schema up to date.
+    /// `postgres://...`) and brings its schema up to date, with the default pool.
     pub async fn open(url: &str) -> Result<Self, StoreError> {
+        Self::open_pooled(url, None).await
+    }
+
+    /// [`Store::open`] with at most `pool` connections (default 4 for SQLite, 8 for
+    /// PostgreSQL). A statement waits up to 3 s for a connection, then fails: a worker tries
+    /// again, a route answers 503.
+    pub async fn open_pooled(url: &str, pool: Option<u32>) -> Result<Self, StoreError> {
         sqlx::any::install_default_drivers();
         let (backend, url) = if let Some(path) = url.strip_prefix("sqlite://") {
             if path.is_empty() {
@@ -192,8 +199,20 @@ impl Store {
                 "must start with sqlite:// or postgres://".into(),
             ));
         };
+        if backend == Backend::Sqlite {
+            // Write-ahead logging: a commit appends to the log and syncs it once, where the
+            // rollback journal syncs the journal and then the database at every commit; readers
+            // no longer wait on the writer. The mode is the file's, set once here before the
+            // pool opens (it needs the only connection); `synchronous` stays FULL, so an
+            // acknowledged job survives a power cut too.
+            let mut conn = <sqlx::AnyConnection as sqlx::Connection>::connect(&url).await?;
+            sqlx::query("PRAGMA journal_mode = WAL")
+                .execute(&mut conn)
+                .await?;
+            sqlx::Connection::close(conn).await?;
+        }
         let pool = AnyPoolOptions::new()
-            .max_connections(if backend == Backend::Sqlite { 4 } else { 8 })
+            .max_connections(pool.unwrap_or(if backend == Backend::Sqlite { 4 } else { 8 }))
             .acquire_timeout(Duration::from_secs(3))
             .connect(&url)
             .await?;
@@ -455,21 +474,36 @@ impl Store {
         } else {
             ""
         };
-        let sql = format!(
-            "UPDATE tasks SET state = 'running', lease_owner = $1, lease_until_ms = $2, \
-             attempts = attempts + 1 \
-             WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
-                 WHERE (state = 'queued' OR (state = 'running' AND lease_until_ms < $3)) \
-                 AND attempts < $4 ORDER BY created_ms, job_id, idx LIMIT 1 {lock}) \
-             RETURNING job_id, idx, request, attempts"
-        );
-        let row = sqlx::query(&sql)
+        // A task whose lease ran out first, then the oldest queued one: two queries, each an
+        // index range read in claim order (`tasks_to_claim`), where one query with an `OR` of
+        // the two read and sorted every open task.
+        let claim = |open: &str| {
+            format!(
+                "UPDATE tasks SET state = 'running', lease_owner = $1, lease_until_ms = $2, \
+                 attempts = attempts + 1 \
+                 WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
+                     WHERE {open} ORDER BY state, created_ms, job_id, idx LIMIT 1 {lock}) \
+                 RETURNING job_id, idx, request, attempts"
+            )
+        };
+        let until = now + lease.as_millis() as i64;
+        let expired = claim("state = 'running' AND lease_until_ms < $3 AND attempts < $4");
+        let mut row = sqlx::query(&expired)
             .bind(owner)
-            .bind(now + lease.as_millis() as i64)
+            .bind(until)
             .bind(now)
             .bind(max_attempts as i64)
             .fetch_optional(&self.pool)
             .await?;
+        if row.is_none() {
+            let queued = claim("state = 'queued' AND attempts < $3");
+            row = sqlx::query(&queued)
+                .bind(owner)
+                .bind(until)
+                .bind(max_attempts as i64)
+                .fetch_optional(&self.pool)
+                .await?;
+        }
         let Some(row) = row else {
             return Ok((None, abandoned));
         };
