@@ -159,8 +159,9 @@ on_both_stores!(
 /// A task's answer and its job's count of ended tasks are one write, and a job whose tasks have
 /// all ended ends: an answer recorded twice (a retry after a reply lost on a commit that went
 /// through) counts once and the job ends; another replica's answer to a task it does not hold
-/// is dropped; and a job left open by a replica that stopped between its last task's answer and
-/// the job's end is ended by the sweep every replica runs.
+/// is dropped; a job left open by a replica that stopped between its last task's answer and the
+/// job's end is ended by the sweep every replica runs, and so is one whose task's replica kept
+/// dying.
 async fn a_job_whose_tasks_have_all_ended_always_ends(url: String) {
     use sdmc_codesign::jobs::{JobState, NewJob, Store, TaskOutcome};
     let store = Store::open(&url).await.unwrap();
@@ -173,7 +174,7 @@ async fn a_job_whose_tasks_have_all_ended_always_ends(url: String) {
     };
     let lease = Duration::from_secs(30);
     store.submit("a", &job, 10).await.unwrap();
-    let task = store.claim("r1", lease, 3).await.unwrap().0.unwrap();
+    let task = store.claim("r1", lease, 3).await.unwrap().unwrap();
     let answer = TaskOutcome::Succeeded(json!({"cost": 1.5}));
     assert!(!store.complete(&task, "r2", &answer, None).await.unwrap());
     assert!(store.complete(&task, "r1", &answer, None).await.unwrap());
@@ -183,7 +184,7 @@ async fn a_job_whose_tasks_have_all_ended_always_ends(url: String) {
     assert_eq!(a.result, Some(json!({"cost": 1.5})));
 
     store.submit("b", &job, 10).await.unwrap();
-    let task = store.claim("r1", lease, 3).await.unwrap().0.unwrap();
+    let task = store.claim("r1", lease, 3).await.unwrap().unwrap();
     assert_eq!(task.job_id, "b");
     assert!(store.finish_ended().await.unwrap().is_empty());
     // What the replica's committed answer leaves when it stops before ending the job.
@@ -205,6 +206,17 @@ async fn a_job_whose_tasks_have_all_ended_always_ends(url: String) {
     assert_eq!(b.state, JobState::Succeeded);
     assert_eq!(b.result, Some(json!({"cost": 2.5})));
     assert!(store.finish_ended().await.unwrap().is_empty());
+
+    // A task whose replica stopped renewing its lease, as often as it may be claimed: the sweep
+    // fails it and ends its job with the problem.
+    store.submit("c", &job, 10).await.unwrap();
+    store.claim("r1", Duration::ZERO, 1).await.unwrap().unwrap();
+    tokio::time::sleep(Duration::from_millis(5)).await;
+    assert_eq!(store.fail_abandoned(1).await.unwrap(), 1);
+    assert_eq!(store.finish_ended().await.unwrap(), ["c"]);
+    let c = store.get("c").await.unwrap().unwrap();
+    assert_eq!(c.state, JobState::Failed);
+    assert_eq!(c.problem.unwrap()["title"], "Task abandoned");
 }
 
 async fn a_codesign_job_answers_as_its_route(url: String) {

@@ -423,19 +423,11 @@ impl Store {
         self.get(id).await
     }
 
-    /// Claims a task for `owner` under a lease of `lease`: a queued one, or one whose lease
-    /// ran out with fewer than `max_attempts` claims. Tasks whose lease ran out after
-    /// `max_attempts` claims fail first, ending their jobs where that was the last task;
-    /// those jobs' ids are returned for the caller to finish.
-    pub async fn claim(
-        &self,
-        owner: &str,
-        lease: Duration,
-        max_attempts: u32,
-    ) -> Result<(Option<Claimed>, Vec<String>), StoreError> {
+    /// Fails the tasks whose lease ran out after `max_attempts` claims (their replica kept
+    /// dying), each with its job's count of ended tasks in the same transaction; the jobs that
+    /// had no other task left then end by [`Store::finish_ended`]. The number failed.
+    pub async fn fail_abandoned(&self, max_attempts: u32) -> Result<u64, StoreError> {
         let now = now_ms();
-        // A task failed and its job's count of ended tasks in one transaction: a job whose
-        // tasks have all ended always says so, and [`Store::finish_ended`] ends it.
         let mut tx = self.pool.begin().await?;
         let abandoned: Vec<String> = sqlx::query(
             "UPDATE tasks SET state = 'failed', problem = $3, lease_owner = NULL \
@@ -469,6 +461,18 @@ impl Store {
             .await?;
         }
         tx.commit().await?;
+        Ok(abandoned.len() as u64)
+    }
+
+    /// Claims a task for `owner` under a lease of `lease`: a queued one, or one whose lease
+    /// ran out with fewer than `max_attempts` claims.
+    pub async fn claim(
+        &self,
+        owner: &str,
+        lease: Duration,
+        max_attempts: u32,
+    ) -> Result<Option<Claimed>, StoreError> {
+        let now = now_ms();
         let lock = if self.backend == Backend::Postgres {
             "FOR UPDATE SKIP LOCKED"
         } else {
@@ -505,7 +509,7 @@ impl Store {
                 .await?;
         }
         let Some(row) = row else {
-            return Ok((None, abandoned));
+            return Ok(None);
         };
         let claimed = Claimed {
             job_id: row.try_get("job_id")?,
@@ -521,7 +525,7 @@ impl Store {
         .bind(now)
         .execute(&self.pool)
         .await?;
-        Ok((Some(claimed), abandoned))
+        Ok(Some(claimed))
     }
 
     /// Renews `owner`'s lease on the task for `lease` more, with its latest `progress`
@@ -664,28 +668,26 @@ impl Store {
     /// else succeeded with the merged answer. Idempotent: only a job still open is ended.
     pub async fn finish_if_done(&self, id: &str, now: i64) -> Result<(), StoreError> {
         let merge = &self.merge;
-        let open: i64 = sqlx::query(
-            "SELECT COUNT(*) AS n FROM tasks WHERE job_id = $1 AND state IN ('queued', 'running')",
+        // The job's count of ended tasks is written with each task's end (one transaction), so
+        // it says whether any task is left without reading the tasks.
+        let row = sqlx::query(
+            "SELECT kind, request, state, tasks_total, tasks_done, cancel_requested \
+             FROM jobs WHERE id = $1",
         )
         .bind(id)
-        .fetch_one(&self.pool)
-        .await?
-        .try_get("n")?;
-        if open > 0 {
-            return Ok(());
-        }
-        let Some(job) = self.get(id).await? else {
+        .fetch_optional(&self.pool)
+        .await?;
+        let Some(row) = row else {
             return Ok(());
         };
-        if job.state.is_final() {
+        let state: String = row.try_get("state")?;
+        let (total, done): (i64, i64) = (row.try_get("tasks_total")?, row.try_get("tasks_done")?);
+        if JobState::parse(&state).is_none_or(JobState::is_final) || done < total {
             return Ok(());
         }
-        let request: Option<String> = sqlx::query("SELECT request FROM jobs WHERE id = $1")
-            .bind(id)
-            .fetch_one(&self.pool)
-            .await?
-            .try_get("request")?;
-        let request = json(request).unwrap_or(Value::Null);
+        let kind: String = row.try_get("kind")?;
+        let cancel_requested = row.try_get::<i64, _>("cancel_requested")? != 0;
+        let request = json(row.try_get("request")?).unwrap_or(Value::Null);
         let rows =
             sqlx::query("SELECT state, result, problem FROM tasks WHERE job_id = $1 ORDER BY idx")
                 .bind(id)
@@ -706,8 +708,8 @@ impl Store {
             TaskOutcome::Failed(p) => Some(p.clone()),
             _ => None,
         });
-        let (state, result, problem) = if job.cancel_requested {
-            let found = merge(&job.kind, &request, &outcomes).and_then(|o| match o {
+        let (state, result, problem) = if cancel_requested {
+            let found = merge(&kind, &request, &outcomes).and_then(|o| match o {
                 TaskOutcome::Succeeded(v) | TaskOutcome::Cancelled(Some(v)) => Some(v),
                 _ => None,
             });
@@ -715,7 +717,7 @@ impl Store {
         } else if let Some(p) = first_problem {
             (JobState::Failed, kept_answer(&p), Some(p))
         } else {
-            match merge(&job.kind, &request, &outcomes) {
+            match merge(&kind, &request, &outcomes) {
                 Some(TaskOutcome::Succeeded(v)) => (JobState::Succeeded, Some(v), None),
                 Some(TaskOutcome::Failed(p)) => (JobState::Failed, kept_answer(&p), Some(p)),
                 Some(TaskOutcome::Cancelled(v)) => (JobState::Cancelled, v, None),

@@ -18,9 +18,10 @@ use super::store::{Claimed, Renewal, Store};
 /// cancellation looked for: a job cancelled from another replica stops within about this.
 pub const HEARTBEAT: Duration = Duration::from_millis(40);
 
-/// How often a replica looks for open jobs whose tasks have all ended (a job is ended by the
-/// replica that records its last answer; this ends it when that replica stopped or lost the
-/// database in between).
+/// How often a replica fails the tasks whose replica kept dying and looks for open jobs whose
+/// tasks have all ended (a job is ended by the replica that records its last answer; this ends
+/// it when that replica stopped or lost the database in between, and ends the jobs of failed
+/// abandoned tasks).
 pub const FINISH_SWEEP: Duration = Duration::from_secs(1);
 
 /// How a replica runs jobs.
@@ -131,18 +132,9 @@ impl Worker {
         while !self.stopping.load(Ordering::Relaxed) {
             let s = &self.settings;
             match self.store.claim(&s.owner, s.lease, s.max_attempts).await {
-                Ok((claimed, abandoned)) => {
-                    for job in abandoned {
-                        if let Err(err) = self.store.finish_if_done(&job, now_ms()).await {
-                            tracing::warn!(%err, job, "finishing an abandoned job");
-                        }
-                    }
-                    match claimed {
-                        Some(task) => self.run(task).await,
-                        None => {
-                            let _ = tokio::time::timeout(s.poll, self.wake.notified()).await;
-                        }
-                    }
+                Ok(Some(task)) => self.run(task).await,
+                Ok(None) => {
+                    let _ = tokio::time::timeout(s.poll, self.wake.notified()).await;
                 }
                 Err(err) => {
                     tracing::warn!(%err, "claiming a task");
@@ -169,7 +161,9 @@ impl Worker {
             .push(run.cancel.clone());
         let work = self.runner.run(task.request.clone(), run.clone());
         tokio::pin!(work);
-        let mut heartbeat = tokio::time::interval(HEARTBEAT);
+        // The first beat a period in: a task shorter than that costs its lease no write.
+        let mut heartbeat =
+            tokio::time::interval_at(tokio::time::Instant::now() + HEARTBEAT, HEARTBEAT);
         let mut written: Option<Value> = None;
         let mut lost = false;
         let outcome = loop {
@@ -240,8 +234,15 @@ impl Worker {
         }
     }
 
+    /// Once a second: fails the tasks whose replica kept dying, and ends the jobs whose tasks
+    /// have all ended (those, and any whose last answer's replica stopped before ending it).
     async fn finish_ended(&self) {
         while !self.stopping.load(Ordering::Relaxed) {
+            match self.store.fail_abandoned(self.settings.max_attempts).await {
+                Ok(0) => {}
+                Ok(n) => tracing::warn!(n, "tasks failed: their replicas kept dying"),
+                Err(err) => tracing::warn!(%err, "failing abandoned tasks"),
+            }
             match self.store.finish_ended().await {
                 Ok(ended) if ended.is_empty() => {}
                 Ok(ended) => tracing::info!(?ended, "ended jobs whose tasks had all ended"),
