@@ -154,7 +154,35 @@ on_both_stores!(
     a_sweep_job_is_judged_whole_by_its_requirement,
     a_job_belongs_to_the_token_that_submitted_it,
     a_job_whose_tasks_have_all_ended_always_ends,
+    the_open_jobs_cap_is_exact_under_concurrent_submissions,
 );
+
+/// Twenty submissions at once against a cap of five: exactly five are stored, the others are
+/// refused as a full queue (the count and the insert were two statements, so a burst got past).
+async fn the_open_jobs_cap_is_exact_under_concurrent_submissions(url: String) {
+    use sdmc_codesign::jobs::{NewJob, Store, StoreError};
+    let store = Store::open(&url).await.unwrap();
+    let job = NewJob {
+        kind: "codesign".into(),
+        request: json!({}),
+        tasks: vec![json!({})],
+        idempotency: None,
+        owner: String::new(),
+    };
+    let submissions = (0..20).map(|i| {
+        let (store, job) = (store.clone(), job.clone());
+        tokio::spawn(async move { store.submit(&format!("j{i}"), &job, 5).await })
+    });
+    let (mut stored, mut full) = (0, 0);
+    for submission in submissions.collect::<Vec<_>>() {
+        match submission.await.unwrap() {
+            Ok(_) => stored += 1,
+            Err(StoreError::Full(5)) => full += 1,
+            Err(other) => panic!("{other}"),
+        }
+    }
+    assert_eq!((stored, full), (5, 15));
+}
 
 /// A task's answer and its job's count of ended tasks are one write, and a job whose tasks have
 /// all ended ends: an answer recorded twice (a retry after a reply lost on a commit that went

@@ -111,6 +111,9 @@ const JOB_COLUMNS: &str = "id, kind, owner, state, created_ms, started_ms, finis
     (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t WHERE t.job_id = jobs.id) \
     AS attempts";
 
+/// The PostgreSQL advisory lock submissions take in turn, so that the open-jobs cap is exact.
+const SUBMIT_LOCK: i64 = 0x5d3c_0001;
+
 /// How a job's answer is made from its kind, its request and its tasks' outcomes, in order;
 /// `None` when there is none to make.
 pub type Merge = dyn Fn(&str, &Value, &[TaskOutcome]) -> Option<TaskOutcome> + Send + Sync;
@@ -265,20 +268,23 @@ impl Store {
         {
             return Ok((existing, false));
         }
-        let open: i64 =
-            sqlx::query("SELECT COUNT(*) AS n FROM jobs WHERE state IN ('queued', 'running')")
-                .fetch_one(&self.pool)
-                .await?
-                .try_get("n")?;
-        if open as usize >= max_open {
-            return Err(StoreError::Full(max_open));
-        }
         let now = now_ms();
         let (key, hash) = idempotency.map_or((None, None), |(k, h)| (Some(k), Some(h)));
         let mut tx = self.pool.begin().await?;
+        // The cap exact under concurrency: the count and the insert are one statement (SQLite
+        // runs a statement under its single writer lock), and on PostgreSQL submissions take a
+        // transaction lock in turn, so two cannot both see room for one more.
+        if self.backend == Backend::Postgres {
+            sqlx::query("SELECT pg_advisory_xact_lock($1)")
+                .bind(SUBMIT_LOCK)
+                .execute(&mut *tx)
+                .await?;
+        }
         let inserted = sqlx::query(
             "INSERT INTO jobs (id, kind, request, state, created_ms, tasks_total, \
-             idempotency_key, body_hash, owner) VALUES ($1, $2, $3, 'queued', $4, $5, $6, $7, $8)",
+             idempotency_key, body_hash, owner) \
+             SELECT $1, $2, $3, 'queued', $4, $5, $6, $7, $8 \
+             WHERE (SELECT COUNT(*) FROM jobs WHERE state IN ('queued', 'running')) < $9",
         )
         .bind(id)
         .bind(&job.kind)
@@ -288,8 +294,14 @@ impl Store {
         .bind(key.clone())
         .bind(hash.clone())
         .bind(&job.owner)
+        .bind(max_open as i64)
         .execute(&mut *tx)
         .await;
+        if let Ok(done) = &inserted
+            && done.rows_affected() == 0
+        {
+            return Err(StoreError::Full(max_open));
+        }
         if let Err(e) = inserted {
             drop(tx);
             // Another submission with the same key got there first.
@@ -312,11 +324,11 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
+        // The job as accepted, read before the commit: a worker may claim it the moment it is
+        // committed, and the answer to the submission is the job as it was stored.
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1");
+        let stored = job_from(&sqlx::query(&sql).bind(id).fetch_one(&mut *tx).await?)?;
         tx.commit().await?;
-        let stored = self
-            .get(id)
-            .await?
-            .ok_or_else(|| StoreError::Unavailable("the job just stored is missing".into()))?;
         Ok((stored, true))
     }
 
