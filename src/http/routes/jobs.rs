@@ -356,8 +356,12 @@ fn job_event_stream(
             }
             match store.get(&id).await {
                 Ok(Some(j)) => job = Some(j),
-                // Expired, or the store is down: end the stream; the client reconnects.
-                Ok(None) | Err(_) => return,
+                // Expired (or deleted): nothing is left to send.
+                Ok(None) => return,
+                // The store did not answer this time (a pool busy with workers, a database
+                // restarting): ask again at the next poll, so that the stream still ends with
+                // the job's final state instead of closing without it.
+                Err(err) => tracing::debug!(%err, job = id, "reading a streamed job"),
             }
         }
     });
