@@ -256,8 +256,8 @@ fn a_refused_answer_is_typed_as_the_answers_a_require_gates() {
 }
 
 /// Every operation says whether it takes the bearer token: none for the page and the probes,
-/// which stay open whatever the tokens, the `bearer` scheme for every other; and the document is
-/// served relative to where it is read.
+/// which stay open whatever the tokens, the `bearer` scheme (and its 401 and 429) for every
+/// other; and the document is served relative to where it is read.
 #[test]
 fn every_operation_says_whether_it_takes_the_bearer_token() {
     let doc = serde_json::to_value(openapi()).unwrap();
@@ -275,6 +275,14 @@ fn every_operation_says_whether_it_takes_the_bearer_token() {
                 open.push(path.as_str());
             } else {
                 assert_eq!(security, &json!([{"bearer": []}]), "{method} {path}");
+                // With tokens configured, a missing or unknown one is a 401 and a token past
+                // its rate a 429, whatever the route.
+                for status in ["401", "429"] {
+                    assert!(
+                        operation["responses"].get(status).is_some(),
+                        "{method} {path} lacks {status}"
+                    );
+                }
             }
         }
     }

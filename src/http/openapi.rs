@@ -118,6 +118,28 @@ pub enum BodyProblems {
     RateLimited(Problem),
 }
 
+/// The problems of a route without a body that takes the bearer token: the token missing or
+/// unknown (when the service has tokens), and the token's rate limit.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+pub enum TokenProblems {
+    /// No valid token.
+    #[response(
+        status = 401,
+        description = "A bearer token is required (when the service has tokens) and was missing or unknown",
+        content_type = "application/problem+json"
+    )]
+    Unauthorized(Problem),
+    /// The token's rate limit.
+    #[response(
+        status = 429,
+        description = "The token's rate limit is reached; see Retry-After",
+        content_type = "application/problem+json",
+        headers(("Retry-After" = u32, description = "Seconds until the token may send again"))
+    )]
+    RateLimited(Problem),
+}
+
 /// Every computation slot is taken.
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)]

@@ -14,7 +14,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use crate::api::jobs::{
     JobDto, JobEventDto, JobListQuery, JobPageDto, SubmitJobRequest, is_job_id,
 };
-use crate::http::openapi::BodyProblems;
+use crate::http::openapi::{BodyProblems, TokenProblems};
 use crate::http::{ApiError, ApiJson, AppState, Problem, parse};
 use crate::jobs::{JobRecord, StoreError, new_id};
 use crate::model::ValidationError;
@@ -211,6 +211,7 @@ async fn find(state: &AppState, id: &str, owner: &Owner) -> Result<JobRecord, Ap
         (status = 200, description = "The job", body = JobDto),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
+        TokenProblems,
     ))]
 pub async fn get_job(
     State(state): State<AppState>,
@@ -229,6 +230,7 @@ pub async fn get_job(
         (status = 200, description = "The job, its cancellation asked for", body = JobDto),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
+        TokenProblems,
     ))]
 pub async fn cancel_job(
     State(state): State<AppState>,
@@ -250,6 +252,7 @@ pub async fn cancel_job(
         (status = 200, description = "A page of jobs", body = JobPageDto),
         (status = 422, description = "A bad state, limit or cursor", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
+        TokenProblems,
     ))]
 pub async fn list_jobs(
     State(state): State<AppState>,
@@ -282,6 +285,7 @@ pub async fn list_jobs(
         (status = 200, description = "A stream of `text/event-stream` events, each with the job (a `JobDto`) as its `data`", body = JobEventDto, content_type = "text/event-stream"),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
+        TokenProblems,
     ))]
 pub async fn job_events(
     State(state): State<AppState>,
@@ -305,8 +309,7 @@ pub async fn job_events(
 #[utoipa::path(get, path = "/metrics", tag = "service",
     responses(
         (status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain"),
-        (status = 401, description = "A bearer token is required (when the service has tokens) and was missing or unknown", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "The token's rate limit is reached; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds until the token may send again"))),
+        TokenProblems,
     ))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let body = state.metrics.render(&state).await;
