@@ -155,6 +155,15 @@ fn posterior_request() -> sdmc_codesign::api::stability::StabilityRequest {
     serde_json::from_str(text).unwrap()
 }
 
+/// `work` on a pool of `threads` threads.
+fn on_threads<T: Send>(threads: usize, work: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(work)
+}
+
 fn posterior_of(
     req: &sdmc_codesign::api::stability::StabilityRequest,
     threads: usize,
@@ -170,11 +179,7 @@ fn posterior_of(
         .unwrap()
         .to_posterior(&spec, 1)
         .unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    on_threads(threads, || {
         sdmc_codesign::analysis::posterior_certificates(
             &spec,
             &policy,
@@ -329,11 +334,9 @@ fn chain_posterior_of(
         interval_s,
         ..StabilityParams::default()
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| posterior_chain_certificates(&lambdas, initial, &params, &posterior, draws))
+    on_threads(threads, || {
+        posterior_chain_certificates(&lambdas, initial, &params, &posterior, draws)
+    })
 }
 
 /// A logged rate chain's certificates: the same for the same seed on one thread and on

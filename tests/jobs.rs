@@ -160,15 +160,9 @@ on_both_stores!(
 /// Twenty submissions at once against a cap of five: exactly five are stored, the others are
 /// refused as a full queue (the count and the insert were two statements, so a burst got past).
 async fn the_open_jobs_cap_is_exact_under_concurrent_submissions(url: String) {
-    use sdmc_codesign::jobs::{NewJob, Store, StoreError};
+    use sdmc_codesign::jobs::{Store, StoreError};
     let store = Store::open(&url).await.unwrap();
-    let job = NewJob {
-        kind: "codesign".into(),
-        request: json!({}),
-        tasks: vec![json!({})],
-        idempotency: None,
-        owner: String::new(),
-    };
+    let job = one_task_job();
     let submissions = (0..20).map(|i| {
         let (store, job) = (store.clone(), job.clone());
         tokio::spawn(async move { store.submit(&format!("j{i}"), &job, 5).await })
@@ -184,6 +178,17 @@ async fn the_open_jobs_cap_is_exact_under_concurrent_submissions(url: String) {
     assert_eq!((stored, full), (5, 15));
 }
 
+/// A job of one task, as the store-level scenarios submit it.
+fn one_task_job() -> sdmc_codesign::jobs::NewJob {
+    sdmc_codesign::jobs::NewJob {
+        kind: "codesign".into(),
+        request: json!({}),
+        tasks: vec![json!({})],
+        idempotency: None,
+        owner: String::new(),
+    }
+}
+
 /// A task's answer and its job's count of ended tasks are one write, and a job whose tasks have
 /// all ended ends: an answer recorded twice (a retry after a reply lost on a commit that went
 /// through) counts once and the job ends; another replica's answer to a task it does not hold
@@ -191,15 +196,9 @@ async fn the_open_jobs_cap_is_exact_under_concurrent_submissions(url: String) {
 /// job's end is ended by the sweep every replica runs, and so is one whose task's replica kept
 /// dying.
 async fn a_job_whose_tasks_have_all_ended_always_ends(url: String) {
-    use sdmc_codesign::jobs::{JobState, NewJob, Store, TaskOutcome};
+    use sdmc_codesign::jobs::{JobState, Store, TaskOutcome};
     let store = Store::open(&url).await.unwrap();
-    let job = NewJob {
-        kind: "codesign".into(),
-        request: json!({}),
-        tasks: vec![json!({})],
-        idempotency: None,
-        owner: String::new(),
-    };
+    let job = one_task_job();
     let lease = Duration::from_secs(30);
     store.submit("a", &job, 10).await.unwrap();
     let task = store.claim("r1", lease, 3).await.unwrap().unwrap();

@@ -499,5 +499,15 @@ mod tests {
         let err = err.unwrap_err();
         assert_eq!(err.variable, "SDMC_MAX_RATES");
         assert!(err.to_string().starts_with("SDMC_MAX_RATES must be"));
+        let err = Settings::from_env_with(|n| (n == "SDMC_DATABASE_POOL").then(|| "1001".into()));
+        assert_eq!(
+            err.unwrap_err(),
+            SettingsError::new(
+                "SDMC_DATABASE_POOL",
+                "SDMC_DATABASE_POOL must be at most 1000 connections"
+            )
+        );
+        let pooled = Settings::from_env_with(|n| (n == "SDMC_DATABASE_POOL").then(|| "3".into()));
+        assert_eq!(pooled.unwrap().database_pool, 3);
     }
 }

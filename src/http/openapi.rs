@@ -76,7 +76,8 @@ pub fn finish(mut api: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
 }
 
 /// The problems of every route that reads a JSON body, as the OpenAPI document lists them: one
-/// place for the rows the routes share (each route adds its own 200 and 422).
+/// place for the rows the routes share (each route adds its own 200 and 422, and lists
+/// [`TokenProblems`] beside these).
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)]
 pub enum BodyProblems {
@@ -87,13 +88,6 @@ pub enum BodyProblems {
         content_type = "application/problem+json"
     )]
     MalformedJson(Problem),
-    /// No valid token.
-    #[response(
-        status = 401,
-        description = "A bearer token is required (when the service has tokens) and was missing or unknown",
-        content_type = "application/problem+json"
-    )]
-    Unauthorized(Problem),
     /// Over the body limit.
     #[response(
         status = 413,
@@ -108,18 +102,10 @@ pub enum BodyProblems {
         content_type = "application/problem+json"
     )]
     UnsupportedMediaType(Problem),
-    /// The token's rate limit.
-    #[response(
-        status = 429,
-        description = "The token's rate limit is reached; see Retry-After",
-        content_type = "application/problem+json",
-        headers(("Retry-After" = u32, description = "Seconds until the token may send again"))
-    )]
-    RateLimited(Problem),
 }
 
-/// The problems of a route without a body that takes the bearer token: the token missing or
-/// unknown (when the service has tokens), and the token's rate limit.
+/// The problems of every route that takes the bearer token: the token missing or unknown (when
+/// the service has tokens), and the token's rate limit.
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)]
 pub enum TokenProblems {

@@ -4,7 +4,7 @@ use axum::response::Response;
 use crate::api::estimate::{EstimateRequest, EstimateResponse};
 use crate::api::rayleigh::{RayleighRequest, RayleighResponse};
 use crate::http::log_upload::{estimate_csv, is_csv};
-use crate::http::openapi::{BodyProblems, BusyProblem};
+use crate::http::openapi::{BodyProblems, BusyProblem, TokenProblems};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Problem};
 use crate::ops::Operation;
@@ -17,7 +17,7 @@ use crate::ops::Operation;
     responses(
         (status = 200, description = "The channel", body = RayleighResponse),
         (status = 422, description = "Invalid field, named in `field`", body = Problem, content_type = "application/problem+json"),
-        BodyProblems,
+        BodyProblems, TokenProblems,
     ))]
 pub async fn rayleigh(State(state): State<AppState>, body: JsonBody) -> Result<Response, ApiError> {
     operate(&state, Operation::Rayleigh, None, body).await
@@ -49,7 +49,7 @@ pub async fn rayleigh(State(state): State<AppState>, body: JsonBody) -> Result<R
     responses(
         (status = 200, description = "The estimate", body = EstimateResponse),
         (status = 422, description = "Invalid field: an unknown name (`traces[0][4].state`, `line 18: state`), an empty trace or one of one slot, a missing header, a credibility outside (0, 1), `snr_db` without thresholds", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem,
+        BodyProblems, TokenProblems, BusyProblem,
     ))]
 pub async fn estimate(
     State(state): State<AppState>,

@@ -2,7 +2,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::api::codesign::{CodesignRequest, CodesignResponse};
-use crate::http::openapi::{AsyncJob, AsyncParams, BodyProblems, BusyProblem};
+use crate::http::openapi::{AsyncJob, AsyncParams, BodyProblems, BusyProblem, TokenProblems};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Problem};
 use crate::ops::Operation;
@@ -19,7 +19,7 @@ use crate::ops::Operation;
     responses(
         (status = 200, description = "The answer, whatever its status", body = CodesignResponse),
         (status = 422, description = "Invalid field, or a method this instance does not support; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem,
     ))]
 pub async fn codesign_handler(
     State(state): State<AppState>,

@@ -6,7 +6,7 @@ use crate::api::floor::{
 };
 use crate::api::floor_sweep::{FloorSweepRequest, FloorSweepResponse};
 use crate::http::openapi::{
-    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem, TokenProblems,
 };
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
@@ -25,7 +25,7 @@ use crate::ops::Operation;
     responses(
         (status = 200, description = "The answer, whatever its status", body = FloorCodesignResponse),
         (status = 422, description = "Invalid field, named as `loops[i]....`", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem,
     ))]
 pub async fn floor_codesign(
     State(state): State<AppState>,
@@ -40,7 +40,7 @@ pub async fn floor_codesign(
     responses(
         (status = 200, description = "Every loop's evaluation", body = FloorStabilityResponse),
         (status = 422, description = "Invalid field, named as `loops[i]....` or `policy....`", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem,
+        BodyProblems, TokenProblems, BusyProblem,
     ))]
 pub async fn floor_stability(
     State(state): State<AppState>,
@@ -71,7 +71,7 @@ pub async fn floor_stability(
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: a parameter that is not a JSON Pointer, an unknown pointer, a value that breaks the floor (named `sweep.values[j]`), too many points", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn floor_sweep(
     State(state): State<AppState>,

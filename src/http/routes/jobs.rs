@@ -110,7 +110,7 @@ fn accepted(record: &JobRecord, created: bool) -> Result<Response, ApiError> {
         (status = 200, description = "The job this Idempotency-Key and body made before", body = JobDto),
         (status = 422, description = "Invalid field of the request, an unknown kind, or an Idempotency-Key used with another body", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable or the queue is full; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
-        BodyProblems,
+        BodyProblems, TokenProblems,
     ))]
 pub async fn submit_job(
     State(state): State<AppState>,

@@ -2,7 +2,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::api::mati::{MatiRequest, MatiResponse};
-use crate::http::openapi::{BodyProblems, BusyProblem};
+use crate::http::openapi::{BodyProblems, BusyProblem, TokenProblems};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Problem};
 use crate::ops::Operation;
@@ -20,7 +20,7 @@ use crate::ops::Operation;
     responses(
         (status = 200, description = "The bound", body = MatiResponse),
         (status = 422, description = "Invalid field, named in `field`", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem,
+        BodyProblems, TokenProblems, BusyProblem,
     ))]
 pub async fn mati(State(state): State<AppState>, body: JsonBody) -> Result<Response, ApiError> {
     operate(&state, Operation::Mati, None, body).await

@@ -7,7 +7,7 @@ use crate::api::simulate::{
     SimulateResponse,
 };
 use crate::http::openapi::{
-    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem, TokenProblems,
 };
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
@@ -28,7 +28,7 @@ use crate::ops::Operation;
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_handler(
     State(state): State<AppState>,
@@ -50,7 +50,7 @@ pub async fn simulate_handler(
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field, or more runs x steps than the service allows; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_mati_handler(
     State(state): State<AppState>,
@@ -74,7 +74,7 @@ pub async fn simulate_mati_handler(
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: a bad parameter or value, too many points, more work than the service allows", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn simulate_mati_sweep_handler(
     State(state): State<AppState>,

@@ -2,7 +2,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use crate::api::stability::{StabilityRequest, StabilityResponse};
-use crate::http::openapi::{BodyProblems, BusyProblem};
+use crate::http::openapi::{BodyProblems, BusyProblem, TokenProblems};
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Problem};
 use crate::ops::Operation;
@@ -18,7 +18,7 @@ use crate::ops::Operation;
     responses(
         (status = 200, description = "The evaluation", body = StabilityResponse),
         (status = 422, description = "Invalid field, or no unique stationary distribution; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        BodyProblems, BusyProblem,
+        BodyProblems, TokenProblems, BusyProblem,
     ))]
 pub async fn stability(
     State(state): State<AppState>,

@@ -3,7 +3,7 @@ use axum::response::Response;
 
 use crate::api::sweep::{SweepRequest, SweepResponse};
 use crate::http::openapi::{
-    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem, TokenProblems,
 };
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
@@ -30,7 +30,7 @@ use crate::ops::Operation;
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: an unknown pointer, a non-numeric target, a value that breaks a row, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn sweep_handler(
     State(state): State<AppState>,

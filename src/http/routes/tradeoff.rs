@@ -3,7 +3,7 @@ use axum::response::Response;
 
 use crate::api::tradeoff::{TradeoffRequest, TradeoffResponse};
 use crate::http::openapi::{
-    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem,
+    AsyncJob, AsyncParams, BodyProblems, BusyProblem, NotAcceptableProblem, TokenProblems,
 };
 use crate::http::operate::{JsonBody, operate};
 use crate::http::{ApiError, AppState, Negotiated, Problem};
@@ -29,7 +29,7 @@ use crate::ops::Operation;
                 (String = "image/svg+xml"),
             )),
         (status = 422, description = "Invalid field: a value that no request could take, too many points, an empty range; or `requirement-not-met`: the answer misses `require` (listed in `unmet`, the answer in `answer`)", body = Problem, content_type = "application/problem+json"),
-        AsyncJob, BodyProblems, BusyProblem, NotAcceptableProblem,
+        AsyncJob, BodyProblems, TokenProblems, BusyProblem, NotAcceptableProblem,
     ))]
 pub async fn tradeoff_handler(
     State(state): State<AppState>,
