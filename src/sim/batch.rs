@@ -151,27 +151,71 @@ impl Scales {
         }
     }
 
-    /// The actual value of lane `l`'s stored state `v`.
+    /// The actual value of lane `l`'s stored state `v`: `run`'s `Rescale::state`, since the
+    /// factor is 1 while the exponent is 0 and a product with 1 is exact.
     #[inline(always)]
     fn state(&self, l: usize, v: f64) -> f64 {
-        if self.x_exponent[l] == 0 {
-            v
-        } else {
-            v * self.x_factor[l]
-        }
+        v * self.x_factor[l]
     }
 }
 
-/// The kernel of [`run_batch`], inlined into each build of it.
+/// The state dimension `n` of a batch's plant: a constant for the small plants most loops
+/// have, so that the compiler unrolls every loop over coordinates (the interval map's rows
+/// above all) and drops their bounds checks; the setup's own for larger ones.
+trait Dim: Copy {
+    fn n(self) -> usize;
+}
+
+#[derive(Clone, Copy)]
+struct Fixed<const N: usize>;
+
+impl<const N: usize> Dim for Fixed<N> {
+    #[inline(always)]
+    fn n(self) -> usize {
+        N
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Any(usize);
+
+impl Dim for Any {
+    #[inline(always)]
+    fn n(self) -> usize {
+        self.0
+    }
+}
+
+/// The kernel of [`run_batch`], inlined into each build of it, for the plant's dimension.
 #[inline(always)]
 fn run_batch_in(
     setup: &RunSetup,
     rngs: &mut [Xoshiro],
     stop: &AtomicBool,
 ) -> Option<Vec<RunResult>> {
+    match setup.n {
+        1 => run_lanes(Fixed::<1>, setup, rngs, stop),
+        2 => run_lanes(Fixed::<2>, setup, rngs, stop),
+        3 => run_lanes(Fixed::<3>, setup, rngs, stop),
+        4 => run_lanes(Fixed::<4>, setup, rngs, stop),
+        5 => run_lanes(Fixed::<5>, setup, rngs, stop),
+        6 => run_lanes(Fixed::<6>, setup, rngs, stop),
+        n => run_lanes(Any(n), setup, rngs, stop),
+    }
+}
+
+/// The kernel for plants of dimension `dim`.
+#[inline(always)]
+fn run_lanes(
+    dim: impl Dim,
+    setup: &RunSetup,
+    rngs: &mut [Xoshiro],
+    stop: &AtomicBool,
+) -> Option<Vec<RunResult>> {
     assert!(rngs.len() <= LANES, "a batch holds at most {LANES} runs");
+    assert_eq!(dim.n(), setup.n);
     let m = rngs.len();
-    let n = setup.n;
+    let n = dim.n();
     let mut out: Vec<RunResult> = (0..m).map(|_| RunResult::empty(setup)).collect();
     // Lanes past `m` carry zeros, which stay zeros, and are never read.
     let mut z: Vec<Lanes> = vec![[0.0; LANES]; 2 * n];
@@ -190,6 +234,12 @@ fn run_batch_in(
     let mut state = [setup.initial_state; LANES];
     let mut sample = 0;
     let mut lanes = LaneRng::new(rngs);
+    // The counts of each rate and state, lane by lane, kept here (not in each run's `Vec`s)
+    // so that counting is a store per lane.
+    let mut rate_counts = vec![[0u64; LANES]; setup.bits.len()];
+    let mut state_counts = vec![[0u64; LANES]; setup.n_states()];
+    // The cells per coordinate of a packet at each rate, 1 for a packet without bits.
+    let cells_of_rate: Vec<f64> = setup.bits.iter().map(|b| (1u64 << b) as f64).collect();
     let iid_fallback = match &setup.law {
         RateLaw::Iid(probs) => probs.iter().rposition(|p| *p > 0.0).unwrap_or(0),
         RateLaw::Channel { .. } => 0,
@@ -217,12 +267,17 @@ fn run_batch_in(
         }
         // Transmission k: the packet at rate R_k updates the estimate, the cost accrues, and the
         // channel and environment move on.
-        transmit(&mut z[n..], &mut xi, &rate, &live, setup, &mut out);
-        for l in 0..m {
-            let o = &mut out[l];
-            o.rate_counts[rate[l]] += 1;
-            o.state_counts[state[l]] += 1;
-            o.transmissions += 1;
+        transmit(
+            &mut z[n..2 * n],
+            &mut xi,
+            &rate,
+            &live,
+            &cells_of_rate,
+            &mut out,
+        );
+        for l in 0..LANES {
+            rate_counts[rate[l]][l] += 1;
+            state_counts[state[l]][l] += 1;
         }
         match &setup.law {
             // One law for every lane: the draws in lockstep.
@@ -242,19 +297,28 @@ fn run_batch_in(
             }
         }
         // Between transmissions: (x, e) advance exactly, the box grows.
-        advance(&setup.phi, n, &scales.coupling, &z, &mut next);
+        advance(
+            &setup.phi[..4 * n * n],
+            n,
+            &scales.coupling,
+            &z[..2 * n],
+            &mut next[..2 * n],
+        );
         std::mem::swap(&mut z, &mut next);
         for x in xi.iter_mut() {
             let grown = (*x * setup.growth).max(MIN_XI);
             *x = if grown.is_finite() { grown } else { f64::MAX };
         }
-        let norm = keep_normal(&mut z, &mut xi, &mut scales, &live);
-        for l in 0..m {
-            if !live[l] {
-                continue;
-            }
+        let norm = keep_normal(&mut z[..2 * n], n, &mut xi, &mut scales, &live);
+        let lost: [bool; LANES] = std::array::from_fn(|l| {
             let norm = scales.state(l, norm[l]);
-            if norm.is_nan() || norm > setup.divergence_threshold {
+            live[l] & (norm.is_nan() | (norm > setup.divergence_threshold))
+        });
+        if !lost.contains(&true) {
+            continue;
+        }
+        for l in 0..m {
+            if lost[l] {
                 out[l].diverged = true;
                 live[l] = false;
                 // The plant is lost; the rate and state chain runs on to the horizon. Zeros
@@ -267,6 +331,11 @@ fn run_batch_in(
     }
     if matches!(setup.law, RateLaw::Iid(_)) {
         lanes.store(rngs);
+    }
+    for (l, o) in out.iter_mut().enumerate() {
+        o.rate_counts = rate_counts.iter().map(|c| c[l]).collect();
+        o.state_counts = state_counts.iter().map(|c| c[l]).collect();
+        o.transmissions = setup.steps as u64;
     }
     Some(out)
 }
@@ -302,15 +371,16 @@ fn advance(phi: &[f64], n: usize, coupling: &Lanes, z: &[Lanes], next: &mut [Lan
         }
         acc
     };
-    for (i, out) in next.iter_mut().enumerate() {
+    let (x, e) = z.split_at(n);
+    for i in 0..width {
         let row = &phi[i * width..(i + 1) * width];
-        if i < n {
-            let from_x = dot(&row[..n], &z[..n]);
-            let from_e = dot(&row[n..], &z[n..]);
-            *out = std::array::from_fn(|l| from_x[l] + coupling[l] * from_e[l]);
+        next[i] = if i < n {
+            let from_x = dot(&row[..n], x);
+            let from_e = dot(&row[n..], e);
+            std::array::from_fn(|l| from_x[l] + coupling[l] * from_e[l])
         } else {
-            *out = dot(&row[n..], &z[n..]);
-        }
+            dot(&row[n..], e)
+        };
     }
 }
 
@@ -322,24 +392,17 @@ fn transmit(
     xi: &mut Lanes,
     rate: &[usize; LANES],
     live: &[bool; LANES],
-    setup: &RunSetup,
+    cells_of_rate: &[f64],
     out: &mut [RunResult],
 ) {
     let before: Lanes = *xi;
-    let mut cells = [1.0; LANES];
-    let mut width = [0.0; LANES];
+    let cells: Lanes = std::array::from_fn(|l| if live[l] { cells_of_rate[rate[l]] } else { 1.0 });
+    let width: Lanes = std::array::from_fn(|l| 2.0 * xi[l] / cells[l]);
     // 1.0 where the lane's box is refined, 0.0 where it is left as it is.
-    let mut update = [0.0; LANES];
-    for l in 0..LANES {
-        let bits = if live[l] { setup.bits[rate[l]] } else { 0 };
-        if bits > 0 {
-            cells[l] = (1u64 << bits) as f64;
-            width[l] = 2.0 * xi[l] / cells[l];
-            if width[l] > 0.0 && width[l].is_finite() {
-                update[l] = 1.0;
-            }
-        }
-    }
+    let update: Lanes = std::array::from_fn(|l| {
+        let refined = (cells[l] > 1.0) & (width[l] > 0.0) & width[l].is_finite();
+        if refined { 1.0 } else { 0.0 }
+    });
     if update.iter().any(|u| *u > 0.0) {
         let top: Lanes = std::array::from_fn(|l| cells[l] - 1.0);
         for v in e.iter_mut() {
@@ -359,9 +422,12 @@ fn transmit(
         }
     }
     let error = norms(e);
-    for (l, o) in out.iter_mut().enumerate() {
-        if live[l] && error[l] > contained_within(xi[l], before[l]) && xi[l] < f64::MAX {
-            o.contained = false;
+    let escaped: [bool; LANES] = std::array::from_fn(|l| {
+        live[l] & (error[l] > contained_within(xi[l], before[l])) & (xi[l] < f64::MAX)
+    });
+    if escaped.contains(&true) {
+        for (o, escaped) in out.iter_mut().zip(escaped) {
+            o.contained &= !escaped;
         }
     }
 }
@@ -383,30 +449,37 @@ fn floor_within(t: f64, top: f64) -> f64 {
 #[inline(always)]
 fn keep_normal(
     z: &mut [Lanes],
+    n: usize,
     xi: &mut Lanes,
     scales: &mut Scales,
     live: &[bool; LANES],
 ) -> Lanes {
-    let n = z.len() / 2;
     let tiny = 2f64.powi(-RESCALE_BITS);
     let up = 2f64.powi(RESCALE_BITS);
-    for l in 0..LANES {
-        if live[l] && xi[l] < tiny && z[n..].iter().all(|ej| ej[l].abs() < tiny) {
-            z[n..].iter_mut().for_each(|ej| ej[l] *= up);
-            xi[l] *= up;
-            scales.e_exponent[l] -= RESCALE_BITS;
-            scales.coupling[l] = coupling(scales, l);
+    // Both rescalings are rare: the lanes are tested together, and one by one only when one
+    // of them may need it.
+    let small_box: [bool; LANES] = std::array::from_fn(|l| live[l] & (xi[l] < tiny));
+    if small_box.contains(&true) {
+        for l in 0..LANES {
+            if small_box[l] && z[n..].iter().all(|ej| ej[l].abs() < tiny) {
+                z[n..].iter_mut().for_each(|ej| ej[l] *= up);
+                xi[l] *= up;
+                scales.e_exponent[l] -= RESCALE_BITS;
+                scales.coupling[l] = coupling(scales, l);
+            }
         }
     }
     let mut norm = norms(&z[..n]);
-    for l in 0..LANES {
-        if live[l] && norm[l] < tiny && scales.x_exponent[l] - RESCALE_BITS >= scales.e_exponent[l]
-        {
-            z[..n].iter_mut().for_each(|xj| xj[l] *= up);
-            norm[l] *= up;
-            scales.x_exponent[l] -= RESCALE_BITS;
-            scales.x_factor[l] = 2f64.powi(scales.x_exponent[l].max(-2000));
-            scales.coupling[l] = coupling(scales, l);
+    let small_state: [bool; LANES] = std::array::from_fn(|l| live[l] & (norm[l] < tiny));
+    if small_state.contains(&true) {
+        for l in 0..LANES {
+            if small_state[l] && scales.x_exponent[l] - RESCALE_BITS >= scales.e_exponent[l] {
+                z[..n].iter_mut().for_each(|xj| xj[l] *= up);
+                norm[l] *= up;
+                scales.x_exponent[l] -= RESCALE_BITS;
+                scales.x_factor[l] = 2f64.powi(scales.x_exponent[l].max(-2000));
+                scales.coupling[l] = coupling(scales, l);
+            }
         }
     }
     norm
@@ -468,17 +541,27 @@ mod tests {
         }
     }
 
-    /// The batch kernel, in the build the processor picks and in the baseline build, against
-    /// the one-run kernel.
+    /// The batch kernel, in the build the processor picks, in every build it can run, and with
+    /// the dimension as a constant and as a variable, against the one-run kernel.
     fn check(setup: &RunSetup, runs: u64) -> Vec<RunResult> {
         let rngs: Vec<Xoshiro> = (0..runs).map(|i| Xoshiro::for_run(9, i)).collect();
         let go = AtomicBool::new(false);
         let batch = run_batch(setup, &mut rngs.clone(), &go).unwrap();
-        let baseline = run_batch_in(setup, &mut rngs.clone(), &go).unwrap();
-        for (i, (b, base)) in batch.iter().zip(&baseline).enumerate() {
+        let mut builds = vec![
+            run_batch_in(setup, &mut rngs.clone(), &go).unwrap(),
+            run_lanes(Any(setup.n), setup, &mut rngs.clone(), &go).unwrap(),
+        ];
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2.
+            builds.push(unsafe { run_batch_avx2(setup, &mut rngs.clone(), &go) }.unwrap());
+        }
+        for (i, b) in batch.iter().enumerate() {
             let one = run(setup, &mut Xoshiro::for_run(9, i as u64));
             assert_same(b, &one);
-            assert_same(base, &one);
+            for build in &builds {
+                assert_same(&build[i], &one);
+            }
         }
         batch
     }
