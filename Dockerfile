@@ -10,10 +10,12 @@ RUN cargo build --release --locked --bin sdmc-codesign
 FROM debian:bookworm-slim
 COPY scripts/install-deps.sh /usr/local/lib/sdmc-codesign/install-deps.sh
 RUN /usr/local/lib/sdmc-codesign/install-deps.sh runtime && rm -rf /var/lib/apt/lists/* \
-    && useradd --system --uid 10001 --no-create-home sdmc \
-    && mkdir /data && chown sdmc /data
+    && groupadd --system --gid 10001 sdmc \
+    && useradd --system --uid 10001 --gid sdmc --no-create-home sdmc \
+    && mkdir /data && chown sdmc:sdmc /data
 COPY --from=build /src/target/release/sdmc-codesign /usr/local/bin/sdmc-codesign
-USER sdmc
+# Numeric, so that Kubernetes can check `runAsNonRoot` (deploy/kubernetes.yaml runs it as the same).
+USER 10001:10001
 # Jobs go to an SQLite file in /data unless SDMC_DATABASE_URL names PostgreSQL.
 VOLUME /data
 ENV SDMC_ADDR=0.0.0.0:8080 \

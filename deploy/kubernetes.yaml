@@ -1,8 +1,18 @@
 # sdmc-codesign on Kubernetes: replicas sharing one PostgreSQL database (not included: use the
-# cluster's managed PostgreSQL). Create the Secret first:
+# cluster's managed PostgreSQL).
+# The image: build it from the repository's Dockerfile, tag it with a version (not `latest`) and
+# push it to the registry the cluster pulls from, then name that reference below:
+#   docker build -t REGISTRY/sdmc-codesign:0.1.0 . && docker push REGISTRY/sdmc-codesign:0.1.0
+# (`REGISTRY` is the cluster's own registry; a cluster that runs locally built images, such as
+# kind after `kind load docker-image sdmc-codesign:0.1.0`, uses the file as it is.)
+# Create the Secret first:
 #   kubectl create secret generic sdmc-codesign-db \
 #     --from-literal=url='postgres://USER:PASSWORD@HOST:5432/DB'
 #   kubectl apply -f deploy/kubernetes.yaml
+# Each pod runs as the image's non-root user on a read-only root file system, without privilege
+# escalation or capabilities; /data (SDMC_DATA_DIR) is the one writable path, an emptyDir: the
+# jobs live in PostgreSQL, and a single replica without SDMC_DATABASE_URL keeps its SQLite file
+# there (mount a PersistentVolumeClaim instead to keep it across restarts).
 # Each replica serves every route; job tasks go to whichever replica is free, and a replica that
 # dies has its tasks taken over once their leases (SDMC_JOB_LEASE_MS) run out.
 apiVersion: apps/v1
@@ -23,9 +33,20 @@ spec:
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
+        runAsGroup: 10001
+        # The data volume belongs to the image's group, so the non-root user can write it.
+        fsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
       containers:
         - name: sdmc-codesign
-          image: sdmc-codesign:latest
+          image: sdmc-codesign:0.1.0
+          # A versioned tag: pulled once per node; a new version is a new tag.
+          imagePullPolicy: IfNotPresent
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            privileged: false
+            capabilities: {drop: [ALL]}
           ports:
             - {name: http, containerPort: 8080}
           env:
@@ -50,6 +71,11 @@ spec:
             httpGet: {path: /readyz, port: http}
             periodSeconds: 5
             timeoutSeconds: 2
+          volumeMounts:
+            - {name: data, mountPath: /data}
+      volumes:
+        - name: data
+          emptyDir: {sizeLimit: 1Gi}
 ---
 apiVersion: v1
 kind: Service
