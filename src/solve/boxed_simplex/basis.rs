@@ -105,6 +105,7 @@ impl Iterate {
             alpha_col: vec![0.0; m],
             row_weights: vec![0.0; m],
             certificate: None,
+            nonzero: Vec::with_capacity(m),
         })
     }
 
@@ -199,14 +200,28 @@ impl Iterate {
     pub(super) fn pivot(&mut self, r: usize, q: usize) {
         let m = self.m;
         let inv = 1.0 / self.alpha_col[r];
+        // The entering column's nonzeros: on a floor's program (loops coupled only through the
+        // environment) it is mostly zeros, and the update skips those rows, which changes no
+        // value (`v - p * 0 == v`, up to the sign of a zero); a dense column takes the dense
+        // loop, which vectorises.
+        self.nonzero.clear();
+        self.nonzero
+            .extend((0..m).filter(|&i| self.alpha_col[i] != 0.0));
+        let sparse = 4 * self.nonzero.len() < m;
         for k in 0..m {
             let column = &mut self.binv[k * m..(k + 1) * m];
             let p = column[r] * inv;
             if p != 0.0 {
-                column
-                    .iter_mut()
-                    .zip(&self.alpha_col)
-                    .for_each(|(v, a)| *v -= p * a);
+                if sparse {
+                    for &i in &self.nonzero {
+                        column[i] -= p * self.alpha_col[i];
+                    }
+                } else {
+                    column
+                        .iter_mut()
+                        .zip(&self.alpha_col)
+                        .for_each(|(v, a)| *v -= p * a);
+                }
                 column[r] = p;
             }
         }

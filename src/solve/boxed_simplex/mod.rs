@@ -150,6 +150,8 @@ struct Iterate {
     row_weights: Vec<f64>,
     /// The reduced costs and dual bound that proved the optimum.
     certificate: Option<(Vec<f64>, f64)>,
+    /// Scratch: the rows where `alpha_col` is not zero.
+    nonzero: Vec<usize>,
 }
 
 #[cfg(test)]
