@@ -150,3 +150,55 @@ fn csv_comparison_takes_numbers_at_their_accuracy() {
     assert_eq!(csv_differences(a, "x,y\r\n1.0,no\r\n").len(), 1);
     assert_eq!(csv_differences(a, "x,y\r\n").len(), 1);
 }
+
+/// `/v1/simulate/mati`'s CSV lists the probes by interval, each with its place in the search:
+/// the JSON answer's probes, every one once.
+#[tokio::test]
+async fn the_mati_search_csv_lists_its_probes_by_interval() {
+    let body = example("simulate-mati-batch-reactor.json");
+    let json = post_accept(
+        default_app(),
+        "/v1/simulate/mati",
+        &body,
+        "application/json",
+    )
+    .await;
+    assert_eq!(json.status, 200, "{}", json.text);
+    let answer: Value = serde_json::from_str(&json.text).expect("JSON");
+    let probes = answer["probes"].as_array().expect("probes");
+    let csv = post_accept(default_app(), "/v1/simulate/mati", &body, "text/csv").await;
+    assert_eq!(csv.status, 200, "{}", csv.text);
+    let mut lines = csv.text.split("\r\n").filter(|l| !l.is_empty());
+    assert_eq!(lines.next(), Some("interval_s,diverged_fraction,probe"));
+    let rows: Vec<(f64, f64, usize)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            assert_eq!(f.len(), 3, "{l}");
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(rows.len(), probes.len());
+    assert!(
+        rows.windows(2).all(|w| w[0].0 <= w[1].0),
+        "not by interval: {rows:?}"
+    );
+    let order: Vec<usize> = rows.iter().map(|r| r.2).collect();
+    let mut sorted = order.clone();
+    sorted.sort_unstable();
+    assert_eq!(sorted, (1..=probes.len()).collect::<Vec<_>>());
+    // A bisection probes out of order, so the case tests the sort.
+    assert_ne!(order, sorted, "the search probed in increasing order");
+    for (interval, fraction, probe) in &rows {
+        let p = &probes[probe - 1];
+        assert_eq!(p["interval_s"].as_f64(), Some(*interval), "probe {probe}");
+        assert_eq!(
+            p["diverged_fraction"].as_f64(),
+            Some(*fraction),
+            "probe {probe}"
+        );
+    }
+}

@@ -74,17 +74,21 @@ impl Tabular for SimulateResponse {
 }
 
 impl Tabular for SimulateMatiResponse {
-    /// One row per probe, in the order probed.
+    /// One row per probe, by interval (as a chart or a spreadsheet reads them), with `probe`
+    /// its place in the search's order, from 1.
     fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
         let mut table = Table::new(
-            ["interval_s", "diverged_fraction"]
+            ["interval_s", "diverged_fraction", "probe"]
                 .map(String::from)
                 .to_vec(),
         );
-        for p in &self.probes {
+        let mut probes: Vec<(usize, &_)> = self.probes.iter().enumerate().collect();
+        probes.sort_by(|a, b| a.1.interval_s.total_cmp(&b.1.interval_s));
+        for (k, p) in probes {
             table.push(vec![
                 number(Some(p.interval_s)),
                 number(Some(p.diverged_fraction)),
+                (k + 1).to_string(),
             ]);
         }
         Ok(table)

@@ -43,7 +43,7 @@ pub async fn simulate_handler(
 #[utoipa::path(post, path = "/v1/simulate/mati", tag = "simulation", request_body = SimulateMatiRequest,
     params(AsyncParams),
     responses(
-        (status = 200, description = "The empirical MATI and every probe; `text/csv` gives the probes, `image/svg+xml` draws them",
+        (status = 200, description = "The empirical MATI and every probe; `text/csv` gives the probes by interval (`interval_s`, `diverged_fraction`, `probe`: its place in the search), `image/svg+xml` draws them",
             content(
                 (SimulateMatiResponse = "application/json"),
                 (String = "text/csv"),
