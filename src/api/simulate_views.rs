@@ -1,7 +1,7 @@
 //! The simulation answers as tables and charts: `/v1/simulate`'s envelopes over time (the
 //! paper's Fig. 3) and `/v1/simulate/mati`'s probes.
 
-use super::simulate::{SimulateMatiResponse, SimulateResponse};
+use super::simulate::{ProbeDto, SimulateMatiResponse, SimulateResponse};
 use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::render::{Chart, Marker, Series, Table, number};
 
@@ -73,6 +73,16 @@ impl Tabular for SimulateResponse {
     }
 }
 
+impl SimulateMatiResponse {
+    /// The probes by interval, the order the table and the chart show them in, each with its
+    /// place in the search (from 0).
+    fn probes_by_interval(&self) -> Vec<(usize, &ProbeDto)> {
+        let mut probes: Vec<(usize, &ProbeDto)> = self.probes.iter().enumerate().collect();
+        probes.sort_by(|a, b| a.1.interval_s.total_cmp(&b.1.interval_s));
+        probes
+    }
+}
+
 impl Tabular for SimulateMatiResponse {
     /// One row per probe, by interval (as a chart or a spreadsheet reads them), with `probe`
     /// its place in the search's order, from 1.
@@ -82,9 +92,7 @@ impl Tabular for SimulateMatiResponse {
                 .map(String::from)
                 .to_vec(),
         );
-        let mut probes: Vec<(usize, &_)> = self.probes.iter().enumerate().collect();
-        probes.sort_by(|a, b| a.1.interval_s.total_cmp(&b.1.interval_s));
-        for (k, p) in probes {
+        for (k, p) in self.probes_by_interval() {
             table.push(vec![
                 number(Some(p.interval_s)),
                 number(Some(p.diverged_fraction)),
@@ -98,12 +106,11 @@ impl Tabular for SimulateMatiResponse {
     /// marked.
     fn chart(&self, query: &PlotQuery) -> Result<String, ApiError> {
         only_plot(query, "probes", "/v1/simulate/mati")?;
-        let mut probes: Vec<(f64, f64)> = self
-            .probes
-            .iter()
-            .map(|p| (p.interval_s, p.diverged_fraction))
+        let probes: Vec<(f64, f64)> = self
+            .probes_by_interval()
+            .into_iter()
+            .map(|(_, p)| (p.interval_s, p.diverged_fraction))
             .collect();
-        probes.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mark = |name: String, t: f64| Series {
             marker: Marker::Line,
             ..Series::new(name, vec![(t, 0.0), (t, 1.0)])
