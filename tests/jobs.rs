@@ -183,7 +183,7 @@ fn one_task_job() -> sdmc_codesign::jobs::NewJob {
     sdmc_codesign::jobs::NewJob {
         kind: "codesign".into(),
         request: json!({}),
-        tasks: vec![json!({})],
+        tasks: vec![sdmc_codesign::jobs::NewTask::single(json!({}))],
         idempotency: None,
         owner: String::new(),
     }
@@ -270,20 +270,30 @@ async fn a_codesign_job_answers_as_its_route(url: String) {
 
 async fn a_sweep_is_split_into_points_and_joined(url: String) {
     let app = service(url, Settings::default()).await;
-    let body = golden_request("sweep-fading");
-    let sync = post_json(app.clone(), "/v1/sweep", &body).await;
-    assert_eq!(sync.status, 200);
-    let points = sync.body["points"].as_array().unwrap().len() as i64;
-    assert!(points > 1);
-    let accepted = submit(&app, "sweep", &body).await;
-    assert_eq!(accepted.body["tasks"]["total"], points);
-    let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
-    assert_eq!(job["state"], "succeeded", "{job}");
-    assert_eq!(
-        job["progress"],
-        json!({"kind": "points", "points_done": points, "points": points})
-    );
-    assert_eq!(untimed(&job["result"]), untimed(&sync.body));
+    let fading = golden_request("sweep-fading");
+    // A grid of 5 x 8 and a line of 300 values: chunks of ceil(40 / 16) = 3 points, cut inside
+    // the inner axis (5 rows of 3 + 3 + 2), and of min(256 / 2 series, ceil(300 / 16)) = 19.
+    let mut grid = golden_request("sweep-grid-lp");
+    grid["sweep"]["parameters"][0]["values"] = json!([0.86, 0.87, 0.88, 0.89, 0.9]);
+    grid["sweep"]["parameters"][1]["values"] = json!([0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5]);
+    let mut line = fading.clone();
+    line["sweep"]["steps"] = json!(300);
+    for (body, points, tasks) in [(fading, 7, 7), (grid, 40, 15), (line, 300, 16)] {
+        let sync = post_json(app.clone(), "/v1/sweep", &body).await;
+        assert_eq!(sync.status, 200, "{}", sync.body);
+        assert_eq!(sync.body["points"].as_array().unwrap().len(), points);
+        let accepted = submit(&app, "sweep", &body).await;
+        assert_eq!(accepted.status, 202, "{}", accepted.body);
+        assert_eq!(accepted.body["tasks"]["total"], tasks, "{}", accepted.body);
+        let job = finished(&app, accepted.body["id"].as_str().unwrap()).await;
+        assert_eq!(job["state"], "succeeded", "{job}");
+        assert_eq!(job["tasks"], json!({"total": tasks, "done": tasks}));
+        assert_eq!(
+            job["progress"],
+            json!({"kind": "points", "points_done": points, "points": points})
+        );
+        assert_eq!(untimed(&job["result"]), untimed(&sync.body));
+    }
 }
 
 async fn a_bad_request_is_refused_before_it_is_queued(url: String) {

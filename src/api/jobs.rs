@@ -23,7 +23,7 @@ pub enum JobKindDto {
     SimulateMati,
     /// `POST /v1/simulate/mati/sweep`.
     SimulateMatiSweep,
-    /// `POST /v1/sweep`: one task per point, spread over the replicas.
+    /// `POST /v1/sweep`: its points in chunks, spread over the replicas.
     Sweep,
     /// `POST /v1/tradeoff`.
     Tradeoff,
@@ -240,7 +240,7 @@ impl From<JobState> for JobStateDto {
 /// A job's tasks.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct JobTasksDto {
-    /// Tasks in all (a sweep's points).
+    /// Tasks in all (a sweep's chunks of points, each claimed on its own).
     pub total: i64,
     /// Tasks ended.
     pub done: i64,
@@ -352,11 +352,11 @@ pub enum JobProgressDto {
         /// Milliseconds since the work started.
         elapsed_ms: f64,
     },
-    /// A job of several tasks (a sweep's points).
+    /// A job of several points (a sweep's), counted as the tasks that carry them end.
     Points {
-        /// Tasks finished.
+        /// Points answered (or, cancelled, ended).
         points_done: i64,
-        /// Tasks in all.
+        /// Points in all.
         points: i64,
     },
 }
@@ -521,10 +521,10 @@ pub fn rfc3339(ms: i64) -> String {
 
 impl From<&JobRecord> for JobDto {
     fn from(j: &JobRecord) -> Self {
-        let progress = if j.tasks_total > 1 {
+        let progress = if j.points_total > 1 {
             serde_json::to_value(JobProgressDto::Points {
-                points_done: j.tasks_done,
-                points: j.tasks_total,
+                points_done: j.points_done,
+                points: j.points_total,
             })
             .ok()
         } else {

@@ -1,8 +1,8 @@
 //! Durable jobs: long work submitted, run by any replica, and fetched later.
 //!
 //! A job is a request of one kind (`codesign`, `sweep`, ...) split into tasks; a co-design or a
-//! simulation is one task, a sweep one task per point, so that a large study spreads over every
-//! replica that shares the store. The [`Store`] keeps jobs and tasks in SQLite or PostgreSQL; a
+//! simulation is one task, a sweep one task per chunk of its points, so that a large study
+//! spreads over every replica that shares the store. The [`Store`] keeps jobs and tasks in SQLite or PostgreSQL; a
 //! [`Worker`] claims a task with a lease, renews it while the task runs (reporting progress and
 //! noticing cancellation), and records the answer. A task whose replica dies is claimed again
 //! once its lease runs out, up to a number of attempts. What a task does is the [`Runner`]'s
@@ -14,7 +14,7 @@ mod store;
 mod worker;
 
 pub use id::new_id;
-pub use model::{JobRecord, JobState, NewJob, Page, TaskOutcome};
+pub use model::{JobRecord, JobState, NewJob, NewTask, Page, TaskOutcome};
 pub use store::{Store, StoreError, single_task};
 pub use worker::{Runner, TaskRun, Worker, WorkerSettings};
 

@@ -63,16 +63,32 @@ pub enum TaskOutcome {
     Cancelled(Option<Value>),
 }
 
-/// A job to store: its kind, the request as given, its tasks' requests and, with an
-/// `Idempotency-Key`, the key and a hash of the body.
+/// A task to store: its request and how many of its job's points it carries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewTask {
+    /// The request.
+    pub request: Value,
+    /// The job's points it answers (a sweep's chunk of points; 1 for a task of its own).
+    pub points: i64,
+}
+
+impl NewTask {
+    /// A task that is its job's one point.
+    pub fn single(request: Value) -> Self {
+        Self { request, points: 1 }
+    }
+}
+
+/// A job to store: its kind, the request as given, its tasks and, with an `Idempotency-Key`,
+/// the key and a hash of the body.
 #[derive(Debug, Clone)]
 pub struct NewJob {
     /// The kind (`codesign`, `sweep`, ...).
     pub kind: String,
     /// The request as submitted.
     pub request: Value,
-    /// Each task's request, in order.
-    pub tasks: Vec<Value>,
+    /// Its tasks, in order.
+    pub tasks: Vec<NewTask>,
     /// `(key, body hash)` of an `Idempotency-Key` submission.
     pub idempotency: Option<(String, String)>,
     /// Who submitted it: the token's name, `""` when the service has no tokens. Only the same
@@ -101,6 +117,10 @@ pub struct JobRecord {
     pub tasks_total: i64,
     /// Its tasks that have ended.
     pub tasks_done: i64,
+    /// Its points: the tasks' points summed.
+    pub points_total: i64,
+    /// The points of its tasks that have ended.
+    pub points_done: i64,
     /// Claims of its tasks so far (a task claimed again after its replica died counts twice).
     pub attempts: i64,
     /// The last progress report, where there is one.

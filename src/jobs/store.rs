@@ -76,6 +76,13 @@ impl<'s> MigrationSource<'s> for Embedded {
                     Cow::Borrowed(include_str!("../../migrations/0002_job_owner.sql")),
                     false,
                 ),
+                Migration::new(
+                    3,
+                    Cow::Borrowed("task points"),
+                    MigrationType::Simple,
+                    Cow::Borrowed(include_str!("../../migrations/0003_task_points.sql")),
+                    false,
+                ),
             ])
         })
     }
@@ -92,6 +99,8 @@ pub struct Claimed {
     pub request: Value,
     /// Claims of it so far, this one included.
     pub attempts: i64,
+    /// The job's points it carries.
+    pub points: i64,
 }
 
 /// What a lease renewal found.
@@ -107,7 +116,7 @@ pub enum Renewal {
 }
 
 const JOB_COLUMNS: &str = "id, kind, owner, state, created_ms, started_ms, finished_ms, tasks_total, \
-    tasks_done, progress, result, problem, cancel_requested, version, \
+    tasks_done, points_total, points_done, progress, result, problem, cancel_requested, version, \
     (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t WHERE t.job_id = jobs.id) \
     AS attempts";
 
@@ -163,6 +172,8 @@ fn job_from(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
         finished_ms: row.try_get("finished_ms")?,
         tasks_total: row.try_get("tasks_total")?,
         tasks_done: row.try_get("tasks_done")?,
+        points_total: row.try_get("points_total")?,
+        points_done: row.try_get("points_done")?,
         attempts: row.try_get("attempts")?,
         progress: json(row.try_get("progress")?),
         result: json(row.try_get("result")?),
@@ -282,8 +293,8 @@ impl Store {
         }
         let inserted = sqlx::query(
             "INSERT INTO jobs (id, kind, request, state, created_ms, tasks_total, \
-             idempotency_key, body_hash, owner) \
-             SELECT $1, $2, $3, 'queued', $4, $5, $6, $7, $8 \
+             idempotency_key, body_hash, owner, points_total) \
+             SELECT $1, $2, $3, 'queued', $4, $5, $6, $7, $8, $10 \
              WHERE (SELECT COUNT(*) FROM jobs WHERE state IN ('queued', 'running')) < $9",
         )
         .bind(id)
@@ -295,6 +306,7 @@ impl Store {
         .bind(hash.clone())
         .bind(&job.owner)
         .bind(max_open as i64)
+        .bind(job.tasks.iter().map(|t| t.points).sum::<i64>())
         .execute(&mut *tx)
         .await;
         if let Ok(done) = &inserted
@@ -314,13 +326,14 @@ impl Store {
         }
         for (idx, task) in job.tasks.iter().enumerate() {
             sqlx::query(
-                "INSERT INTO tasks (job_id, idx, created_ms, request, state) \
-                 VALUES ($1, $2, $3, $4, 'queued')",
+                "INSERT INTO tasks (job_id, idx, created_ms, request, state, points) \
+                 VALUES ($1, $2, $3, $4, 'queued', $5)",
             )
             .bind(id)
             .bind(idx as i64)
             .bind(now)
-            .bind(task.to_string())
+            .bind(task.request.to_string())
+            .bind(task.points)
             .execute(&mut *tx)
             .await?;
         }
@@ -412,20 +425,24 @@ impl Store {
         .await?
         .rows_affected();
         if changed > 0 {
-            let ended = sqlx::query(
-                "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued'",
+            let ended: Vec<i64> = sqlx::query(
+                "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued' \
+                 RETURNING points",
             )
             .bind(id)
-            .execute(&mut *tx)
+            .fetch_all(&mut *tx)
             .await?
-            .rows_affected();
-            if ended > 0 {
+            .iter()
+            .map(|r| r.try_get("points"))
+            .collect::<Result<_, _>>()?;
+            if !ended.is_empty() {
                 sqlx::query(
-                    "UPDATE jobs SET tasks_done = tasks_done + $2, version = version + 1 \
-                     WHERE id = $1",
+                    "UPDATE jobs SET tasks_done = tasks_done + $2, points_done = points_done + $3, \
+                     version = version + 1 WHERE id = $1",
                 )
                 .bind(id)
-                .bind(ended as i64)
+                .bind(ended.len() as i64)
+                .bind(ended.iter().sum::<i64>())
                 .execute(&mut *tx)
                 .await?;
             }
@@ -441,10 +458,10 @@ impl Store {
     pub async fn fail_abandoned(&self, max_attempts: u32) -> Result<u64, StoreError> {
         let now = now_ms();
         let mut tx = self.pool.begin().await?;
-        let abandoned: Vec<String> = sqlx::query(
+        let abandoned: Vec<(String, i64)> = sqlx::query(
             "UPDATE tasks SET state = 'failed', problem = $3, lease_owner = NULL \
              WHERE state = 'running' AND lease_until_ms < $1 AND attempts >= $2 \
-             RETURNING job_id",
+             RETURNING job_id, points",
         )
         .bind(now)
         .bind(max_attempts as i64)
@@ -462,13 +479,15 @@ impl Store {
         .fetch_all(&mut *tx)
         .await?
         .iter()
-        .map(|r| r.try_get("job_id"))
-        .collect::<Result<_, _>>()?;
-        for job in &abandoned {
+        .map(|r| Ok((r.try_get("job_id")?, r.try_get("points")?)))
+        .collect::<Result<_, sqlx::Error>>()?;
+        for (job, points) in &abandoned {
             sqlx::query(
-                "UPDATE jobs SET tasks_done = tasks_done + 1, version = version + 1 WHERE id = $1",
+                "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $2, \
+                 version = version + 1 WHERE id = $1",
             )
             .bind(job)
+            .bind(points)
             .execute(&mut *tx)
             .await?;
         }
@@ -499,7 +518,7 @@ impl Store {
                  attempts = attempts + 1 \
                  WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
                      WHERE {open} ORDER BY state, created_ms, job_id, idx LIMIT 1 {lock}) \
-                 RETURNING job_id, idx, request, attempts"
+                 RETURNING job_id, idx, request, attempts, points"
             )
         };
         let until = now + lease.as_millis() as i64;
@@ -528,6 +547,7 @@ impl Store {
             idx: row.try_get("idx")?,
             request: json(row.try_get("request")?).unwrap_or(Value::Null),
             attempts: row.try_get("attempts")?,
+            points: row.try_get("points")?,
         };
         sqlx::query(
             "UPDATE jobs SET state = 'running', started_ms = COALESCE(started_ms, $2), \
@@ -642,12 +662,14 @@ impl Store {
             return Ok(ended);
         }
         sqlx::query(
-            "UPDATE jobs SET tasks_done = tasks_done + 1, version = version + 1, \
+            "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $3, \
+             version = version + 1, \
              progress = CASE WHEN tasks_total = 1 THEN COALESCE($2, progress) ELSE progress END \
              WHERE id = $1",
         )
         .bind(&task.job_id)
         .bind(progress)
+        .bind(task.points)
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;

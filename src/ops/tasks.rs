@@ -7,6 +7,7 @@
 //! run). A task's work takes the job's cancellation flag and reports progress to it, so a
 //! cancelled co-design answers with its incumbent.
 
+use std::ops::Range;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -25,7 +26,7 @@ use crate::api::require::{StudyRequireDto, unmet_problem};
 use crate::api::sweep::SweepRequest;
 use crate::config::Settings;
 use crate::control::{Progress, Stop};
-use crate::jobs::{NewJob, TaskOutcome, TaskRun, single_task};
+use crate::jobs::{NewJob, NewTask, TaskOutcome, TaskRun, single_task};
 use crate::model::ValidationError;
 
 /// The kind of job a synchronous route's request makes (for `Prefer: respond-async`).
@@ -72,15 +73,15 @@ fn under(prefix: &str, e: ApiError) -> ApiError {
     }
 }
 
-/// Validates `request` as its route would, without solving, and splits it into tasks: one
-/// per point of a sweep, one for anything else. Errors name fields under `prefix` (`request`
+/// Validates `request` as its route would, without solving, and splits it into tasks: a
+/// sweep's points in chunks, one task for anything else. Errors name fields under `prefix` (`request`
 /// for `POST /v1/jobs`, nothing for `Prefer: respond-async`).
 pub fn plan_job(
     kind: &str,
     request: &Value,
     settings: &Settings,
     prefix: &str,
-) -> Result<Vec<Value>, ApiError> {
+) -> Result<Vec<NewTask>, ApiError> {
     let Some(operation) = operation_of_kind(kind) else {
         let known: Vec<&str> = OPERATIONS
             .into_iter()
@@ -95,8 +96,12 @@ pub fn plan_job(
     };
     let bytes = serde_json::to_vec(request).map_err(|e| ApiError::Internal(e.to_string()))?;
     let max_time = Duration::from_millis(settings.max_time_limit_ms);
-    let one = || Ok(vec![json!({"path": operation.path(), "body": request})]);
-    let checked: Result<Vec<Value>, ApiError> = (|| match Request::parse(operation, &bytes)? {
+    let one = || {
+        Ok(vec![NewTask::single(
+            json!({"path": operation.path(), "body": request}),
+        )])
+    };
+    let checked: Result<Vec<NewTask>, ApiError> = (|| match Request::parse(operation, &bytes)? {
         Request::Codesign(req) => {
             let input = req.to_input(&settings.limits, max_time)?;
             super::run::credible_request(&req, &input)?;
@@ -143,47 +148,103 @@ pub fn plan_job(
     checked.map_err(|e| under(prefix, e))
 }
 
-/// A sweep's tasks: the sweep narrowed to each point of its grid in turn, after every point
-/// is validated as `/v1/sweep` validates it.
+/// Most co-design solves (points times series) one task of a sweep carries: about a quarter of
+/// a second of one core's work at the worked instance's size, so that what a task costs the job
+/// path (its claim, its lease and its answer, a few milliseconds) is small beside its work.
+pub const SWEEP_TASK_SOLVES: usize = 256;
+
+/// Fewest tasks a sweep with as many points is split into, so that the replicas of a fleet share
+/// even a small sweep and its progress moves in steps.
+pub const SWEEP_MIN_TASKS: usize = 16;
+
+/// A sweep's tasks, after every point is validated as `/v1/sweep` validates it: the sweep
+/// narrowed to one block of its grid each (see [`grid_blocks`]), in grid order, so that the
+/// tasks' points joined are the sweep's.
 fn sweep_tasks(
     req: &SweepRequest,
     doc: &Value,
     settings: &Settings,
-) -> Result<Vec<Value>, ApiError> {
+) -> Result<Vec<NewTask>, ApiError> {
     let base = base_document(doc, "sweep");
     let axes = req.axes(&base)?;
-    let (_, _, planned) = plan_study(&base, &axes, &sweep_study(req), settings)?;
-    let narrow = |axis: &mut Value, value: f64| {
+    let (series, _, planned) = plan_study(&base, &axes, &sweep_study(req), settings)?;
+    let per_task = (SWEEP_TASK_SOLVES / series.len().max(1))
+        .min(planned.points.len().div_ceil(SWEEP_MIN_TASKS))
+        .max(1);
+    let lens: Vec<usize> = axes.iter().map(|a| a.axis.len()).collect();
+    let narrow = |axis: &mut Value, values: &[f64]| {
         if let Value::Object(map) = axis {
             for key in ["from", "to", "steps"] {
                 map.shift_remove(key);
             }
-            map.insert("values".into(), json!([value]));
+            map.insert("values".into(), json!(values));
         }
     };
-    Ok(planned
-        .points
-        .iter()
-        .map(|point| {
+    Ok(grid_blocks(&lens, per_task)
+        .into_iter()
+        .map(|block| {
             let mut body = doc.clone();
             if let Value::Object(map) = &mut body {
                 map.shift_remove("require");
             }
             let sweep = &mut body["sweep"];
-            if sweep.get("parameters").is_some() {
-                for (k, &j) in point.iter().enumerate() {
-                    narrow(&mut sweep["parameters"][k], axes[k].axis.values()[j]);
+            for (k, range) in block.iter().enumerate() {
+                let values = &axes[k].axis.values()[range.clone()];
+                if sweep.get("parameters").is_some() {
+                    narrow(&mut sweep["parameters"][k], values);
+                } else {
+                    narrow(sweep, values);
                 }
-            } else {
-                narrow(sweep, axes[0].axis.values()[point[0]]);
             }
-            json!({"path": "/v1/sweep", "body": body})
+            NewTask {
+                request: json!({"path": "/v1/sweep", "body": body}),
+                points: block.iter().map(ExactSizeIterator::len).product::<usize>() as i64,
+            }
         })
         .collect())
 }
 
+/// The grid of axes of lengths `lens` (the first outermost) in blocks of at most `size` points
+/// (at least one), each a range of every axis, in grid order: the axes inside the outermost
+/// axis whose inner block fits are whole, that axis is cut into ranges, the axes outside it
+/// take one value at a time. Each block is a grid of its own, so a sweep narrowed to it answers
+/// its points, and the blocks' points joined in order are the grid's.
+pub fn grid_blocks(lens: &[usize], size: usize) -> Vec<Vec<Range<usize>>> {
+    if lens.contains(&0) {
+        return vec![];
+    }
+    let size = size.max(1);
+    let inner = |k: usize| lens[k + 1..].iter().product::<usize>();
+    let Some(cut) = (0..lens.len()).find(|&k| inner(k) <= size) else {
+        return vec![vec![]];
+    };
+    let step = (size / inner(cut)).max(1);
+    let mut blocks: Vec<Vec<Range<usize>>> = vec![vec![]];
+    for (k, &len) in lens.iter().enumerate() {
+        let ranges: Vec<Range<usize>> = match k.cmp(&cut) {
+            std::cmp::Ordering::Less => (0..len).map(|i| i..i + 1).collect(),
+            std::cmp::Ordering::Equal => (0..len)
+                .step_by(step)
+                .map(|a| a..(a + step).min(len))
+                .collect(),
+            std::cmp::Ordering::Greater => std::iter::once(0..len).collect(),
+        };
+        blocks = blocks
+            .into_iter()
+            .flat_map(|b| {
+                ranges.iter().map(move |r| {
+                    let mut b = b.clone();
+                    b.push(r.clone());
+                    b
+                })
+            })
+            .collect();
+    }
+    blocks
+}
+
 /// The job's answer from its tasks' outcomes, in order: a sweep's points joined (its
-/// `elapsed_ms` the points' times summed), anything else its one task's answer.
+/// `elapsed_ms` the tasks' times summed), anything else its one task's answer.
 pub fn merge(kind: &str, request: &Value, outcomes: &[TaskOutcome]) -> Option<TaskOutcome> {
     if kind != "sweep" {
         return single_task(kind, request, outcomes);
@@ -308,4 +369,65 @@ pub fn new_job(
         idempotency,
         owner,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blocks' points, joined in order, are the grid's points in grid order, each block
+    /// holds at most `size` points (one point when even a single value of the innermost axis
+    /// is more), and a block is as large as the cut allows.
+    /// The points of the grid of `ranges`, the first outermost.
+    fn points_of(ranges: &[Range<usize>]) -> Vec<Vec<usize>> {
+        ranges.iter().fold(vec![vec![]], |points, r| {
+            points
+                .iter()
+                .flat_map(|p| {
+                    r.clone().map(move |i| {
+                        let mut q: Vec<usize> = p.clone();
+                        q.push(i);
+                        q
+                    })
+                })
+                .collect()
+        })
+    }
+
+    #[test]
+    fn grid_blocks_cover_the_grid_in_order() {
+        for lens in [
+            vec![1],
+            vec![7],
+            vec![10_000],
+            vec![3, 7],
+            vec![7, 3],
+            vec![2, 5000],
+        ] {
+            let whole: Vec<Range<usize>> = lens.iter().map(|&n| 0..n).collect();
+            let grid = points_of(&whole);
+            for size in [1, 2, 3, 5, 6, 7, 8, 20, 21, 22, 128, 10_000, 20_000] {
+                let blocks = grid_blocks(&lens, size);
+                let mut joined = Vec::new();
+                for block in &blocks {
+                    let n: usize = block.iter().map(ExactSizeIterator::len).product();
+                    assert!(n >= 1 && n <= size, "{lens:?} {size} {block:?}");
+                    joined.extend(points_of(block));
+                }
+                assert_eq!(joined, grid, "{lens:?} in blocks of {size}");
+                let points = grid.len();
+                let fewest = points.div_ceil(size);
+                let inner: usize = lens[1..].iter().product();
+                if size >= inner || lens.len() == 1 {
+                    // Cut on the outermost axis: as few blocks as ranges of it allow.
+                    let step = (size / inner).max(1).min(lens[0]);
+                    assert_eq!(blocks.len(), lens[0].div_ceil(step), "{lens:?} {size}");
+                    assert!(blocks.len() >= fewest);
+                }
+            }
+        }
+        // No axes: the one empty point; an empty axis: no points.
+        assert_eq!(grid_blocks(&[], 4), vec![Vec::<Range<usize>>::new()]);
+        assert_eq!(grid_blocks(&[3, 0], 4), Vec::<Vec<Range<usize>>>::new());
+    }
 }

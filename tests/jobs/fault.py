@@ -9,9 +9,9 @@
                                  found; a large co-design and a four-method sweep whose client
                                  hangs up must free their slot within 100 ms
 
-Each submits a 40-task sweep (a random 6-rate instance at 40 weights of the control cost), kills a
-replica while tasks run, and checks that the job then succeeds with every task's result exactly
-once, in order, equal to the synchronous /v1/sweep answer, and that the killed replica's tasks
+Each submits a 40-point sweep (a random 6-rate instance at 40 weights of the control cost, in
+TASKS tasks of 3 points), kills a replica while tasks run, and checks that the job then succeeds
+with every task's result exactly once, in order, equal to the synchronous /v1/sweep answer, and that the killed replica's tasks
 were claimed again within the lease time (plus one renewal and one poll). Everything is bounded
 in time; every server listens on 127.0.0.1.
 """
@@ -29,6 +29,8 @@ import urllib.request
 
 LEASE_MS = 2000
 POINTS = 40
+# The sweep's tasks: chunks of ceil(40 / 16) = 3 points (src/ops/tasks.rs: at least 16 tasks).
+TASKS = 14
 
 
 def free_port():
@@ -174,7 +176,7 @@ def run(mode, binary, where):
         sync_s = time.time() - started
         print(f"{mode}: synchronous sweep of {POINTS} points in {sync_s:.1f} s")
         status, job = call(victim.base, "POST", "/v1/jobs", {"kind": "sweep", "request": body})
-        if status != 202 or job["tasks"]["total"] != POINTS:
+        if status != 202 or job["tasks"]["total"] != TASKS:
             victim.fail(f"submission answered {status}: {job}")
         job_id = job["id"]
         wait_running(victim.base, job_id, 2)
@@ -215,23 +217,25 @@ def run(mode, binary, where):
             survivor.fail(f"{len(points)} points, not {POINTS}")
         if strip(job["result"]) != strip(sync):
             survivor.fail("the job's points differ from the synchronous sweep's")
-        retried = job["attempts"] - POINTS
+        if job["progress"] != {"kind": "points", "points_done": POINTS, "points": POINTS}:
+            survivor.fail(f"the job's progress is {job['progress']}")
+        retried = job["attempts"] - TASKS
         if retried < 1:
-            survivor.fail(f"no task was claimed again ({job['attempts']} claims of {POINTS} tasks)")
+            survivor.fail(f"no task was claimed again ({job['attempts']} claims of {TASKS} tasks)")
         once = f"SELECT COUNT(*) FROM tasks WHERE job_id = '{job_id}' AND state = 'succeeded' " \
                f"AND result IS NOT NULL"
-        if db_count(mode, where, once) != POINTS:
+        if db_count(mode, where, once) != TASKS:
             survivor.fail("not every task holds exactly one answer")
         # The lease, one renewal period, one idle poll, one task's run (the survivor's workers
         # are busy with tasks of their own and claim the expired ones when they finish), a
         # restart for SQLite, and half a second of margin.
-        task_s = sync_s * 2 / POINTS
+        task_s = sync_s * 2 / TASKS
         allowed = (LEASE_MS / 1000 + 0.04 + 0.25 + task_s
                    + (restart_s if mode == "sqlite" else 0.0) + 0.5)
         if takeover is None or takeover > allowed:
             survivor.fail(f"the killed replica's tasks were taken over after {takeover} s, "
                           f"more than {allowed:.2f} s")
-        print(f"{mode}: job succeeded, {POINTS} points once each and equal to the synchronous "
+        print(f"{mode}: job succeeded, {POINTS} points in {TASKS} tasks once each, equal to the synchronous "
               f"answer; {retried} task(s) claimed again; the killed replica's leases taken over "
               f"{takeover:.2f} s after the kill (lease {LEASE_MS} ms)")
     finally:

@@ -100,8 +100,8 @@ fn accepted(record: &JobRecord, created: bool) -> Result<Response, ApiError> {
 /// Submits a job: `kind` names the synchronous route whose work it is and `request` is that
 /// route's body, validated now as the route would (a bad one is a 422 naming
 /// `request.<field>`). Answers 202 with `Location: /v1/jobs/{id}`; with an `Idempotency-Key`
-/// already used for the same body, 200 and that job. A sweep is split into one task per
-/// point, which any replica sharing the store may run.
+/// already used for the same body, 200 and that job. A sweep is split into tasks of a chunk of
+/// points each, which any replica sharing the store may run.
 #[utoipa::path(post, path = "/v1/jobs", tag = "jobs", request_body = SubmitJobRequest,
     params(("Idempotency-Key" = Option<String>, Header, description = "Submitting the same key and body again returns the same job")),
     responses(
