@@ -155,6 +155,7 @@ on_both_stores!(
     a_job_belongs_to_the_token_that_submitted_it,
     a_job_whose_tasks_have_all_ended_always_ends,
     the_open_jobs_cap_is_exact_under_concurrent_submissions,
+    every_change_is_pushed_to_the_jobs_followers_in_order,
 );
 
 /// Twenty submissions at once against a cap of five: exactly five are stored, the others are
@@ -176,6 +177,64 @@ async fn the_open_jobs_cap_is_exact_under_concurrent_submissions(url: String) {
         }
     }
     assert_eq!((stored, full), (5, 15));
+}
+
+/// Every change a store makes reaches the job's followers, in order and none skipped, however
+/// fast the changes come: on the replica that made them and (PostgreSQL) on another replica
+/// sharing the database, each with the job as it then stood and without its result.
+async fn every_change_is_pushed_to_the_jobs_followers_in_order(url: String) {
+    use sdmc_codesign::jobs::events::JobChange;
+    use sdmc_codesign::jobs::{JobState, Store, TaskOutcome};
+    let store = Store::open(&url).await.unwrap();
+    let mut stores = vec![store.clone()];
+    if url.starts_with("postgres") {
+        stores.push(Store::open(&url).await.unwrap());
+    }
+    let started = std::time::Instant::now();
+    while !stores.iter().all(|s| s.events().live()) {
+        assert!(started.elapsed() < Duration::from_secs(10), "no listener");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    store.submit("f", &one_task_job(), 10).await.unwrap();
+    let mut followers: Vec<_> = stores.iter().map(|s| s.events().follow("f")).collect();
+    let lease = Duration::from_secs(30);
+    let task = store.claim("r1", lease, 3).await.unwrap().unwrap();
+    let progress = json!({"kind": "runs", "runs_done": 3, "runs": 8, "elapsed_ms": 1.0});
+    store
+        .renew(&task, "r1", lease, Some(&progress))
+        .await
+        .unwrap();
+    let answer = TaskOutcome::Succeeded(json!({"cost": 1.5}));
+    assert!(store.complete(&task, "r1", &answer, None).await.unwrap());
+    for follower in &mut followers {
+        let mut heard: Vec<(JobState, i64, i64, Option<Value>)> = Vec::new();
+        while heard
+            .last()
+            .is_none_or(|(state, ..)| *state != JobState::Succeeded)
+        {
+            let change = tokio::time::timeout(Duration::from_secs(10), follower.next())
+                .await
+                .expect("a change within 10 s");
+            match change {
+                JobChange::Changed(job) => {
+                    assert_eq!(job.result, None);
+                    heard.push((job.state, job.version, job.tasks_done, job.progress.clone()));
+                }
+                JobChange::Resync => panic!("nothing was missed"),
+            }
+        }
+        let running = Some(progress.clone());
+        assert_eq!(
+            heard,
+            [
+                (JobState::Running, 1, 0, None),
+                (JobState::Running, 2, 0, running.clone()),
+                (JobState::Running, 3, 1, running.clone()),
+                (JobState::Succeeded, 4, 1, running),
+            ]
+        );
+    }
+    assert_eq!(store.get("f").await.unwrap().unwrap().version, 4);
 }
 
 /// A job of one task, as the store-level scenarios submit it.
@@ -493,7 +552,11 @@ async fn events_stream_every_change_and_resume_after_the_last_seen(url: String) 
     let (last_id, last_event, last_data) = seen.last().unwrap();
     assert_eq!(last_event, "succeeded");
     assert_eq!(last_data["state"], "succeeded");
-    assert!(last_data["result"]["points"].is_array());
+    // The events carry the job without its result, which is one GET of `links.self` away.
+    assert!(seen.iter().all(|(.., data)| data.get("result").is_none()));
+    let link = last_data["links"]["self"].as_str().unwrap();
+    assert_eq!(link, format!("/v1/jobs/{id}"));
+    assert!(get(&app, link).await.body["result"]["points"].is_array());
     // Resuming after the last event seen: nothing has changed since, and the job has ended.
     let resumed = send_with(
         app.clone(),

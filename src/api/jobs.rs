@@ -410,7 +410,7 @@ pub struct JobEventDto {
     /// The job's state.
     #[schema(value_type = JobStateDto)]
     pub event: String,
-    /// The job (a `JobDto`), as JSON.
+    /// The job (a `JobDto` without its `result`: GET `links.self` for it), as JSON.
     pub data: String,
 }
 

@@ -1,10 +1,10 @@
 //! What the store keeps: jobs, their states, and what a task ends with.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// Where a job is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum JobState {
     /// Accepted; no task has started.
@@ -96,8 +96,8 @@ pub struct NewJob {
     pub owner: String,
 }
 
-/// A job as stored.
-#[derive(Debug, Clone, PartialEq)]
+/// A job as stored (and, without its result, as its changes are announced: [`super::events`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JobRecord {
     /// The id.
     pub id: String,

@@ -18,6 +18,7 @@ use sqlx::migrate::{Migration, MigrationSource, MigrationType, Migrator};
 use sqlx::{AnyPool, Row};
 use thiserror::Error;
 
+use super::events::{CHANNEL, JobEvents, MAX_NOTICE, Notice};
 use super::model::{JobRecord, JobState, NewJob, Page, TaskOutcome};
 use super::now_ms;
 
@@ -115,10 +116,22 @@ pub enum Renewal {
     Lost,
 }
 
-const JOB_COLUMNS: &str = "id, kind, owner, state, created_ms, started_ms, finished_ms, tasks_total, \
-    tasks_done, points_total, points_done, progress, result, problem, cancel_requested, version, \
-    (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t WHERE t.job_id = jobs.id) \
-    AS attempts";
+/// A job's columns but its result.
+macro_rules! job_fields {
+    () => {
+        "id, kind, owner, state, created_ms, started_ms, finished_ms, tasks_total, tasks_done, \
+         points_total, points_done, progress, problem, cancel_requested, version, \
+         (SELECT CAST(COALESCE(SUM(t.attempts), 0) AS BIGINT) FROM tasks t \
+         WHERE t.job_id = jobs.id) AS attempts"
+    };
+}
+
+/// A job's columns, as [`job_from`] reads them.
+const JOB_COLUMNS: &str = concat!(job_fields!(), ", result");
+
+/// A job's columns without its result, as a change is announced: what a change statement
+/// returns.
+const CHANGE_COLUMNS: &str = concat!(job_fields!(), ", CAST(NULL AS TEXT) AS result");
 
 /// The PostgreSQL advisory lock submissions take in turn, so that the open-jobs cap is exact.
 const SUBMIT_LOCK: i64 = 0x5d3c_0001;
@@ -133,6 +146,7 @@ pub struct Store {
     pool: AnyPool,
     backend: Backend,
     merge: Arc<Merge>,
+    events: Arc<JobEvents>,
 }
 
 impl std::fmt::Debug for Store {
@@ -237,11 +251,62 @@ impl Store {
             .run(&pool)
             .await
             .map_err(|e| StoreError::Unavailable(e.to_string()))?;
-        Ok(Self {
+        let store = Self {
             pool,
             backend,
             merge: Arc::new(single_task),
+            events: Arc::new(JobEvents::default()),
+        };
+        if backend == Backend::Sqlite {
+            store.events.set_live(true);
+        } else {
+            tokio::spawn(listen(
+                store.pool.clone(),
+                Arc::downgrade(&store.events),
+                url,
+            ));
+        }
+        Ok(store)
+    }
+
+    /// The followers of this replica's jobs: every change this store makes, or (on PostgreSQL)
+    /// any replica's store makes, is announced to them.
+    pub fn events(&self) -> &Arc<JobEvents> {
+        &self.events
+    }
+
+    /// Announces the change that returned `row` (its [`CHANGE_COLUMNS`]; none when nothing
+    /// changed): on SQLite to this replica's followers, on PostgreSQL by `NOTIFY` to every
+    /// replica's. A failure is logged, not returned: the change itself is stored, and a
+    /// follower that hears nothing for a while reads its job again.
+    async fn announce(&self, row: Option<&AnyRow>) {
+        let Some(row) = row else { return };
+        let job = match job_from(row) {
+            Ok(job) => job,
+            Err(err) => return tracing::warn!(%err, "reading a changed job"),
+        };
+        if self.backend == Backend::Sqlite {
+            return self.events.changed(job);
+        }
+        let id = job.id.clone();
+        let whole = serde_json::to_string(&Notice {
+            id: id.clone(),
+            job: Some(job),
         })
+        .unwrap_or_default();
+        let payload = if whole.len() <= MAX_NOTICE {
+            whole
+        } else {
+            serde_json::to_string(&Notice { id, job: None }).unwrap_or_default()
+        };
+        if let Err(err) = sqlx::query("SELECT pg_notify($1, $2)")
+            .bind(CHANNEL)
+            .bind(payload)
+            .execute(&self.pool)
+            .await
+        {
+            tracing::warn!(%err, "announcing a job's change");
+        }
     }
 
     /// The store with `merge` making jobs' answers from their tasks' (by default a job of one
@@ -416,15 +481,13 @@ impl Store {
         // The request, the queued tasks' end and the job's count of ended tasks in one
         // transaction, so that the count always says when every task has ended.
         let mut tx = self.pool.begin().await?;
-        let changed = sqlx::query(
+        let sql = format!(
             "UPDATE jobs SET cancel_requested = 1, version = version + 1 \
-             WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0",
-        )
-        .bind(id)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        if changed > 0 {
+             WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0 \
+             RETURNING {CHANGE_COLUMNS}"
+        );
+        let mut changed = sqlx::query(&sql).bind(id).fetch_optional(&mut *tx).await?;
+        if changed.is_some() {
             let ended: Vec<i64> = sqlx::query(
                 "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued' \
                  RETURNING points",
@@ -436,17 +499,19 @@ impl Store {
             .map(|r| r.try_get("points"))
             .collect::<Result<_, _>>()?;
             if !ended.is_empty() {
-                sqlx::query(
+                let sql = format!(
                     "UPDATE jobs SET tasks_done = tasks_done + $2, points_done = points_done + $3, \
-                     version = version + 1 WHERE id = $1",
-                )
-                .bind(id)
-                .bind(ended.len() as i64)
-                .bind(ended.iter().sum::<i64>())
-                .execute(&mut *tx)
-                .await?;
+                     version = version + 1 WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
+                );
+                changed = sqlx::query(&sql)
+                    .bind(id)
+                    .bind(ended.len() as i64)
+                    .bind(ended.iter().sum::<i64>())
+                    .fetch_optional(&mut *tx)
+                    .await?;
             }
             tx.commit().await?;
+            self.announce(changed.as_ref()).await;
             self.finish_if_done(id, now).await?;
         }
         self.get(id).await
@@ -481,17 +546,24 @@ impl Store {
         .iter()
         .map(|r| Ok((r.try_get("job_id")?, r.try_get("points")?)))
         .collect::<Result<_, sqlx::Error>>()?;
+        let sql = format!(
+            "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $2, \
+             version = version + 1 WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
+        );
+        let mut changed = Vec::with_capacity(abandoned.len());
         for (job, points) in &abandoned {
-            sqlx::query(
-                "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $2, \
-                 version = version + 1 WHERE id = $1",
-            )
-            .bind(job)
-            .bind(points)
-            .execute(&mut *tx)
-            .await?;
+            changed.push(
+                sqlx::query(&sql)
+                    .bind(job)
+                    .bind(points)
+                    .fetch_optional(&mut *tx)
+                    .await?,
+            );
         }
         tx.commit().await?;
+        for row in &changed {
+            self.announce(row.as_ref()).await;
+        }
         Ok(abandoned.len() as u64)
     }
 
@@ -549,14 +621,16 @@ impl Store {
             attempts: row.try_get("attempts")?,
             points: row.try_get("points")?,
         };
-        sqlx::query(
+        let sql = format!(
             "UPDATE jobs SET state = 'running', started_ms = COALESCE(started_ms, $2), \
-             version = version + 1 WHERE id = $1 AND state = 'queued'",
-        )
-        .bind(&claimed.job_id)
-        .bind(now)
-        .execute(&self.pool)
-        .await?;
+             version = version + 1 WHERE id = $1 AND state = 'queued' RETURNING {CHANGE_COLUMNS}"
+        );
+        let started = sqlx::query(&sql)
+            .bind(&claimed.job_id)
+            .bind(now)
+            .fetch_optional(&self.pool)
+            .await?;
+        self.announce(started.as_ref()).await;
         Ok(Some(claimed))
     }
 
@@ -587,14 +661,17 @@ impl Store {
             return Ok(Renewal::Lost);
         }
         if let Some(p) = progress {
-            sqlx::query(
+            let sql = format!(
                 "UPDATE jobs SET progress = $1, version = version + 1 \
-                 WHERE id = $2 AND tasks_total = 1 AND (progress IS NULL OR progress <> $1)",
-            )
-            .bind(p)
-            .bind(&task.job_id)
-            .execute(&self.pool)
-            .await?;
+                 WHERE id = $2 AND tasks_total = 1 AND (progress IS NULL OR progress <> $1) \
+                 RETURNING {CHANGE_COLUMNS}"
+            );
+            let reported = sqlx::query(&sql)
+                .bind(p)
+                .bind(&task.job_id)
+                .fetch_optional(&self.pool)
+                .await?;
+            self.announce(reported.as_ref()).await;
         }
         let cancel: i64 = sqlx::query("SELECT cancel_requested FROM jobs WHERE id = $1")
             .bind(&task.job_id)
@@ -661,18 +738,20 @@ impl Store {
             }
             return Ok(ended);
         }
-        sqlx::query(
+        let sql = format!(
             "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $3, \
              version = version + 1, \
              progress = CASE WHEN tasks_total = 1 THEN COALESCE($2, progress) ELSE progress END \
-             WHERE id = $1",
-        )
-        .bind(&task.job_id)
-        .bind(progress)
-        .bind(task.points)
-        .execute(&mut *tx)
-        .await?;
+             WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
+        );
+        let counted = sqlx::query(&sql)
+            .bind(&task.job_id)
+            .bind(progress)
+            .bind(task.points)
+            .fetch_optional(&mut *tx)
+            .await?;
         tx.commit().await?;
+        self.announce(counted.as_ref()).await;
         self.finish_if_done(&task.job_id, now_ms()).await?;
         Ok(true)
     }
@@ -758,17 +837,20 @@ impl Store {
                 None => (JobState::Cancelled, None, None),
             }
         };
-        sqlx::query(
+        let sql = format!(
             "UPDATE jobs SET state = $1, result = $2, problem = $3, finished_ms = $4, \
-             version = version + 1 WHERE id = $5 AND state IN ('queued', 'running')",
-        )
-        .bind(state.as_str())
-        .bind(result.map(|v| v.to_string()))
-        .bind(problem.map(|v| v.to_string()))
-        .bind(now)
-        .bind(id)
-        .execute(&self.pool)
-        .await?;
+             version = version + 1 WHERE id = $5 AND state IN ('queued', 'running') \
+             RETURNING {CHANGE_COLUMNS}"
+        );
+        let ended = sqlx::query(&sql)
+            .bind(state.as_str())
+            .bind(result.map(|v| v.to_string()))
+            .bind(problem.map(|v| v.to_string()))
+            .bind(now)
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        self.announce(ended.as_ref()).await;
         Ok(())
     }
 
@@ -809,5 +891,79 @@ impl Store {
                 .await?
                 .try_get("n")?;
         Ok((by_state, queued, attempts))
+    }
+}
+
+/// On PostgreSQL: hears every replica's announcements on one connection `LISTEN`ing on
+/// [`CHANNEL`] and hands each to this replica's followers of its job, reading the job from `pool`
+/// when its notice was too large to carry it. A lost connection is made again and the followers
+/// told to read their jobs (what was announced meanwhile is lost). It stops at its first notice
+/// or reconnection after the store's last handle is gone.
+async fn listen(pool: AnyPool, events: std::sync::Weak<JobEvents>, url: String) {
+    use sqlx::postgres::PgListener;
+    let mut listener: Option<PgListener> = None;
+    loop {
+        if events.strong_count() == 0 {
+            return;
+        }
+        let Some(heard) = listener.as_mut() else {
+            match PgListener::connect(&url).await {
+                Ok(mut l) => match l.listen(CHANNEL).await {
+                    Ok(()) => {
+                        listener = Some(l);
+                        if let Some(events) = events.upgrade() {
+                            events.set_live(true);
+                            events.resync();
+                        }
+                    }
+                    Err(err) => tracing::warn!(%err, "listening for job changes"),
+                },
+                Err(err) => tracing::warn!(%err, "connecting to listen for job changes"),
+            }
+            if listener.is_none() {
+                tokio::time::sleep(Duration::from_secs(1)).await;
+            }
+            continue;
+        };
+        match heard.try_recv().await {
+            Ok(Some(notice)) => {
+                let Some(events) = events.upgrade() else {
+                    return;
+                };
+                match serde_json::from_str::<Notice>(notice.payload()) {
+                    Ok(Notice { job: Some(job), .. }) => events.changed(job),
+                    Ok(Notice { id, job: None }) if events.followed(&id) => {
+                        let sql = format!("SELECT {CHANGE_COLUMNS} FROM jobs WHERE id = $1");
+                        match sqlx::query(&sql).bind(&id).fetch_optional(&pool).await {
+                            Ok(Some(row)) => match job_from(&row) {
+                                Ok(job) => events.changed(job),
+                                Err(err) => tracing::warn!(%err, "reading a changed job"),
+                            },
+                            Ok(None) => {}
+                            Err(err) => {
+                                tracing::warn!(%err, "reading a changed job");
+                                events.resync();
+                            }
+                        }
+                    }
+                    Ok(_) => {}
+                    Err(err) => tracing::warn!(%err, "a job change notice that does not parse"),
+                }
+            }
+            // The connection was lost; the next call makes it again.
+            Ok(None) => {
+                if let Some(events) = events.upgrade() {
+                    events.resync();
+                }
+            }
+            Err(err) => {
+                tracing::warn!(%err, "hearing job changes");
+                if let Some(events) = events.upgrade() {
+                    events.set_live(false);
+                }
+                listener = None;
+                tokio::time::sleep(Duration::from_secs(1)).await;
+            }
+        }
     }
 }

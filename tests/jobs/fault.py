@@ -8,6 +8,11 @@
                                  cancelled mid-run, must end within 100 ms with what they had
                                  found; a large co-design and a four-method sweep whose client
                                  hangs up must free their slot within 100 ms
+  fault.py pressure BINARY URL   three replicas (each with its default pool of 8 and a listener)
+                                 on a PostgreSQL that serves 20 connections: 2,000 worked
+                                 co-design jobs from 8 submitters, 60 event streams open on them;
+                                 every job must end succeeded and every stream with its job's final
+                                 state, its versions in order
 
 Each submits a 40-point sweep (a random 6-rate instance at 40 weights of the control cost, in
 TASKS tasks of 3 points), kills a replica while tasks run, and checks that the job then succeeds
@@ -366,10 +371,126 @@ def disconnect(binary, where):
         replica.stop()
 
 
+def with_retry(base, method, path, body=None, deadline=None):
+    """A call that waits out 503s (a full queue, a store out of connections) as a client should:
+    after Retry-After, until `deadline`."""
+    while True:
+        try:
+            status, answer = call(base, method, path, body, timeout=30)
+        except OSError as err:
+            status, answer = None, str(err)
+        if status != 503 and status is not None:
+            return status, answer
+        if time.time() > deadline:
+            raise SystemExit(f"FAIL pressure: {method} {path} still {status} at the deadline: {answer}")
+        time.sleep(0.2)
+
+
+def stream(base, job_id, deadline):
+    """The events of one job, read to the stream's end: [(version, state)]. A 503 at the start
+    (the store out of connections) is retried; a dropped stream is resumed with Last-Event-ID."""
+    events, last = [], None
+    while time.time() < deadline:
+        headers = {"last-event-id": str(last)} if last is not None else {}
+        req = urllib.request.Request(f"{base}/v1/jobs/{job_id}/events", headers=headers)
+        try:
+            with urllib.request.urlopen(req, timeout=60) as r:
+                version = None
+                for line in r:
+                    line = line.decode().rstrip("\n")
+                    if line.startswith("id:"):
+                        version = int(line[3:].strip())
+                    elif line.startswith("event:"):
+                        events.append((version, line[6:].strip()))
+                        last = version
+        except urllib.error.HTTPError as e:
+            if e.code != 503:
+                return events + [(None, f"HTTP {e.code}")]
+            time.sleep(0.2)
+            continue
+        except OSError:
+            time.sleep(0.2)
+            continue
+        if events and events[-1][1] in ("succeeded", "failed", "cancelled"):
+            return events
+    return events
+
+
+def pressure(binary, url):
+    from concurrent.futures import ThreadPoolExecutor
+    jobs_n, streams_n = 2000, 60
+    body = {"kind": "codesign", "request": json.load(open("tests/fixtures/worked-instance.json"))}
+    replicas = [Replica(binary, {"SDMC_DATABASE_URL": url}, name) for name in "abc"]
+    try:
+        for r in replicas:
+            r.start()
+        deadline = time.time() + 300
+        started = time.time()
+        watched = []
+        with ThreadPoolExecutor(8) as pool, ThreadPoolExecutor(streams_n) as followers:
+            def submit(i):
+                status, job = with_retry(replicas[i % 3].base, "POST", "/v1/jobs", body, deadline)
+                if status != 202:
+                    raise SystemExit(f"FAIL pressure: submission {i} answered {status}: {job}")
+                return job["id"]
+            ids = []
+            streams = []
+            for i, job_id in enumerate(pool.map(submit, range(jobs_n))):
+                ids.append(job_id)
+                # Every 33rd job is followed, on another replica than the one it was sent to.
+                if i % (jobs_n // streams_n) == 0 and len(streams) < streams_n:
+                    streams.append(followers.submit(stream, replicas[(i + 1) % 3].base, job_id, deadline))
+                    watched.append(job_id)
+            submitted = time.time() - started
+            ended = {}
+            while len(ended) < jobs_n:
+                if time.time() > deadline:
+                    left = [i for i in ids if i not in ended]
+                    raise SystemExit(f"FAIL pressure: {len(left)} jobs not ended, e.g. "
+                                     f"{with_retry(replicas[0].base, 'GET', '/v1/jobs/' + left[0], None, deadline + 30)}")
+                for job_id in ids:
+                    if job_id in ended:
+                        continue
+                    status, job = with_retry(replicas[0].base, "GET", f"/v1/jobs/{job_id}", None, deadline)
+                    if status != 200:
+                        raise SystemExit(f"FAIL pressure: GET {job_id} answered {status}: {job}")
+                    if job["state"] not in ("queued", "running"):
+                        ended[job_id] = job
+                    else:
+                        break
+                else:
+                    continue
+                time.sleep(0.1)
+            span = time.time() - started
+            heard = [s.result() for s in streams]
+        states = {}
+        for job in ended.values():
+            states[job["state"]] = states.get(job["state"], 0) + 1
+        if states != {"succeeded": jobs_n}:
+            raise SystemExit(f"FAIL pressure: the jobs ended {states}")
+        for job_id, events in zip(watched, heard):
+            final = ended[job_id]["state"]
+            versions = [v for v, _ in events]
+            if not events or events[-1][1] != final:
+                raise SystemExit(f"FAIL pressure: the stream of {job_id} ended without its final "
+                                 f"state {final}: {events}")
+            if versions != sorted(set(versions)):
+                raise SystemExit(f"FAIL pressure: the stream of {job_id} is out of order: {events}")
+        refused = sum(open(r.log.name).read().count("too many clients") for r in replicas)
+        print(f"pressure: {jobs_n} jobs on 3 replicas against max_connections=20 all succeeded in "
+              f"{span:.1f} s (submitted in {submitted:.1f} s); {streams_n} streams each ended with "
+              f"the final state, versions in order; {refused} connections refused by the server")
+    finally:
+        for r in replicas:
+            r.stop()
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 4 or sys.argv[1] not in ("postgres", "sqlite", "cancel"):
+    if len(sys.argv) != 4 or sys.argv[1] not in ("postgres", "sqlite", "cancel", "pressure"):
         raise SystemExit(__doc__)
     if sys.argv[1] == "cancel":
         cancel(sys.argv[2], sys.argv[3])
+    elif sys.argv[1] == "pressure":
+        pressure(sys.argv[2], sys.argv[3])
     else:
         run(sys.argv[1], sys.argv[2], sys.argv[3])

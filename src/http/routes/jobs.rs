@@ -16,6 +16,7 @@ use crate::api::jobs::{
 };
 use crate::http::openapi::{BodyProblems, TokenProblems};
 use crate::http::{ApiError, ApiJson, AppState, Problem, parse};
+use crate::jobs::events::{Following, JobChange};
 use crate::jobs::{JobRecord, StoreError, new_id};
 use crate::model::ValidationError;
 use crate::ops::tasks::{kind_of_path, new_job};
@@ -23,8 +24,14 @@ use crate::ops::tasks::{kind_of_path, new_job};
 /// The header that makes a submission idempotent.
 const IDEMPOTENCY_KEY: &str = "idempotency-key";
 
-/// How often an event stream looks at its job.
-const EVENT_POLL: Duration = Duration::from_millis(100);
+/// How long an event stream waits for its job's next change before it reads the job itself
+/// (a change announced while the PostgreSQL listener was reconnecting, or by a replica that died
+/// between the change and its announcement, or the job's expiry).
+const EVENT_RESYNC: Duration = Duration::from_secs(10);
+
+/// How often an event stream reads its job while changes are not pushed (the PostgreSQL
+/// listener's connection is down).
+const EVENT_FALLBACK_POLL: Duration = Duration::from_secs(1);
 
 /// Longest an event stream stays open.
 const EVENT_STREAM_MAX: Duration = Duration::from_secs(3600);
@@ -274,15 +281,16 @@ pub async fn list_jobs(
 }
 
 /// The job's progress as server-sent events: one event (`id` the job's version, `event` its
-/// state, `data` the job) at every change, the last when it ends. A client that reconnects
-/// with `Last-Event-ID` gets only what changed since.
+/// state, `data` the job without its result) at every change, the last when it ends. A client
+/// that reconnects with `Last-Event-ID` gets only what changed since. Changes are pushed to the
+/// stream as the store makes them; the result is fetched from the job's `links.self`.
 #[utoipa::path(get, path = "/v1/jobs/{id}/events", tag = "jobs",
     params(
         ("id" = String, Path, description = "The job's id", pattern = "^[0-9a-f]{32}$"),
         ("Last-Event-ID" = Option<String>, Header, description = "The last event's id seen, to resume after"),
     ),
     responses(
-        (status = 200, description = "A stream of `text/event-stream` events, each with the job (a `JobDto`) as its `data`", body = JobEventDto, content_type = "text/event-stream"),
+        (status = 200, description = "A stream of `text/event-stream` events, each with the job (a `JobDto` without its `result`; GET `links.self` for it) as its `data`", body = JobEventDto, content_type = "text/event-stream"),
         (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
         TokenProblems,
@@ -293,14 +301,17 @@ pub async fn job_events(
     Path(id): Path<String>,
     headers: HeaderMap,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
+    checked_id(&id)?;
+    let store = state.jobs.worker()?.store().clone();
+    // Following before the first read: no change between the two is lost.
+    let following = store.events().follow(&id);
     let first = find(&state, &id, &owner).await?;
     let seen: i64 = headers
         .get("last-event-id")
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(-1);
-    let store = state.jobs.worker()?.store().clone();
-    let rx = job_event_stream(store, id, first, seen);
+    let rx = job_event_stream(store, following, first, seen);
     Ok(Sse::new(ReceiverStream::new(rx)).keep_alive(KeepAlive::default()))
 }
 
@@ -323,29 +334,27 @@ pub async fn metrics(State(state): State<AppState>) -> Response {
         .into_response()
 }
 
-/// The events of job `id` after version `seen`, starting from its record `first`: each new
-/// version as it is stored, until the job ends, expires or the stream has been open an hour.
+/// The events of the job `first` after version `seen`: each change its `following` hears, and
+/// the job as read again when a change may have been missed, until the job ends, expires or the
+/// stream has been open an hour.
 fn job_event_stream(
     store: crate::jobs::Store,
-    id: String,
+    mut following: Following,
     first: JobRecord,
     seen: i64,
 ) -> tokio::sync::mpsc::Receiver<Result<Event, Infallible>> {
     let (tx, rx) = tokio::sync::mpsc::channel(8);
     tokio::spawn(async move {
-        let started = tokio::time::Instant::now();
+        let deadline = tokio::time::Instant::now() + EVENT_STREAM_MAX;
+        let id = first.id.clone();
         let mut last = seen;
         let mut job = Some(first);
-        while started.elapsed() < EVENT_STREAM_MAX {
-            if let Some(j) = job.take() {
+        loop {
+            if let Some(mut j) = job.take() {
                 if j.version > last {
                     last = j.version;
-                    let event = Event::default()
-                        .id(j.version.to_string())
-                        .event(j.state.as_str())
-                        .json_data(JobDto::from(&j))
-                        .unwrap_or_default();
-                    if tx.send(Ok(event)).await.is_err() {
+                    j.result = None;
+                    if tx.send(Ok(job_event(&j))).await.is_err() {
                         return;
                     }
                 }
@@ -353,20 +362,51 @@ fn job_event_stream(
                     return;
                 }
             }
-            tokio::time::sleep(EVENT_POLL).await;
-            if tx.is_closed() {
-                return;
-            }
-            match store.get(&id).await {
-                Ok(Some(j)) => job = Some(j),
-                // Expired (or deleted): nothing is left to send.
-                Ok(None) => return,
-                // The store did not answer this time (a pool busy with workers, a database
-                // restarting): ask again at the next poll, so that the stream still ends with
-                // the job's final state instead of closing without it.
-                Err(err) => tracing::debug!(%err, job = id, "reading a streamed job"),
+            let read = tokio::select! {
+                change = following.next() => match change {
+                    JobChange::Changed(j) => {
+                        job = Some(JobRecord::clone(&j));
+                        false
+                    }
+                    JobChange::Resync => true,
+                },
+                _ = tokio::time::sleep(resync_after(&store)) => true,
+                _ = tokio::time::sleep_until(deadline) => return,
+                _ = tx.closed() => return,
+            };
+            if read {
+                match store.get(&id).await {
+                    Ok(Some(j)) => job = Some(j),
+                    // Expired (or deleted): nothing is left to send.
+                    Ok(None) => return,
+                    // The store did not answer this time: ask again at the next change or
+                    // resync, so that the stream still ends with the job's final state.
+                    Err(err) => tracing::debug!(%err, job = id, "reading a streamed job"),
+                }
             }
         }
     });
     rx
+}
+
+/// How long a stream waits for a change before it reads its job itself.
+fn resync_after(store: &crate::jobs::Store) -> Duration {
+    if store.events().live() {
+        EVENT_RESYNC
+    } else {
+        EVENT_FALLBACK_POLL
+    }
+}
+
+/// The event of a job's change: its version, its state and the job (without its result).
+fn job_event(job: &JobRecord) -> Event {
+    let mut data = serde_json::to_value(JobDto::from(job)).unwrap_or_default();
+    if let Value::Object(map) = &mut data {
+        map.shift_remove("result");
+    }
+    Event::default()
+        .id(job.version.to_string())
+        .event(job.state.as_str())
+        .json_data(data)
+        .unwrap_or_default()
 }
