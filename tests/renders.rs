@@ -202,3 +202,99 @@ async fn the_mati_search_csv_lists_its_probes_by_interval() {
         );
     }
 }
+
+/// The fields of a CSV answer, row by row (the studies' fields hold no commas or quotes).
+fn csv_rows(text: &str) -> Vec<Vec<String>> {
+    text.split("\r\n")
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect()
+}
+
+/// `layout=long` holds exactly the wide table's values, one row per (point, series, quantity),
+/// in the wide table's order; the wide table has no all-empty column, and both series list
+/// their quantities in one order.
+#[tokio::test]
+async fn a_sweep_table_in_the_long_layout_holds_the_wide_tables_values() {
+    let body = example("sweep-fading.json");
+    let wide = post_accept(default_app(), "/v1/sweep", &body, "text/csv").await;
+    assert_eq!(wide.status, 200, "{}", wide.text);
+    let long = post_accept(default_app(), "/v1/sweep?layout=long", &body, "text/csv").await;
+    assert_eq!(long.status, 200, "{}", long.text);
+    let wide = csv_rows(&wide.text);
+    let long = csv_rows(&long.text);
+    let parameter = "/channel/r1/s1/H/r1";
+    assert_eq!(
+        long[0],
+        ["point", parameter, "series", "quantity", "value"].map(String::from)
+    );
+    let header = &wide[0];
+    assert_eq!(header[0], parameter);
+    for c in 1..header.len() {
+        assert!(
+            wide[1..].iter().any(|row| !row[c].is_empty()),
+            "column {} is empty everywhere",
+            header[c]
+        );
+    }
+    let quantities = |series: &str| -> Vec<String> {
+        header[1..]
+            .iter()
+            .filter_map(|h| h.strip_prefix(&format!("{series}.")).map(String::from))
+            .collect()
+    };
+    assert_eq!(quantities("exact"), quantities("separation"));
+    assert_eq!(
+        quantities("exact")[..2],
+        ["status", "cost"].map(String::from)
+    );
+
+    let mut expected = Vec::new();
+    for (i, row) in wide[1..].iter().enumerate() {
+        for (c, value) in row.iter().enumerate().skip(1) {
+            if value.is_empty() {
+                continue;
+            }
+            let (series, quantity) = header[c].split_once('.').expect("series.quantity");
+            expected.push(
+                [&(i + 1).to_string(), &row[0], series, quantity, value].map(|s| s.to_string()),
+            );
+        }
+    }
+    assert_eq!(long.len() - 1, expected.len());
+    for (got, want) in long[1..].iter().zip(&expected) {
+        assert_eq!(got[..], want[..]);
+    }
+    // 13 points, two series, each with a status at every point.
+    assert_eq!(wide.len() - 1, 13);
+    let statuses = long[1..].iter().filter(|r| r[3] == "status").count();
+    assert_eq!(statuses, 26);
+}
+
+/// A layout the service does not know, and `long` for a table that has no series: 422 on
+/// `layout`.
+#[tokio::test]
+async fn an_unknown_or_unoffered_layout_is_a_422_on_layout() {
+    let sweep = example("sweep-fading.json");
+    let reply = post_accept(default_app(), "/v1/sweep?layout=tall", &sweep, "text/csv").await;
+    assert_eq!(reply.status, 422, "{}", reply.text);
+    let problem: Value = serde_json::from_str(&reply.text).expect("problem");
+    assert_eq!(problem["type"], "urn:sdmc-codesign:problem:invalid-field");
+    assert_eq!(problem["field"], "layout", "{problem}");
+    assert_eq!(
+        problem["detail"],
+        "layout: unknown layout \"tall\"; a table is wide or long"
+    );
+    let mut simulate = example("simulate-batch-reactor.json");
+    simulate["samples"] = json!(21);
+    let reply = post_accept(
+        default_app(),
+        "/v1/simulate?layout=long",
+        &simulate,
+        "text/csv",
+    )
+    .await;
+    assert_eq!(reply.status, 422, "{}", reply.text);
+    let problem: Value = serde_json::from_str(&reply.text).expect("problem");
+    assert_eq!(problem["field"], "layout", "{problem}");
+}

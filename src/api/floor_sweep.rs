@@ -11,7 +11,7 @@ use super::sweep::{SweepAxisDto, axis_label, cost_heatmap, pick_named, policy_li
 use super::tables::{Table2, table2};
 use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::model::Distribution;
-use crate::render::{Chart, Series, Table, number};
+use crate::render::{Chart, Series, StudyTable, Table, number};
 use crate::solve::{Floor, FloorDesign};
 
 /// What a floor's sweep varies: one number of the request (`parameter` with `values`, or
@@ -204,12 +204,16 @@ impl FloorSweepResponse {
         pick_named(&names, query)
     }
 
-    /// The line of `f` over the points of series `k`, where it has a value.
-    fn line(&self, k: usize, f: impl Fn(&FloorStudyResultDto) -> Option<f64>) -> Vec<(f64, f64)> {
-        self.points
-            .iter()
-            .filter_map(|p| f(&p.results[k]).map(|y| (p.values[0], y)))
-            .collect()
+    /// The series `name` of `f` over the points of series `k`: a point where it has a value, a
+    /// cross where it has none.
+    fn line(
+        &self,
+        name: &str,
+        k: usize,
+        f: impl Fn(&FloorStudyResultDto) -> Option<f64>,
+    ) -> Series {
+        let values = self.points.iter().map(|p| (p.values[0], f(&p.results[k])));
+        Series::with_gaps(name, values)
     }
 }
 
@@ -218,79 +222,72 @@ fn svg(chart: Chart) -> Result<String, ApiError> {
 }
 
 impl Tabular for FloorSweepResponse {
-    fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
-        let mut header: Vec<String> = self.parameters.clone();
-        let mut rows: Vec<Vec<String>> = self
+    fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
+        let layout = query.layout()?;
+        let points = self
             .points
             .iter()
             .map(|p| p.values.iter().map(|v| number(Some(*v))).collect())
             .collect();
-        for (k, s) in self.series.iter().enumerate() {
-            let mut probs: Vec<(String, String)> = Vec::new();
-            for p in &self.points {
-                for (row, entries) in p.results[k].control.iter().flatten() {
+        let mut table = StudyTable::new(self.parameters.clone(), points);
+        for q in ["status", "cost", "control_cost", "lower_bound", "gap"] {
+            table.declare(q);
+        }
+        // Every key probability of any series, so that each series lists them in one order.
+        let mut probs: Vec<(&String, &String)> = Vec::new();
+        for p in &self.points {
+            for r in &p.results {
+                for (row, entries) in r.control.iter().flatten() {
                     for col in entries.keys() {
-                        let key = (row.clone(), col.clone());
-                        if !probs.contains(&key) {
-                            probs.push(key);
+                        if !probs.contains(&(row, col)) {
+                            probs.push((row, col));
                         }
                     }
                 }
             }
+        }
+        for (k, s) in self.series.iter().enumerate() {
             let n = &s.name;
-            header.extend(
-                [
-                    "status",
-                    "cost",
-                    "control_cost",
-                    "lower_bound",
-                    "gap",
-                    "verified",
-                    "nodes",
-                ]
-                .iter()
-                .map(|f| format!("{n}.{f}")),
-            );
-            for l in &self.loops {
-                for f in [
-                    "communication_cost",
-                    "weighted_cost",
-                    "mati_s",
-                    "interval_s",
-                ] {
-                    header.push(format!("{n}.{l}.{f}"));
+            let results: Vec<&FloorStudyResultDto> =
+                self.points.iter().map(|p| &p.results[k]).collect();
+            let column = |f: &dyn Fn(&FloorStudyResultDto) -> String| -> Vec<String> {
+                results.iter().map(|r| f(r)).collect()
+            };
+            table.set(n, "status", column(&|r| crate::api::series::wire(r.status)));
+            table.set(n, "cost", column(&|r| number(r.cost)));
+            table.set(n, "control_cost", column(&|r| number(r.control_cost)));
+            table.set(n, "lower_bound", column(&|r| number(r.lower_bound)));
+            table.set(n, "gap", column(&|r| number(r.gap)));
+            let verified = |r: &FloorStudyResultDto| r.verified.map(|v| v.to_string());
+            table.set(n, "verified", column(&|r| verified(r).unwrap_or_default()));
+            table.set(n, "nodes", column(&|r| r.nodes.to_string()));
+            for name in &self.loops {
+                type Of = fn(&FloorStudyLoopDto) -> f64;
+                let fields: [(&str, Of); 4] = [
+                    ("communication_cost", |l| l.communication_cost),
+                    ("weighted_cost", |l| l.weighted_cost),
+                    ("mati_s", |l| l.mati_s),
+                    ("interval_s", |l| l.interval_s),
+                ];
+                for (f, of) in fields {
+                    let value = |r: &FloorStudyResultDto| {
+                        number(r.loops.iter().find(|l| &l.name == name).map(of))
+                    };
+                    table.set(n, &format!("{name}.{f}"), column(&value));
                 }
             }
-            header.extend(
-                probs
-                    .iter()
-                    .map(|(r, c)| format!("{n}.policy.control.{r}.{c}")),
-            );
-            for (row, p) in rows.iter_mut().zip(&self.points) {
-                let r = &p.results[k];
-                row.push(crate::api::series::wire(r.status));
-                for v in [r.cost, r.control_cost, r.lower_bound, r.gap] {
-                    row.push(number(v));
-                }
-                row.push(r.verified.map(|v| v.to_string()).unwrap_or_default());
-                row.push(r.nodes.to_string());
-                for name in &self.loops {
-                    let l = r.loops.iter().find(|l| &l.name == name);
-                    row.push(number(l.map(|l| l.communication_cost)));
-                    row.push(number(l.map(|l| l.weighted_cost)));
-                    row.push(number(l.map(|l| l.mati_s)));
-                    row.push(number(l.map(|l| l.interval_s)));
-                }
-                row.extend(probs.iter().map(|(rr, c)| {
-                    number(r.control.as_ref().and_then(|t| t.get(rr)?.get(c).copied()))
-                }));
+            for &(row, col) in &probs {
+                let value = |r: &FloorStudyResultDto| {
+                    number(
+                        r.control
+                            .as_ref()
+                            .and_then(|t| t.get(row)?.get(col).copied()),
+                    )
+                };
+                table.set(n, &format!("policy.control.{row}.{col}"), column(&value));
             }
         }
-        let mut table = Table::new(header);
-        for row in rows {
-            table.push(row);
-        }
-        Ok(table)
+        Ok(table.to_table(layout))
     }
 
     fn chart(&self, query: &PlotQuery) -> Result<String, ApiError> {
@@ -322,25 +319,20 @@ impl Tabular for FloorSweepResponse {
                     .series
                     .iter()
                     .enumerate()
-                    .map(|(k, s)| Series::new(s.name.clone(), self.line(k, |r| r.cost)))
+                    .map(|(k, s)| self.line(&s.name, k, |r| r.cost))
                     .collect(),
             }),
             "mati" => {
                 let k = self.pick(query)?;
                 let of = |name: &str, f: fn(&FloorStudyLoopDto) -> f64| {
-                    let name = name.to_string();
-                    self.line(k, move |r| r.loops.iter().find(|l| l.name == name).map(f))
+                    self.line(name, k, |r| r.loops.iter().find(|l| l.name == name).map(f))
                 };
                 svg(Chart {
                     title: format!("Certified MATI of each loop ({})", self.series[k].name),
                     x_label,
                     y_label: "MATI (s)".into(),
                     log_y: false,
-                    series: self
-                        .loops
-                        .iter()
-                        .map(|l| Series::new(l.clone(), of(l, |d| d.mati_s)))
-                        .collect(),
+                    series: self.loops.iter().map(|l| of(l, |d| d.mati_s)).collect(),
                 })
             }
             "policy" => {

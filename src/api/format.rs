@@ -1,11 +1,11 @@
 //! The forms an answer takes: JSON by default, `text/csv` (RFC 4180) and `image/svg+xml` where
 //! an answer is also a table and a chart, chosen by `plot` (what to draw) and `series` (which
-//! of the answer's series, where a chart shows one).
+//! of the answer's series, where a chart shows one), and a study's table in the `layout` asked.
 
 use serde::Serialize;
 
 use super::ApiError;
-use crate::render::Table;
+use crate::render::{Layout, Table};
 
 /// A form an answer can take.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,6 +81,8 @@ pub struct PlotQuery {
     pub plot: Option<String>,
     /// Which series, where a plot shows one.
     pub series: Option<String>,
+    /// A study's CSV layout: `wide` (the default) or `long`.
+    pub layout: Option<String>,
 }
 
 impl PlotQuery {
@@ -93,10 +95,36 @@ impl PlotQuery {
             match key {
                 "plot" => out.plot = Some(value),
                 "series" => out.series = Some(value),
+                "layout" => out.layout = Some(value),
                 _ => {}
             }
         }
         out
+    }
+
+    /// The layout a study's table is asked in; a 422 names `layout` when it is neither.
+    pub fn layout(&self) -> Result<Layout, ApiError> {
+        match self.layout.as_deref() {
+            None | Some("wide") => Ok(Layout::Wide),
+            Some("long") => Ok(Layout::Long),
+            Some(other) => Err(bad_query(
+                "layout",
+                format!("unknown layout {other:?}; a table is wide or long"),
+            )),
+        }
+    }
+
+    /// Refuses `layout=long` for a table that is not a study's (already one row per item).
+    pub fn wide_only(&self) -> Result<(), ApiError> {
+        match self.layout()? {
+            Layout::Wide => Ok(()),
+            Layout::Long => Err(bad_query(
+                "layout",
+                "this table has one row per item and no series; layout=long is offered by \
+                 the studies' tables (sweep, floor sweep, trade-off cost)"
+                    .into(),
+            )),
+        }
     }
 }
 

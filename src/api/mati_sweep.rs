@@ -77,7 +77,8 @@ impl MatiSweepResponse {
 }
 
 impl Tabular for MatiSweepResponse {
-    fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
+    fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
+        query.wide_only()?;
         let certificates = self.certificates();
         let header = [
             self.parameter.as_str(),
@@ -129,12 +130,11 @@ impl Tabular for MatiSweepResponse {
             )
         }];
         for c in self.certificates() {
-            let pts = self
+            let values = self
                 .points
                 .iter()
-                .filter_map(|p| p.sufficient_mati_s.get(&c).map(|m| (p.value, *m)))
-                .collect();
-            series.push(Series::new(format!("sufficient: {c}"), pts));
+                .map(|p| (p.value, p.sufficient_mati_s.get(&c).copied()));
+            series.push(Series::with_gaps(format!("sufficient: {c}"), values));
         }
         Chart {
             title: "Sufficient against empirical MATI".into(),

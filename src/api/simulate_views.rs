@@ -18,7 +18,8 @@ fn only_plot(query: &PlotQuery, name: &str, route: &str) -> Result<(), ApiError>
 
 impl Tabular for SimulateResponse {
     /// One row per sample time: `||x||_inf`'s max and min, then each component's.
-    fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
+    fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
+        query.wide_only()?;
         let n = self.envelope.components.len();
         let header = ["time_s", "max_norm", "min_norm"]
             .map(String::from)
@@ -86,7 +87,8 @@ impl SimulateMatiResponse {
 impl Tabular for SimulateMatiResponse {
     /// One row per probe, by interval (as a chart or a spreadsheet reads them), with `probe`
     /// its place in the search's order, from 1.
-    fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
+    fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
+        query.wide_only()?;
         let mut table = Table::new(
             ["interval_s", "diverged_fraction", "probe"]
                 .map(String::from)

@@ -13,7 +13,7 @@ use crate::analysis::CertifiedMatis;
 use crate::api::series::StudySeries;
 use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
 use crate::model::ValidationError;
-use crate::render::{Chart, Heatmap, Series, Table, number, render_heatmap};
+use crate::render::{Chart, Heatmap, Series, StudyTable, Table, number, render_heatmap};
 use crate::solve::Codesign;
 use crate::solve::CodesignInput;
 use crate::study::StudyAxis;
@@ -375,85 +375,94 @@ pub fn study_points(
         .collect()
 }
 
-/// A study's results as CSV columns: one group per series, each with its status, costs, bounds,
-/// levels, every certificate's MATI and the key probabilities found in any of its results.
-pub fn result_columns(
+/// A study's results as a table: each point's `parameters` (`values`), then for each series its
+/// status, costs, bounds, levels, every certificate's MATI and the key probabilities found in
+/// any result, in one column order for every series.
+pub fn study_table(
+    parameters: Vec<String>,
+    values: &[&[f64]],
     series: &[SeriesDto],
     rows: &[&[StudyResultDto]],
-) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut header = Vec::new();
-    let mut cells: Vec<Vec<String>> = vec![Vec::new(); rows.len()];
-    for (k, s) in series.iter().enumerate() {
-        let results: Vec<&StudyResultDto> = rows.iter().map(|r| &r[k]).collect();
-        let mut matis: Vec<String> = Vec::new();
-        let mut probs: Vec<(String, String, String)> = Vec::new();
-        for r in &results {
-            for key in r.mati_s.keys() {
-                if !matis.contains(key) {
-                    matis.push(key.clone());
-                }
+) -> StudyTable {
+    let points = values
+        .iter()
+        .map(|v| v.iter().map(|x| number(Some(*x))).collect())
+        .collect();
+    let mut table = StudyTable::new(parameters, points);
+    type Field = fn(&StudyResultDto) -> Option<f64>;
+    let fixed: [(&str, Field); 8] = [
+        ("cost", |r| r.cost),
+        ("communication", |r| r.communication),
+        ("control", |r| r.control),
+        ("lower_bound", |r| r.lower_bound),
+        ("gap", |r| r.gap),
+        ("lambda_bar", |r| r.lambda_bar),
+        ("interval_s", |r| r.interval_s),
+        ("required_lambda_bar", |r| r.required_lambda_bar),
+    ];
+    table.declare("status");
+    for (name, _) in &fixed {
+        table.declare(name);
+    }
+    // Every certificate and every key probability of any series, in the order first met, so
+    // that each series lists them in the same order.
+    let mut matis: Vec<&String> = Vec::new();
+    let mut probs: Vec<(&str, &String, &String)> = Vec::new();
+    for r in rows.iter().flat_map(|r| r.iter()) {
+        for key in r.mati_s.keys() {
+            if !matis.contains(&key) {
+                matis.push(key);
             }
-            if let Some(p) = &r.policy {
-                for (table, t) in [("control", &p.control), ("power", &p.power)] {
-                    for (row, entries) in t {
-                        for col in entries.keys() {
-                            let key = (table.to_string(), row.clone(), col.clone());
-                            if !probs.contains(&key) {
-                                probs.push(key);
-                            }
+        }
+        if let Some(p) = &r.policy {
+            for (t, entries) in [("control", &p.control), ("power", &p.power)] {
+                for (row, cols) in entries {
+                    for col in cols.keys() {
+                        if !probs.contains(&(t, row, col)) {
+                            probs.push((t, row, col));
                         }
                     }
                 }
             }
         }
-        let fixed = [
+    }
+    for m in &matis {
+        table.declare(&format!("mati_s.{m}"));
+    }
+    for (t, row, col) in &probs {
+        table.declare(&format!("policy.{t}.{row}.{col}"));
+    }
+    for (k, s) in series.iter().enumerate() {
+        let results: Vec<&StudyResultDto> = rows.iter().map(|r| &r[k]).collect();
+        let column = |f: &dyn Fn(&StudyResultDto) -> Option<f64>| -> Vec<String> {
+            results.iter().map(|r| number(f(r))).collect()
+        };
+        table.set(
+            &s.name,
             "status",
-            "cost",
-            "communication",
-            "control",
-            "lower_bound",
-            "gap",
-            "lambda_bar",
-            "interval_s",
-            "required_lambda_bar",
-        ];
-        header.extend(fixed.iter().map(|f| format!("{}.{f}", s.name)));
-        header.extend(matis.iter().map(|m| format!("{}.mati_s.{m}", s.name)));
-        header.extend(
-            probs
+            results
                 .iter()
-                .map(|(t, r, c)| format!("{}.policy.{t}.{r}.{c}", s.name)),
+                .map(|r| crate::api::series::wire(r.status))
+                .collect(),
         );
-        for (row, r) in cells.iter_mut().zip(&results) {
-            row.push(crate::api::series::wire(r.status));
-            for v in [
-                r.cost,
-                r.communication,
-                r.control,
-                r.lower_bound,
-                r.gap,
-                r.lambda_bar,
-                r.interval_s,
-                r.required_lambda_bar,
-            ] {
-                row.push(number(v));
-            }
-            row.extend(matis.iter().map(|m| number(r.mati_s.get(m).copied())));
-            row.extend(probs.iter().map(|(t, rr, c)| {
-                let table = r
-                    .policy
-                    .as_ref()
-                    .map(|p| if t == "control" { &p.control } else { &p.power });
-                number(
-                    table
-                        .and_then(|tb| tb.get(rr))
-                        .and_then(|e| e.get(c))
-                        .copied(),
-                )
-            }));
+        for (name, f) in &fixed {
+            table.set(&s.name, name, column(f));
+        }
+        for m in &matis {
+            let q = format!("mati_s.{m}");
+            table.set(&s.name, &q, column(&|r| r.mati_s.get(*m).copied()));
+        }
+        for &(t, row, col) in &probs {
+            let q = format!("policy.{t}.{row}.{col}");
+            let of = |r: &StudyResultDto| {
+                let p = r.policy.as_ref()?;
+                let entries = if t == "control" { &p.control } else { &p.power };
+                entries.get(row)?.get(col).copied()
+            };
+            table.set(&s.name, &q, column(&of));
         }
     }
-    (header, cells)
+    table
 }
 
 /// How an axis is labelled on a chart.
@@ -512,11 +521,10 @@ pub fn mati_chart(
         series: names
             .into_iter()
             .map(|c| {
-                let pts = points
+                let values = points
                     .iter()
-                    .filter_map(|p| p.results[k].mati_s.get(c).map(|m| (p.values[0], *m)))
-                    .collect();
-                Series::new(c.clone(), pts)
+                    .map(|p| (p.values[0], p.results[k].mati_s.get(c).copied()));
+                Series::with_gaps(c.clone(), values)
             })
             .collect(),
     }
@@ -549,15 +557,13 @@ fn svg(chart: Chart) -> Result<String, ApiError> {
 }
 
 impl Tabular for SweepResponse {
-    fn table(&self, _: &PlotQuery) -> Result<Table, ApiError> {
+    fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
+        let layout = query.layout()?;
         let rows: Vec<&[StudyResultDto]> =
             self.points.iter().map(|p| p.results.as_slice()).collect();
-        let (columns, cells) = result_columns(&self.series, &rows);
-        let mut table = Table::new(self.parameters.iter().cloned().chain(columns).collect());
-        for (p, c) in self.points.iter().zip(cells) {
-            table.push(p.values.iter().map(|v| number(Some(*v))).chain(c).collect());
-        }
-        Ok(table)
+        let values: Vec<&[f64]> = self.points.iter().map(|p| p.values.as_slice()).collect();
+        let table = study_table(self.parameters.clone(), &values, &self.series, &rows);
+        Ok(table.to_table(layout))
     }
 
     fn chart(&self, query: &PlotQuery) -> Result<String, ApiError> {
@@ -573,12 +579,14 @@ impl Tabular for SweepResponse {
         }
         let x: Vec<f64> = self.points.iter().map(|p| p.values[0]).collect();
         let x_label = axis_label(&self.parameters[0]);
-        let column = |k: usize, f: &dyn Fn(&StudyResultDto) -> Option<f64>| -> Vec<(f64, f64)> {
-            self.points
-                .iter()
-                .zip(&x)
-                .filter_map(|(p, xv)| f(&p.results[k]).map(|y| (*xv, y)))
-                .collect()
+        let column = |k: usize, f: &dyn Fn(&StudyResultDto) -> Option<f64>| {
+            Series::with_gaps(
+                self.series[k].name.clone(),
+                self.points
+                    .iter()
+                    .zip(&x)
+                    .map(|(p, xv)| (*xv, f(&p.results[k]))),
+            )
         };
         match plot {
             "cost" => svg(Chart {
@@ -590,7 +598,7 @@ impl Tabular for SweepResponse {
                     .series
                     .iter()
                     .enumerate()
-                    .map(|(k, s)| Series::new(s.name.clone(), column(k, &|r| r.cost)))
+                    .map(|(k, _)| column(k, &|r| r.cost))
                     .collect(),
             }),
             "policy" => {

@@ -9,7 +9,7 @@ use utoipa::ToSchema;
 use super::codesign::{MethodDto, ModelDto, OptionsDto, StatusDto};
 use super::spec::{CertificateDto, spec_request};
 use super::sweep::{
-    SeriesDto, StudyResultDto, SweepPointDto, axis_label, mati_chart, pick_series, result_columns,
+    SeriesDto, StudyResultDto, SweepPointDto, axis_label, mati_chart, pick_series, study_table,
 };
 use crate::api::series::{StudySeries, wire};
 use crate::api::{ApiError, PlotQuery, Tabular, bad_query};
@@ -236,24 +236,15 @@ impl Tabular for TradeoffResponse {
     fn table(&self, query: &PlotQuery) -> Result<Table, ApiError> {
         match query.plot.as_deref().unwrap_or("cost") {
             "cost" => {
+                let layout = query.layout()?;
                 let rows: Vec<&[StudyResultDto]> =
                     self.points.iter().map(|p| p.results.as_slice()).collect();
-                let (columns, cells) = result_columns(&self.series, &rows);
-                let mut table = Table::new(
-                    std::iter::once(self.parameter().to_string())
-                        .chain(columns)
-                        .collect(),
-                );
-                for (p, c) in self.points.iter().zip(cells) {
-                    table.push(
-                        std::iter::once(number(Some(p.values[0])))
-                            .chain(c)
-                            .collect(),
-                    );
-                }
-                Ok(table)
+                let values: Vec<&[f64]> = self.points.iter().map(|p| p.values.as_slice()).collect();
+                let parameters = vec![self.parameter().to_string()];
+                Ok(study_table(parameters, &values, &self.series, &rows).to_table(layout))
             }
             "breakpoints" => {
+                query.wide_only()?;
                 let b = self.breakpoints.as_ref().ok_or_else(no_breakpoints)?;
                 let mut table = Table::new(
                     ["interval_s", "cost", "communication", "control"]
@@ -270,6 +261,7 @@ impl Tabular for TradeoffResponse {
                 Ok(table)
             }
             "pareto" => {
+                query.wide_only()?;
                 let p = self.pareto.as_ref().ok_or_else(no_pareto)?;
                 let mut table = Table::new(
                     ["weight", "status", "communication", "control", "on_front"]
@@ -298,20 +290,16 @@ impl Tabular for TradeoffResponse {
                 if let Some(b) = &self.breakpoints
                     && self.against == AgainstDto::IntervalS
                 {
+                    let points = b.vertices.iter().map(|v| (v.interval_s, v.cost)).collect();
                     series.push(Series {
-                        name: "almost_sure LP, exact curve".into(),
-                        points: b.vertices.iter().map(|v| (v.interval_s, v.cost)).collect(),
                         marker: Marker::Line,
                         fill_above: true,
+                        ..Series::new("almost_sure LP, exact curve", points)
                     });
                 }
                 for (k, s) in self.series.iter().enumerate() {
-                    let pts = self
-                        .points
-                        .iter()
-                        .filter_map(|p| p.results[k].cost.map(|c| (p.values[0], c)))
-                        .collect();
-                    series.push(Series::new(s.name.clone(), pts));
+                    let values = self.points.iter().map(|p| (p.values[0], p.results[k].cost));
+                    series.push(Series::with_gaps(s.name.clone(), values));
                 }
                 Chart {
                     title: if self.breakpoints.is_some() {

@@ -27,7 +27,7 @@ pub struct OneShot {
     pub input: String,
     /// The form of the answer.
     pub format: Format,
-    /// The chart or table options (`--plot`, `--series`).
+    /// The chart or table options (`--plot`, `--series`, `--layout`).
     pub query: PlotQuery,
     /// Where the answer goes; standard output when `None` or `-`.
     pub output: Option<String>,
@@ -40,7 +40,8 @@ pub struct OneShot {
 pub fn usage() -> String {
     let mut out = String::from(
         "usage: sdmc-codesign [serve] [--addr HOST:PORT]   run the service (default 127.0.0.1:8080, env SDMC_ADDR)\n\
-         \x20      sdmc-codesign COMMAND FILE|- [--format json|csv|svg] [--plot P] [--series S] [-o OUT]\n\
+         \x20      sdmc-codesign COMMAND FILE|- [--format json|csv|svg] [--plot P] [--series S]\n\
+         \x20                  [--layout wide|long] [-o OUT]\n\
          \x20                                                answer one request without a server\n\
          \x20      sdmc-codesign openapi                      print the OpenAPI document\n\
          \x20      sdmc-codesign --help | --version\n\
@@ -54,7 +55,8 @@ pub fn usage() -> String {
     out.push_str(
         "\n\
          --format csv|svg works where the route answers in those forms (sweep, tradeoff, simulate...);\n\
-         --plot and --series pick the chart as the route's ?plot= and ?series= do.\n\
+         --plot and --series pick the chart as the route's ?plot= and ?series= do; --layout long\n\
+         gives a study's CSV one row per (point, series, quantity), as ?layout=long does.\n\
          estimate LOG.csv --csv 'rates=r1,r2&powers=L,H&states=s1,s2' reads a CSV link log, named as\n\
          the route's query names it.\n\
          Limits come from the same SDMC_* variables as the service's.\n\
@@ -120,6 +122,7 @@ fn one_shot(operation: Operation, args: &[String]) -> Result<OneShot, String> {
             }
             "--plot" => query.plot = Some(value(flag)?),
             "--series" => query.series = Some(value(flag)?),
+            "--layout" => query.layout = Some(value(flag)?),
             "--output" | "-o" => output = Some(value(flag)?),
             "--csv" if operation == Operation::Estimate => csv_query = Some(value(flag)?),
             _ if input.is_none() && (arg == "-" || !arg.starts_with('-')) => {
@@ -155,7 +158,7 @@ mod tests {
     #[test]
     fn operations_are_commands_with_their_options() {
         let Ok(Command::OneShot(one)) = parse_args(&args(
-            "sweep fig5.json --format svg --plot=mati -o fig5.svg",
+            "sweep fig5.json --format svg --plot=mati --layout long -o fig5.svg",
         )) else {
             panic!("a one-shot command");
         };
@@ -163,6 +166,7 @@ mod tests {
         assert_eq!(one.input, "fig5.json");
         assert_eq!(one.format, Format::Svg);
         assert_eq!(one.query.plot.as_deref(), Some("mati"));
+        assert_eq!(one.query.layout.as_deref(), Some("long"));
         assert_eq!(one.output.as_deref(), Some("fig5.svg"));
         let Ok(Command::OneShot(one)) = parse_args(&args("simulate-mati -")) else {
             panic!("a one-shot command");

@@ -62,6 +62,7 @@ pub async fn floor_stability(
     params(AsyncParams,
         ("plot" = Option<String>, Query, description = "SVG only: `cost` (default), `mati` or `policy`"),
         ("series" = Option<String>, Query, description = "SVG only: the method a heat map, MATI or policy plot shows (default the first)"),
+        ("layout" = Option<String>, Query, description = "CSV only: `wide` (default; one row per point) or `long` (one row per point, series and quantity: `point, <parameters>, series, quantity, value`)"),
     ),
     responses(
         (status = 200, description = "Every point's result per method; CSV and SVG by Accept",

@@ -21,6 +21,7 @@ use crate::ops::Operation;
     params(AsyncParams,
         ("plot" = Option<String>, Query, description = "SVG only: `cost` (default), `policy` or `mati`"),
         ("series" = Option<String>, Query, description = "SVG only: the series a heat map or MATI plot shows (default the first)"),
+        ("layout" = Option<String>, Query, description = "CSV only: `wide` (default; one row per point) or `long` (one row per point, series and quantity: `point, <parameters>, series, quantity, value`)"),
     ),
     responses(
         (status = 200, description = "Every point's result per series; CSV and SVG by Accept",

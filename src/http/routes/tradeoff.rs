@@ -20,6 +20,7 @@ use crate::ops::Operation;
     params(AsyncParams,
         ("plot" = Option<String>, Query, description = "`cost` (default), `pareto`, `mati`; for CSV also `breakpoints`"),
         ("series" = Option<String>, Query, description = "SVG only: the series a MATI plot shows (default the first)"),
+        ("layout" = Option<String>, Query, description = "CSV of `?plot=cost` only: `wide` (default; one row per point) or `long` (one row per point, series and quantity: `point, <parameters>, series, quantity, value`)"),
     ),
     responses(
         (status = 200, description = "The trade-off; CSV and SVG by Accept",
