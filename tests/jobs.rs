@@ -156,7 +156,135 @@ on_both_stores!(
     a_job_whose_tasks_have_all_ended_always_ends,
     the_open_jobs_cap_is_exact_under_concurrent_submissions,
     every_change_is_pushed_to_the_jobs_followers_in_order,
+    a_jobs_result_is_drawn_and_tabled_from_its_stored_answer,
 );
+
+/// `GET links.result` in each form: JSON is the job's `result`, CSV and SVG are what the
+/// synchronous route answers, byte for byte, with its `plot`, `series` and `layout`; a job
+/// without a result is a 409, a JSON-only kind a 406 for CSV.
+async fn a_jobs_result_is_drawn_and_tabled_from_its_stored_answer(url: String) {
+    let app = service(url, Settings::default()).await;
+    let sweep = golden_request("sweep-fading");
+    let id = submit(&app, "sweep", &sweep).await.body["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let job = finished(&app, &id).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["links"]["result"], format!("/v1/jobs/{id}/result"));
+    let json = get(&app, &format!("/v1/jobs/{id}/result")).await;
+    assert_eq!(json.status, 200, "{}", json.text);
+    assert_eq!(json.body, job["result"]);
+    let body = serde_json::to_vec(&sweep).unwrap();
+    for (query, accept) in [
+        ("", "text/csv"),
+        ("?layout=long", "text/csv"),
+        ("", "image/svg+xml"),
+        ("?plot=policy", "image/svg+xml"),
+        ("?plot=mati&series=separation", "image/svg+xml"),
+    ] {
+        let headers = [("accept", accept), ("content-type", "application/json")];
+        let route = send_with(
+            app.clone(),
+            "POST",
+            &format!("/v1/sweep{query}"),
+            &headers,
+            body.clone(),
+        )
+        .await;
+        assert_eq!(route.status, 200, "{query} {accept}: {}", route.text);
+        let path = format!("/v1/jobs/{id}/result{query}");
+        let stored = send_with(app.clone(), "GET", &path, &[("accept", accept)], vec![]).await;
+        assert_eq!(stored.status, 200, "{path} {accept}: {}", stored.text);
+        assert_eq!(
+            stored.headers["content-type"], route.headers["content-type"],
+            "{path}"
+        );
+        assert!(
+            stored.text == route.text,
+            "{path} {accept} differs from the route's"
+        );
+    }
+    let path = format!("/v1/jobs/{id}/result?layout=tall");
+    let bad = send_with(app.clone(), "GET", &path, &[("accept", "text/csv")], vec![]).await;
+    assert_eq!(bad.status, 422, "{}", bad.text);
+    assert_eq!(bad.body["field"], "layout");
+
+    // A co-design is JSON only.
+    let codesign = submit(&app, "codesign", &support::worked_instance()).await;
+    let codesign = codesign.body["id"].as_str().unwrap().to_string();
+    let job = finished(&app, &codesign).await;
+    let path = format!("/v1/jobs/{codesign}/result");
+    let csv = send_with(app.clone(), "GET", &path, &[("accept", "text/csv")], vec![]).await;
+    assert_eq!(csv.status, 406, "{}", csv.text);
+    let result = get(&app, &path).await.body;
+    assert_eq!(result, job["result"]);
+    // The worked instance's optimum (mathematics section 8), to the search's gap.
+    let cost = result["cost"].as_f64().unwrap();
+    assert!((cost - 1.5023279410689205).abs() < 1e-6, "{cost}");
+
+    // A job that runs has no result yet: 409, with what to do.
+    let running = submit(&app, "simulate", &long_simulation()).await;
+    let running = running.body["id"].as_str().unwrap().to_string();
+    let early = get(&app, &format!("/v1/jobs/{running}/result")).await;
+    assert_eq!(early.status, 409, "{}", early.text);
+    assert_eq!(
+        early.body["type"],
+        "urn:sdmc-codesign:problem:job-has-no-result"
+    );
+    let state = early.body["detail"].as_str().unwrap();
+    assert!(
+        state
+            == format!(
+                "job {running} is queued: its result comes when it ends; follow /v1/jobs/{running}/events until then"
+            )
+            || state
+                == format!(
+                    "job {running} is running: its result comes when it ends; follow /v1/jobs/{running}/events until then"
+                ),
+        "{state}"
+    );
+    send_with(
+        app.clone(),
+        "DELETE",
+        &format!("/v1/jobs/{running}"),
+        &[],
+        vec![],
+    )
+    .await;
+    // A sweep cancelled at once: its result holds the points computed, and its progress counts
+    // those, not the points that never ran.
+    let mut long = golden_request("sweep-fading");
+    long["sweep"]["steps"] = json!(10_000);
+    long["sweep"]["methods"] = json!(["exact"]);
+    let long = submit(&app, "sweep", &long).await.body["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    send_with(
+        app.clone(),
+        "DELETE",
+        &format!("/v1/jobs/{long}"),
+        &[],
+        vec![],
+    )
+    .await;
+    let job = finished(&app, &long).await;
+    assert_eq!(job["state"], "cancelled", "{job}");
+    let done = job["progress"]["points_done"].as_i64().unwrap_or(0);
+    assert!(done < 10_000, "{job}");
+    let result = get(&app, &format!("/v1/jobs/{long}/result")).await;
+    if result.status == 200 {
+        let computed = result.body["points"].as_array().unwrap().len() as i64;
+        assert_eq!(done, computed, "points done, and points in the result");
+    } else {
+        // Cancelled before any task ran: nothing was found.
+        assert_eq!(result.status, 409, "{}", result.text);
+        assert_eq!(done, 0);
+    }
+    let missing = get(&app, &format!("/v1/jobs/{}/result", "0".repeat(32))).await;
+    assert_eq!(missing.status, 404, "{}", missing.text);
+}
 
 /// Twenty submissions at once against a cap of five: exactly five are stored, the others are
 /// refused as a full queue (the count and the insert were two statements, so a burst got past).
@@ -552,7 +680,8 @@ async fn events_stream_every_change_and_resume_after_the_last_seen(url: String) 
     let (last_id, last_event, last_data) = seen.last().unwrap();
     assert_eq!(last_event, "succeeded");
     assert_eq!(last_data["state"], "succeeded");
-    // The events carry the job without its result, which is one GET of `links.self` away.
+    // The events carry the job without its result, which is one GET of `links.self` (or of
+    // `links.result`) away.
     assert!(seen.iter().all(|(.., data)| data.get("result").is_none()));
     let link = last_data["links"]["self"].as_str().unwrap();
     assert_eq!(link, format!("/v1/jobs/{id}"));

@@ -53,6 +53,14 @@ pub enum ApiError {
     /// No job with this id (404): it never existed, or it ended longer ago than
     /// `SDMC_JOB_TTL`.
     JobNotFound(String),
+    /// The job has no result to give (409): it is queued or running, or it failed without an
+    /// answer.
+    JobHasNoResult {
+        /// The job's id.
+        id: String,
+        /// Its state.
+        state: String,
+    },
     /// The job store does not answer (503, with `Retry-After`); the text says why.
     StoreUnavailable(String),
     /// As many jobs wait or run as `SDMC_MAX_OPEN_JOBS` allows (503, with `Retry-After`).
@@ -238,6 +246,21 @@ impl ApiError {
                     "no job {id}: it was never submitted here, or it ended longer ago than this \
                      service keeps results (SDMC_JOB_TTL)"
                 ),
+                None,
+                None,
+            ),
+            ApiError::JobHasNoResult { id, state } => failure(
+                409,
+                ProblemType::JobHasNoResult,
+                "Job has no result",
+                if state == "queued" || state == "running" {
+                    format!(
+                        "job {id} is {state}: its result comes when it ends; follow \
+                         /v1/jobs/{id}/events until then"
+                    )
+                } else {
+                    format!("job {id} {state} without an answer; GET /v1/jobs/{id} for its problem")
+                },
                 None,
                 None,
             ),

@@ -82,7 +82,7 @@ pub struct FloorSweepRequest {
 }
 
 /// A series of a floor's sweep: one method.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FloorSeriesDto {
     /// Its name: the method's.
     pub name: String,
@@ -91,7 +91,7 @@ pub struct FloorSeriesDto {
 }
 
 /// What one point's design gives one loop.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FloorStudyLoopDto {
     /// The loop's name.
     pub name: String,
@@ -106,7 +106,7 @@ pub struct FloorStudyLoopDto {
 }
 
 /// One series' answer at one point.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FloorStudyResultDto {
     /// How the solve ended.
     pub status: StatusDto,
@@ -175,7 +175,7 @@ impl FloorStudyResultDto {
 }
 
 /// One point of a floor's sweep.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FloorSweepPointDto {
     /// The parameters' values, in the order of `parameters`.
     pub values: Vec<f64>,
@@ -184,7 +184,7 @@ pub struct FloorSweepPointDto {
 }
 
 /// The answer of a floor's sweep.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FloorSweepResponse {
     /// The parameters swept, as given.
     pub parameters: Vec<String>,

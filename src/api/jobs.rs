@@ -254,6 +254,8 @@ pub struct JobLinksDto {
     pub self_: String,
     /// Its server-sent events.
     pub events: String,
+    /// Its result, as JSON, or for a study or a simulation as CSV or SVG by `Accept`.
+    pub result: String,
 }
 
 /// A job: its kind and result, and what every job has. The document describes it as one schema
@@ -354,7 +356,7 @@ pub enum JobProgressDto {
     },
     /// A job of several points (a sweep's), counted as the tasks that carry them end.
     Points {
-        /// Points answered (or, cancelled, ended).
+        /// Points answered (a cancelled job's points that never ran are not counted).
         points_done: i64,
         /// Points in all.
         points: i64,
@@ -547,6 +549,7 @@ impl From<&JobRecord> for JobDto {
             links: JobLinksDto {
                 self_: format!("/v1/jobs/{}", j.id),
                 events: format!("/v1/jobs/{}/events", j.id),
+                result: format!("/v1/jobs/{}/result", j.id),
             },
         };
         Self {
@@ -582,6 +585,7 @@ mod tests {
                 links: JobLinksDto {
                     self_: "/v1/jobs/ab".into(),
                     events: "/v1/jobs/ab/events".into(),
+                    result: "/v1/jobs/ab/result".into(),
                 },
             },
         };

@@ -2,7 +2,7 @@
 //! across channel conditions (the paper's Fig. 4), as JSON, CSV or SVG.
 
 use indexmap::IndexMap;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::simulate::SimulateMatiResponse;
@@ -16,7 +16,7 @@ use crate::sim::{MatiSearch, Simulation};
 pub const MAX_MATI_POINTS: usize = 64;
 
 /// The search at one value.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct MatiSweepPointDto {
     /// The parameter's value.
     pub value: f64,
@@ -54,7 +54,7 @@ impl MatiSweepPointDto {
 }
 
 /// The answer of a MATI sweep.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct MatiSweepResponse {
     /// The parameter swept, as given.
     pub parameter: String,

@@ -36,6 +36,9 @@ pub enum ProblemType {
     /// 404: no job with this id (never submitted, or expired after `SDMC_JOB_TTL`).
     #[serde(rename = "urn:sdmc-codesign:problem:job-not-found")]
     JobNotFound,
+    /// 409: the job has no result yet (it is queued or running), or it failed without an answer.
+    #[serde(rename = "urn:sdmc-codesign:problem:job-has-no-result")]
+    JobHasNoResult,
     /// 503: the job store does not answer; see `Retry-After`.
     #[serde(rename = "urn:sdmc-codesign:problem:job-store-unavailable")]
     JobStoreUnavailable,

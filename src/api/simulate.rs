@@ -411,7 +411,7 @@ impl SimulateResponse {
 
 /// The box's Lyapunov exponent per transmission, `lim (1/K) ln(xi_K / xi_0)`: negative when the
 /// box, and with it the estimation error, shrinks to 0 almost surely.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct BoxExponentDto {
     /// How the box grew.
     pub growth: GrowthDto,
@@ -429,7 +429,7 @@ pub struct BoxExponentDto {
 }
 
 /// Envelope of one state component.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ComponentEnvelopeDto {
     /// Largest `x_i` over the runs at each sample (null once every run has diverged).
     pub max: Vec<Option<f64>>,
@@ -438,7 +438,7 @@ pub struct ComponentEnvelopeDto {
 }
 
 /// Max and min over the runs at each sample time; diverged runs drop out.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct EnvelopeDto {
     /// Largest `||x||_inf`.
     pub max: Vec<Option<f64>>,
@@ -449,7 +449,7 @@ pub struct EnvelopeDto {
 }
 
 /// `||x||_inf` at the end of the runs that did not diverge.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct FinalNormDto {
     /// Smallest.
     pub min: f64,
@@ -460,7 +460,7 @@ pub struct FinalNormDto {
 }
 
 /// Standard errors of the empirical values (standard deviation over runs / sqrt(runs)).
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct StandardErrorDto {
     /// Of each rate frequency.
     pub rate_frequency: IndexMap<String, f64>,
@@ -473,7 +473,7 @@ pub struct StandardErrorDto {
 }
 
 /// What the runs did, per transmission.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct EmpiricalDto {
     /// Share of transmissions at each rate.
     pub rate_frequency: IndexMap<String, f64>,
@@ -488,7 +488,7 @@ pub struct EmpiricalDto {
 }
 
 /// The stationary values the evaluation engine predicts for the policy.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct PredictedDto {
     /// Stationary probability of each rate.
     pub rate_frequency: IndexMap<String, f64>,
@@ -499,7 +499,7 @@ pub struct PredictedDto {
 }
 
 /// The simulation's summary.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SimulateResponse {
     /// The transmission interval simulated.
     pub interval_s: f64,
@@ -537,7 +537,7 @@ pub struct SimulateResponse {
 }
 
 /// How an empirical MATI search ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SearchStatusDto {
     /// The MATI lies between a stable and an unstable probe (`bracket_s`).
@@ -584,7 +584,7 @@ impl SimulateMatiResponse {
 }
 
 /// One bisection probe.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ProbeDto {
     /// Interval probed, seconds.
     pub interval_s: f64,
@@ -593,7 +593,7 @@ pub struct ProbeDto {
 }
 
 /// The empirical (necessary) MATI.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SimulateMatiResponse {
     /// How the search ended.
     pub status: SearchStatusDto,

@@ -208,7 +208,7 @@ pub fn study_axis(
 }
 
 /// A series of the answer.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SeriesDto {
     /// Its name: the method, with the certificate when the study has several.
     pub name: String,
@@ -230,7 +230,7 @@ impl From<&StudySeries> for SeriesDto {
 
 /// The policy's key probabilities: the control policy `P(a | s)` and the power policy
 /// `P(p | r)` (the paper's Fig. 6).
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct KeyPolicyDto {
     /// `control[s][a]` = `P(a | s)`.
     pub control: IndexMap<String, IndexMap<String, f64>>,
@@ -239,7 +239,7 @@ pub struct KeyPolicyDto {
 }
 
 /// One series' answer at one point.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct StudyResultDto {
     /// How the solve ended.
     pub status: StatusDto,
@@ -308,7 +308,7 @@ impl StudyResultDto {
 }
 
 /// One point of the sweep.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SweepPointDto {
     /// The parameters' values, in the order of `parameters`.
     pub values: Vec<f64>,
@@ -317,7 +317,7 @@ pub struct SweepPointDto {
 }
 
 /// The answer of a sweep.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SweepResponse {
     /// The parameters swept, as given.
     pub parameters: Vec<String>,

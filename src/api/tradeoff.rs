@@ -108,7 +108,7 @@ impl TradeoffRequest {
 }
 
 /// A vertex of the almost-sure curve.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct VertexDto {
     /// The interval, seconds.
     pub interval_s: f64,
@@ -122,7 +122,7 @@ pub struct VertexDto {
 
 /// The almost-sure LP's cost from interval 0 to the largest certified one: convex and piecewise
 /// linear, exact between its vertices.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct BreakpointsDto {
     /// `optimal` when every vertex was found; `infeasible` when no positive interval can be
     /// certified; `time_limit` or `numerical_error` keep the vertices found.
@@ -150,7 +150,7 @@ impl From<&Curve> for BreakpointsDto {
 }
 
 /// One weighted design.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ParetoPointDto {
     /// The weight `w` on communication (`1 - w` on control).
     pub weight: f64,
@@ -165,7 +165,7 @@ pub struct ParetoPointDto {
 }
 
 /// The Pareto front of communication against control cost.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ParetoDto {
     /// The series the designs use (the request's method and certificate).
     pub series: SeriesDto,
@@ -205,7 +205,7 @@ impl ParetoDto {
 }
 
 /// The answer of a trade-off study.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct TradeoffResponse {
     /// `interval_s` or `lambda_bar`.
     pub against: AgainstDto,

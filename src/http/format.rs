@@ -7,6 +7,7 @@ use axum::http::request::Parts;
 use axum::response::{IntoResponse, Response};
 
 use crate::api::{ApiError, Format, PlotQuery, Tabular, negotiate};
+use crate::ops::Rendered;
 
 /// The negotiated form and the chart options, from the request's head.
 #[derive(Debug, Clone)]
@@ -56,4 +57,13 @@ pub fn respond<T: Tabular>(negotiated: &Negotiated, answer: &T) -> Response {
         }
         Err(e) => e.into_response(),
     }
+}
+
+/// An answer written out, as a response with its media type.
+pub fn send(rendered: Rendered) -> Response {
+    let mut response = rendered.body.into_response();
+    response
+        .headers_mut()
+        .insert(CONTENT_TYPE, HeaderValue::from_static(rendered.media_type));
+    response
 }

@@ -45,7 +45,7 @@ use crate::ops::Operation;
 pub use compute::{ComputeError, ComputePool};
 pub use extract::{ApiJson, ApiJsonDocument};
 pub use fairness::PeerAddr;
-pub use format::{Negotiated, respond};
+pub use format::{Negotiated, respond, send};
 pub use server::serve;
 pub use state::AppState;
 
@@ -74,6 +74,7 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(routes::jobs::submit_job, routes::jobs::list_jobs))
         .routes(routes!(routes::jobs::get_job, routes::jobs::cancel_job))
         .routes(routes!(routes::jobs::job_events))
+        .routes(routes!(routes::jobs::job_result))
         .routes(routes!(routes::jobs::metrics))
         .split_for_parts();
     (router, openapi::finish(api))

@@ -3,11 +3,10 @@
 
 use axum::body::Bytes;
 use axum::extract::{FromRequest, Request as HttpRequest};
-use axum::http::header::{CONTENT_TYPE, HeaderValue};
-use axum::response::{IntoResponse, Response};
+use axum::response::Response;
 
 use super::extract::json_body;
-use super::{AppState, Negotiated, run_cancellable};
+use super::{AppState, Negotiated, run_cancellable, send};
 use crate::api::{ApiError, Format, PlotQuery};
 use crate::config::Settings;
 use crate::control::Stop;
@@ -48,12 +47,7 @@ pub async fn operate(
     let (format, query) = negotiated.map_or((Format::Json, PlotQuery::default()), |n| {
         (n.format, n.query)
     });
-    let rendered = answer.render(format, &query)?;
-    let mut response = rendered.body.into_response();
-    response
-        .headers_mut()
-        .insert(CONTENT_TYPE, HeaderValue::from_static(rendered.media_type));
-    Ok(response)
+    Ok(send(answer.render(format, &query)?))
 }
 
 fn answer(

@@ -488,25 +488,22 @@ impl Store {
         );
         let mut changed = sqlx::query(&sql).bind(id).fetch_optional(&mut *tx).await?;
         if changed.is_some() {
-            let ended: Vec<i64> = sqlx::query(
+            let ended = sqlx::query(
                 "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued' \
-                 RETURNING points",
+                 RETURNING idx",
             )
             .bind(id)
             .fetch_all(&mut *tx)
-            .await?
-            .iter()
-            .map(|r| r.try_get("points"))
-            .collect::<Result<_, _>>()?;
+            .await?;
+            // Their points were never computed: the count of points done stays as it is.
             if !ended.is_empty() {
                 let sql = format!(
-                    "UPDATE jobs SET tasks_done = tasks_done + $2, points_done = points_done + $3, \
-                     version = version + 1 WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
+                    "UPDATE jobs SET tasks_done = tasks_done + $2, version = version + 1 \
+                     WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
                 );
                 changed = sqlx::query(&sql)
                     .bind(id)
                     .bind(ended.len() as i64)
-                    .bind(ended.iter().sum::<i64>())
                     .fetch_optional(&mut *tx)
                     .await?;
             }

@@ -11,13 +11,18 @@ use crate::api::codesign::CodesignRequest;
 use crate::api::estimate::EstimateRequest;
 use crate::api::floor::{FloorCodesignRequest, FloorStabilityRequest};
 use crate::api::floor_sweep::FloorSweepRequest;
+use crate::api::floor_sweep::FloorSweepResponse;
 use crate::api::mati::MatiRequest;
+use crate::api::mati_sweep::MatiSweepResponse;
 use crate::api::rayleigh::RayleighRequest;
 use crate::api::simulate::{SimulateMatiRequest, SimulateMatiSweepRequest, SimulateRequest};
+use crate::api::simulate::{SimulateMatiResponse, SimulateResponse};
 use crate::api::stability::StabilityRequest;
 use crate::api::sweep::SweepRequest;
+use crate::api::sweep::SweepResponse;
 use crate::api::tradeoff::TradeoffRequest;
-use crate::api::{ApiError, parse};
+use crate::api::tradeoff::TradeoffResponse;
+use crate::api::{ApiError, Tabular, parse};
 use crate::config::Settings;
 use crate::control::Stop;
 
@@ -151,6 +156,30 @@ impl Operation {
                 | Operation::Estimate
                 | Operation::FloorStability
         )
+    }
+}
+
+impl Operation {
+    /// An answer this operation gave before, as it was stored (a job's result), ready to be
+    /// written again in every form it has: its table and its chart are drawn from it, and
+    /// nothing is computed again.
+    pub fn stored_answer(self, answer: Value) -> Result<Answer, ApiError> {
+        fn read<T: Tabular + serde::de::DeserializeOwned + Send + 'static>(
+            answer: Value,
+        ) -> Result<Answer, ApiError> {
+            serde_json::from_value::<T>(answer)
+                .map(Answer::tabular)
+                .map_err(|e| ApiError::Internal(format!("a stored answer does not read back: {e}")))
+        }
+        match self {
+            Operation::Simulate => read::<SimulateResponse>(answer),
+            Operation::SimulateMati => read::<SimulateMatiResponse>(answer),
+            Operation::SimulateMatiSweep => read::<MatiSweepResponse>(answer),
+            Operation::Sweep => read::<SweepResponse>(answer),
+            Operation::Tradeoff => read::<TradeoffResponse>(answer),
+            Operation::FloorSweep => read::<FloorSweepResponse>(answer),
+            _ => Ok(Answer::json(answer)),
+        }
     }
 }
 

@@ -11,14 +11,16 @@ use serde_json::Value;
 use tokio_stream::Stream;
 use tokio_stream::wrappers::ReceiverStream;
 
+use crate::api::Format;
 use crate::api::jobs::{
     JobDto, JobEventDto, JobListQuery, JobPageDto, SubmitJobRequest, is_job_id,
 };
-use crate::http::openapi::{BodyProblems, TokenProblems};
-use crate::http::{ApiError, ApiJson, AppState, Problem, parse};
+use crate::http::openapi::{BodyProblems, NotAcceptableProblem, TokenProblems};
+use crate::http::{ApiError, ApiJson, AppState, Negotiated, Problem, parse, send};
 use crate::jobs::events::{Following, JobChange};
 use crate::jobs::{JobRecord, StoreError, new_id};
 use crate::model::ValidationError;
+use crate::ops::Operation;
 use crate::ops::tasks::{kind_of_path, new_job};
 
 /// The header that makes a submission idempotent.
@@ -226,6 +228,60 @@ pub async fn get_job(
     Path(id): Path<String>,
 ) -> Result<Json<JobDto>, ApiError> {
     Ok(Json(JobDto::from(&find(&state, &id, &owner).await?)))
+}
+
+/// A job's result in the form `Accept` asks for: JSON (the job's `result`, as its route would
+/// have answered), or for a study or a simulation `text/csv` and `image/svg+xml`, with the
+/// route's `plot`, `series` and `layout`. The table and the chart are drawn from the stored
+/// answer: one computation is shown and exported as often as needed. A job that has not ended,
+/// or that failed without an answer, has no result (409).
+#[utoipa::path(get, path = "/v1/jobs/{id}/result", tag = "jobs",
+    params(
+        ("id" = String, Path, description = "The job's id", pattern = "^[0-9a-f]{32}$"),
+        ("plot" = Option<String>, Query, description = "CSV and SVG: the table or chart, as the job's route takes it"),
+        ("series" = Option<String>, Query, description = "SVG: the series, as the job's route takes it"),
+        ("layout" = Option<String>, Query, description = "CSV of a study: `wide` (default) or `long`, as the job's route takes it"),
+    ),
+    responses(
+        (status = 200, description = "The job's result: JSON always; CSV and SVG for the studies and simulations",
+            content(
+                (Value = "application/json"),
+                (String = "text/csv"),
+                (String = "image/svg+xml"),
+            )),
+        (status = 404, description = "No such job (or it expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has no result: it waits or runs, or it failed without an answer", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A `plot`, `series` or `layout` the job's route does not offer", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store is unavailable; see Retry-After", body = Problem, content_type = "application/problem+json", headers(("Retry-After" = u32, description = "Seconds to wait before trying again"))),
+        TokenProblems, NotAcceptableProblem,
+    ))]
+pub async fn job_result(
+    State(state): State<AppState>,
+    owner: Owner,
+    Path(id): Path<String>,
+    negotiated: Negotiated,
+) -> Result<Response, ApiError> {
+    let job = find(&state, &id, &owner).await?;
+    let Some(result) = job.result else {
+        return Err(ApiError::JobHasNoResult {
+            id,
+            state: job.state.as_str().to_string(),
+        });
+    };
+    if negotiated.format == Format::Json {
+        return Ok(Json(result).into_response());
+    }
+    let operation = Operation::from_name(&job.kind)
+        .ok_or_else(|| ApiError::Internal(format!("job {id} has an unknown kind {}", job.kind)))?;
+    // Drawing a large sweep takes a while: off the runtime's threads.
+    let rendered = tokio::task::spawn_blocking(move || {
+        operation
+            .stored_answer(result)?
+            .render(negotiated.format, &negotiated.query)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("drawing a job's result: {e}")))??;
+    Ok(send(rendered))
 }
 
 /// Cancels a job: its waiting tasks end at once and its running ones stop (within 100 ms on
