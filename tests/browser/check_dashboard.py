@@ -6,7 +6,10 @@ a running service:
 1. loads `/` and runs the preloaded worked instance's co-design: the table shows the certified
    optimum 1.502328 (mathematics section 8);
 2. runs a 5-point sweep (exact and lp): the table has 5 rows and the SVG chart 5 points per
-   series;
+   series, and the sweep was computed once: one `POST /v1/jobs` and no other computing POST
+   (counted by `/metrics`), its chart and CSV fetched from the job's result;
+2b. runs a 10,000-point sweep as a job: its progress bar moves, and Cancel stops it (the job
+   ends `cancelled` with points left undone, and the page says so);
 3. submits a spec with a channel row summing to 0.9: the page shows the server's problem,
    naming that row;
 4. loads the three-loop floor in the Floor tab and co-designs it: one row per loop, each
@@ -20,9 +23,15 @@ a running service:
 7. opens Swagger UI at `/docs` (no redirect): it renders the document, one block per
    operation, with its Authorize button for the bearer tokens;
 8. saves a screenshot of the sweep (taken after step 2).
+
+At each state (the co-design, the sweep, the cancelled long sweep, the refused row, the floor,
+the estimate) axe-core (tests/browser/axe, pinned) audits the page: no serious or critical
+violation; and the state is saved as a screenshot at a desktop's 1400 x 1100 and a phone's
+390 x 844 (`STATE-desktop.png`, `STATE-phone.png` beside SCREENSHOT.png).
 """
 
 import json
+import os
 import sys
 import urllib.request
 
@@ -41,7 +50,37 @@ for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-sh
             "--window-size=1400,1100"):
     options.add_argument(arg)
 driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
+driver.set_script_timeout(60)
 wait = WebDriverWait(driver, 30)
+shots = os.path.dirname(screenshot)
+here = os.path.dirname(os.path.abspath(__file__))
+with open(os.path.join(here, "axe", "node_modules", "axe-core", "axe.min.js")) as f:
+    AXE = f.read()
+
+
+def audit(state):
+    """axe-core on the page as it stands: no serious or critical violation; then the state's
+    screenshots at both sizes."""
+    driver.execute_script(AXE)
+    found = driver.execute_async_script("""
+        const done = arguments[arguments.length - 1];
+        axe.run(document, { resultTypes: ["violations"] })
+          .then((r) => done(r.violations.map((v) => ({ id: v.id, impact: v.impact, help: v.help,
+            nodes: v.nodes.map((n) => n.target.join(" ")).slice(0, 5) }))))
+          .catch((e) => done({ error: String(e) }));
+    """)
+    assert isinstance(found, list), found
+    bad = [v for v in found if v["impact"] in ("serious", "critical")]
+    assert not bad, f"{state}: accessibility violations {bad}"
+    minor = sorted({v["id"] for v in found})
+    driver.save_screenshot(os.path.join(shots, f"{state}-desktop.png"))
+    # On a phone the panels stack: the answer is below the spec, so the shot starts at it.
+    driver.set_window_size(390, 844)
+    driver.execute_script("document.getElementById('run').scrollIntoView()")
+    driver.save_screenshot(os.path.join(shots, f"{state}-phone.png"))
+    driver.execute_script("window.scrollTo(0, 0)")
+    driver.set_window_size(1400, 1100)
+    print(f"  {state}: axe-core finds no serious or critical violation" + (f" (minor: {minor})" if minor else ""))
 
 
 def run_and_wait():
@@ -56,6 +95,17 @@ def post(path, body, content_type):
     req = urllib.request.Request(base + path, data=data, headers={"content-type": content_type})
     with urllib.request.urlopen(req, timeout=60) as res:
         return json.load(res)
+
+
+def posts():
+    """`POST` requests answered so far, by route (from `/metrics`)."""
+    counts = {}
+    with urllib.request.urlopen(base + "/metrics", timeout=10) as res:
+        for line in res.read().decode().splitlines():
+            if line.startswith("sdmc_http_requests_total{") and 'method="POST"' in line:
+                route = line.split('route="', 1)[1].split('"', 1)[0]
+                counts[route] = counts.get(route, 0) + int(float(line.rsplit(" ", 1)[1]))
+    return counts
 
 
 def table_rows():
@@ -81,6 +131,7 @@ try:
     assert cell("status") == "optimal", cell("status")
     assert cell("cost") == "1.502328", cell("cost")
     print("co-design: optimal, cost", cell("cost"))
+    audit("codesign")
 
     # 2. A 5-point sweep with exact and lp.
     driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="sweep"]').click()
@@ -90,6 +141,7 @@ try:
     for box in driver.find_elements(By.CSS_SELECTOR, "input[name=sweep-method]"):
         if box.is_selected() != (box.get_attribute("value") in ("exact", "lp")):
             box.click()
+    before = posts()
     status = run_and_wait()
     assert status.startswith("done"), status
     rows = table_rows()
@@ -108,6 +160,38 @@ try:
     assert sorted(by_colour.values()) == [5, 5], by_colour
     print("sweep: 5 rows, an SVG with 5 points per series", by_colour)
     driver.save_screenshot(screenshot)
+    driver.find_element(By.ID, "csv").click()
+    after = posts()
+    sent = {r: after.get(r, 0) - before.get(r, 0) for r in after if after.get(r, 0) != before.get(r, 0)}
+    assert sent == {"/v1/jobs": 1}, sent
+    print("sweep: computed once, POSTs sent", sent)
+    audit("sweep")
+
+    # 2b. A long sweep as a job: the bar moves, Cancel stops it.
+    steps.clear()
+    steps.send_keys("10000")
+    for box in driver.find_elements(By.CSS_SELECTOR, "input[name=sweep-method]"):
+        if box.is_selected() != (box.get_attribute("value") == "exact"):
+            box.click()
+    driver.find_element(By.ID, "run").click()
+    bar = driver.find_element(By.ID, "progress")
+    fraction = lambda: float(bar.get_attribute("value") or 0)
+    wait.until(lambda d: 0 < fraction() < 1)
+    first = fraction()
+    wait.until(lambda d: fraction() > first)
+    moved = fraction()
+    assert moved < 1, moved
+    driver.find_element(By.ID, "cancel").click()
+    wait.until(lambda d: d.find_element(By.ID, "run").is_enabled())
+    status = driver.find_element(By.ID, "status").text
+    assert status.startswith("cancelled after"), status
+    with urllib.request.urlopen(base + "/v1/jobs?state=cancelled&limit=100", timeout=10) as res:
+        cancelled = json.load(res)["jobs"]
+    assert cancelled, "no cancelled job"
+    progress = cancelled[-1]["progress"]
+    assert progress["points"] == 10000 and progress["points_done"] < 10000, progress
+    print(f"long sweep: the bar moved {first:.3f} -> {moved:.3f}; cancelled at", progress, "-", status)
+    audit("sweep-cancelled")
 
     # 3. A row that sums to 0.9.
     driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="codesign"]').click()
@@ -125,6 +209,7 @@ try:
     assert field == "channel.r1.s1.L", field
     assert "channel.r1.s1.L" in detail and "sum to 1" in detail and "0.9" in detail, detail
     print("bad row: the page shows", repr(detail))
+    audit("refused")
 
     # 4. The three-loop floor.
     driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="floor"]').click()
@@ -138,6 +223,7 @@ try:
     summary = driver.find_element(By.ID, "floor-summary").text
     assert "optimal" in summary and "cost 1.328817" in summary and "verified true" in summary, summary
     print("floor: 3 loops, each certified;", summary)
+    audit("floor")
 
     # 5. The page's own defaults do not fail.
     driver.find_element(By.ID, "reset").click()
@@ -194,6 +280,7 @@ try:
     assert cell("status") == alone["status"], (cell("status"), alone["status"])
     assert abs(float(cell("cost")) - alone["cost"]) <= 1e-6 * alone["cost"], (cell("cost"), alone["cost"])
     print("estimate: 24 entries as the service gives them;", summary, "; co-design on it", cell("cost"))
+    audit("estimate")
 
     # 7. Swagger UI at /docs itself, its assets resolved against /docs/.
     document = json.load(urllib.request.urlopen(base + "/openapi.json"))
