@@ -311,7 +311,7 @@ impl Tabular for FloorSweepResponse {
         let x_label = axis_label(&self.parameters[0]);
         match plot {
             "cost" => svg(Chart {
-                title: format!("Floor cost against {}", self.parameters[0]),
+                title: format!("Floor cost against {}", axis_label(&self.parameters[0])),
                 x_label,
                 y_label: "long-run cost per transmission".into(),
                 log_y: false,
@@ -346,7 +346,8 @@ impl Tabular for FloorSweepResponse {
                 svg(Chart {
                     title: format!(
                         "Environment policy against {} ({})",
-                        self.parameters[0], self.series[k].name
+                        axis_label(&self.parameters[0]),
+                        self.series[k].name
                     ),
                     x_label,
                     y_label: "probability".into(),

@@ -19,6 +19,7 @@ pub mod jobs;
 pub mod link_log;
 pub mod mati;
 pub mod mati_sweep;
+mod parameter_label;
 mod parse;
 pub mod policy;
 pub mod posterior;

@@ -465,16 +465,7 @@ pub fn study_table(
     table
 }
 
-/// How an axis is labelled on a chart.
-pub fn axis_label(parameter: &str) -> String {
-    match parameter {
-        "lambda_bar" => "contraction level lambda_bar".into(),
-        "interval_s" => "transmission interval (s)".into(),
-        p if p.starts_with("scale.") => format!("{p} (factor)"),
-        "weight" => "weight on communication".into(),
-        p => p.to_string(),
-    }
-}
+pub use super::parameter_label::axis_label;
 
 /// The index of the series `query.series` names (the first by default).
 pub fn pick_series(series: &[SeriesDto], query: &PlotQuery) -> Result<usize, ApiError> {
@@ -590,7 +581,7 @@ impl Tabular for SweepResponse {
         };
         match plot {
             "cost" => svg(Chart {
-                title: format!("Optimal cost against {}", self.parameters[0]),
+                title: format!("Optimal cost against {}", axis_label(&self.parameters[0])),
                 x_label,
                 y_label: "long-run cost per transmission".into(),
                 log_y: false,
@@ -626,7 +617,10 @@ impl Tabular for SweepResponse {
                     lines.extend(policy_lines(&prefix, &x, &control));
                 }
                 svg(Chart {
-                    title: format!("Optimal policies against {}", self.parameters[0]),
+                    title: format!(
+                        "Optimal policies against {}",
+                        axis_label(&self.parameters[0])
+                    ),
                     x_label,
                     y_label: "probability".into(),
                     log_y: false,
