@@ -5,24 +5,32 @@ a running service:
 
 1. loads `/` and runs the preloaded worked instance's co-design: the table shows the certified
    optimum 1.502328 (mathematics section 8);
-2. runs a 5-point sweep (exact and lp): the table has 5 rows and the SVG chart 5 points per
+1b. saves it as a scenario, co-designs lambda_bar 0.8 and saves that, compares the two side by
+   side (costs, levels, policies), loads the first back and opens a scenario from a file;
+2. picks the sweep's parameter from the spec's names (`P(r1 | r1, s1, H)`, with its complement)
+   and runs a 5-point sweep (exact and lp): the table has 5 rows and the SVG chart 5 points per
    series, and the sweep was computed once: one `POST /v1/jobs` and no other computing POST
    (counted by `/metrics`), its chart and CSV fetched from the job's result;
 2b. runs a 10,000-point sweep as a job: its progress bar moves, and Cancel stops it (the job
    ends `cancelled` with points left undone, and the page says so);
 3. submits a spec with a channel row summing to 0.9: the page shows the server's problem,
    naming that row;
+3b. co-designs the worked instance at lambda_bar 0.64 (lp): infeasible, and the page says the
+   smallest level any policy reaches, to 1/4096 of (0.64, 1), checked against the service;
 4. loads the three-loop floor in the Floor tab and co-designs it: one row per loop, each
    certified, and the floor's optimum 1.328817 (mathematics section 13);
 5. on the worked instance again: the Trade-off tab without a plant says so before sending;
    "Add the batch reactor plant" sets the method the almost-sure design takes (lp), and the
    co-design then answers (cost 1.404810 at 10 ms, mathematics section 9);
+5b. runs the trade-off on that spec, as a job: a row per interval (17) and its chart;
+5c. simulates that co-design's policy at 10 ms: 1000 runs, none diverged, and the envelope;
 6. estimates the channel from the example link log in the Estimate tab: every entry's posterior
    mean and credible interval as `/v1/channels/estimate` answers them, then "Use the estimate in
    the spec" and a co-design on it, whose cost is the service's for that channel;
 7. opens Swagger UI at `/docs` (no redirect): it renders the document, one block per
    operation, with its Authorize button for the bearer tokens;
-8. saves a screenshot of the sweep (taken after step 2).
+8. saves a screenshot of the sweep (taken after step 2);
+9. finds no console error but the 422 the refused row asked for.
 
 At each state (the co-design, the sweep, the cancelled long sweep, the refused row, the floor,
 the estimate) axe-core (tests/browser/axe, pinned) audits the page: no serious or critical
@@ -33,6 +41,7 @@ violation; and the state is saved as a screenshot at a desktop's 1400 x 1100 and
 import json
 import os
 import sys
+import tempfile
 import urllib.request
 
 from selenium import webdriver
@@ -40,7 +49,7 @@ from selenium.webdriver.chrome.options import Options
 from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.by import By
 from selenium.webdriver.support import expected_conditions as ec
-from selenium.webdriver.support.ui import WebDriverWait
+from selenium.webdriver.support.ui import Select, WebDriverWait
 
 base, screenshot = sys.argv[1], sys.argv[2]
 
@@ -133,8 +142,69 @@ try:
     print("co-design: optimal, cost", cell("cost"))
     audit("codesign")
 
+    # 1b. Scenarios: the worked co-design saved, another level co-designed and saved, the two
+    # compared, the first loaded back, and a scenario opened from a file.
+    def save_as(label):
+        name = driver.find_element(By.ID, "sc-name")
+        name.clear()
+        name.send_keys(label)
+        driver.find_element(By.ID, "sc-save").click()
+        return driver.find_element(By.ID, "status").text
+
+    assert save_as("worked") == 'saved "worked" with its co-design'
+    spec = driver.find_element(By.ID, "spec")
+    doc = json.loads(spec.get_attribute("value"))
+    doc["stability"]["lambda_bar"] = 0.8
+    driver.execute_script("arguments[0].value = arguments[1];", spec, json.dumps(doc, indent=2))
+    assert save_as("unrun") == 'saved "unrun" (no co-design of this spec yet)'
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    cost_08 = cell("cost")
+    doc["method"] = "exact"
+    alone = post("/v1/codesign", doc, "application/json")
+    assert abs(float(cost_08) - alone["cost"]) <= 1e-6 * alone["cost"], (cost_08, alone["cost"])
+    assert save_as("level 0.8") == 'saved "level 0.8" with its co-design'
+    Select(driver.find_element(By.ID, "sc-list")).select_by_value("worked")
+    Select(driver.find_element(By.ID, "sc-other")).select_by_value("level 0.8")
+    driver.find_element(By.ID, "sc-compare").click()
+    compared = {}
+    for row in driver.find_elements(By.CSS_SELECTOR, "#compare-table tr")[1:]:
+        cells = [c.text for c in row.find_elements(By.TAG_NAME, "td")]
+        compared[cells[0]] = cells[1:]
+    assert compared["cost"] == ["1.502328", cost_08], compared
+    assert compared["lambda_bar"] == ["0.9", "0.8"], compared
+    assert "P(go | s1)" in compared and "P(H | r1)" in compared, sorted(compared)
+    Select(driver.find_element(By.ID, "sc-list")).select_by_value("worked")
+    driver.find_element(By.ID, "sc-load").click()
+    assert json.loads(spec.get_attribute("value"))["stability"]["lambda_bar"] == 0.9
+    doc["stability"]["lambda_bar"] = 0.7
+    del doc["method"]
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump({"name": "from a file", "spec": doc}, f)
+    driver.find_element(By.ID, "sc-file").send_keys(f.name)
+    wait.until(lambda d: d.find_element(By.ID, "status").text.startswith('opened "from a file"'))
+    assert json.loads(spec.get_attribute("value"))["stability"]["lambda_bar"] == 0.7
+    saved = [o.text for o in Select(driver.find_element(By.ID, "sc-list")).options]
+    assert saved == ["worked", "unrun", "level 0.8", "from a file"], saved
+    print(f"scenarios: saved {saved}; worked against level 0.8 costs {compared['cost']}")
+    audit("scenarios")
+    driver.find_element(By.ID, "reset").click()
+
     # 2. A 5-point sweep with exact and lp.
     driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="sweep"]').click()
+    # The parameter picked from the spec's own names, each with its complement.
+    pick = Select(driver.find_element(By.ID, "sweep-pick"))
+    labels = [o.text for o in pick.options]
+    assert len(labels) == 16 + 8 + 4 + 1 + 1, labels
+    pick.select_by_visible_text("Q(s2 | s1, go)")
+    parameter = driver.find_element(By.ID, "sweep-parameter").get_attribute("value")
+    complement = driver.find_element(By.ID, "sweep-complement").get_attribute("value")
+    assert (parameter, complement) == ("/environment/transitions/s1/go/s2", "s1"), (parameter, complement)
+    pick.select_by_visible_text("P(r1 | r1, s1, H)")
+    parameter = driver.find_element(By.ID, "sweep-parameter").get_attribute("value")
+    complement = driver.find_element(By.ID, "sweep-complement").get_attribute("value")
+    assert (parameter, complement) == ("/channel/r1/s1/H/r1", "r2"), (parameter, complement)
+    print(f"sweep: {len(labels) - 1} parameters picked from the spec, e.g. {labels[0]!r}")
     steps = driver.find_element(By.ID, "sweep-steps")
     steps.clear()
     steps.send_keys("5")
@@ -147,7 +217,7 @@ try:
     rows = table_rows()
     assert len(rows) == 1 + 5, f"{len(rows)} rows"
     header = [c.text for c in rows[0].find_elements(By.TAG_NAME, "th")]
-    assert header == ["/channel/r1/s1/H/r1", "exact status", "exact cost", "lp status",
+    assert header == ["P(r1 | r1, s1, H)", "exact status", "exact cost", "lp status",
                       "lp cost"], header
     for row in rows[1:]:
         cells = [c.text for c in row.find_elements(By.TAG_NAME, "td")]
@@ -211,6 +281,30 @@ try:
     print("bad row: the page shows", repr(detail))
     audit("refused")
 
+    # 3b. An infeasible co-design says why, and the nearest level that is feasible.
+    driver.find_element(By.ID, "reset").click()
+    spec = driver.find_element(By.ID, "spec")
+    doc = json.loads(spec.get_attribute("value"))
+    doc["stability"]["lambda_bar"] = 0.64
+    driver.execute_script("arguments[0].value = arguments[1];", spec, json.dumps(doc, indent=2))
+    Select(driver.find_element(By.ID, "cd-method")).select_by_visible_text("lp")
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    assert cell("status") == "infeasible", cell("status")
+    why = driver.find_element(By.ID, "infeasible-why").text
+    head = "The smallest level any policy reaches is between "
+    assert why.startswith("Infeasible: no policy reaches the contraction level lambda_bar = 0.64.") and head in why, why
+    low, high = (float(v) for v in why.split(head, 1)[1].split(";", 1)[0].split(" and "))
+    assert 0.64 < low < high < 1 and high - low <= 1.01 * (1 - 0.64) / 4096, (low, high)
+    doc["method"] = "lp"
+    for level, feasible in ((high + 1e-6, True), (low - 1e-6, False)):
+        doc["stability"]["lambda_bar"] = level
+        answer = post("/v1/codesign", doc, "application/json")
+        assert (answer["status"] != "infeasible") == feasible, (level, answer["status"])
+    print("infeasible:", why)
+    audit("infeasible")
+    Select(driver.find_element(By.ID, "cd-method")).select_by_visible_text("exact")
+
     # 4. The three-loop floor.
     driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="floor"]').click()
     driver.find_element(By.ID, "load-floor").click()
@@ -239,6 +333,26 @@ try:
     assert status.startswith("done"), status
     assert cell("status") == "optimal" and cell("cost") == "1.40481", (cell("status"), cell("cost"))
     print("defaults: the trade-off asks for a plant first; with it the co-design answers", cell("cost"))
+
+    # 5b. The trade-off, with the plant, as a job: a row per interval and its chart.
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="tradeoff"]').click()
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    rows = table_rows()
+    header = [c.text for c in rows[0].find_elements(By.TAG_NAME, "th")]
+    assert header[0] == "interval_s" and len(rows) == 1 + 17, (header, len(rows))
+    wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, "#plot svg")))
+    print(f"trade-off: {len(rows) - 1} intervals, columns {header[1:]}, and its chart")
+    audit("tradeoff")
+
+    # 5c. The simulation of that co-design's policy at 10 ms: 1000 runs, none diverged.
+    driver.find_element(By.CSS_SELECTOR, '.tabs button[data-tab="simulate"]').click()
+    status = run_and_wait()
+    assert status.startswith("done"), status
+    assert cell("runs") == "1000" and cell("diverged runs") == "0", (cell("runs"), cell("diverged runs"))
+    wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, "#plot svg")))
+    print("simulation: 1000 runs,", cell("diverged runs"), "diverged, and the envelope's chart")
+    audit("simulate")
 
     # 6. The channel from a link log, then a co-design on it.
     driver.find_element(By.ID, "reset").click()
@@ -290,6 +404,12 @@ try:
     assert driver.current_url == base + "/docs", driver.current_url
     assert driver.find_elements(By.CSS_SELECTOR, ".btn.authorize"), "no Authorize button"
     print(f"docs: Swagger UI at /docs shows all {operations} operations")
+
+    # No console error but the one the refused row asked for (the 422 of its submission).
+    errors = [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"
+              and not ("/v1/jobs" in e["message"] and "status of 422" in e["message"])]
+    assert not errors, errors
+    print("console: no error")
     print("screenshot:", screenshot)
 except BaseException:
     driver.save_screenshot(screenshot)
