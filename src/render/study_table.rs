@@ -42,16 +42,7 @@ impl StudyTable {
     /// Sets `quantity` of `series` at every point (`fields`, one per point, empty where absent).
     pub fn set(&mut self, series: &str, quantity: &str, fields: Vec<String>) {
         let s = self.index_of_series(series);
-        let q = match self.quantities.iter().position(|x| x == quantity) {
-            Some(q) => q,
-            None => {
-                self.quantities.push(quantity.to_string());
-                for v in &mut self.values {
-                    v.push(Vec::new());
-                }
-                self.quantities.len() - 1
-            }
-        };
+        let q = self.index_of_quantity(quantity);
         let mut fields = fields;
         fields.resize(self.points.len(), String::new());
         self.values[s][q] = fields;
@@ -59,10 +50,19 @@ impl StudyTable {
 
     /// Declares `quantity` (its place in the column order) before any series sets it.
     pub fn declare(&mut self, quantity: &str) {
-        if !self.quantities.iter().any(|x| x == quantity) {
-            self.quantities.push(quantity.to_string());
-            for v in &mut self.values {
-                v.push(Vec::new());
+        self.index_of_quantity(quantity);
+    }
+
+    /// The place of `quantity` in the column order, given it at the end if it has none yet.
+    fn index_of_quantity(&mut self, quantity: &str) -> usize {
+        match self.quantities.iter().position(|x| x == quantity) {
+            Some(q) => q,
+            None => {
+                self.quantities.push(quantity.to_string());
+                for v in &mut self.values {
+                    v.push(Vec::new());
+                }
+                self.quantities.len() - 1
             }
         }
     }
