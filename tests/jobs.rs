@@ -155,6 +155,7 @@ on_both_stores!(
     a_job_belongs_to_the_token_that_submitted_it,
     a_job_whose_tasks_have_all_ended_always_ends,
     the_open_jobs_cap_is_exact_under_concurrent_submissions,
+    one_key_submitted_at_once_stores_one_job,
     every_change_is_pushed_to_the_jobs_followers_in_order,
     a_jobs_result_is_drawn_and_tabled_from_its_stored_answer,
 );
@@ -289,22 +290,78 @@ async fn a_jobs_result_is_drawn_and_tabled_from_its_stored_answer(url: String) {
 /// Twenty submissions at once against a cap of five: exactly five are stored, the others are
 /// refused as a full queue (the count and the insert were two statements, so a burst got past).
 async fn the_open_jobs_cap_is_exact_under_concurrent_submissions(url: String) {
-    use sdmc_codesign::jobs::{Store, StoreError};
-    let store = Store::open(&url).await.unwrap();
+    use sdmc_codesign::jobs::{Store, StoreError, TaskOutcome};
+    // Two replicas' stores on one database, each committing its submissions in groups.
+    let stores = [
+        Store::open(&url).await.unwrap(),
+        Store::open(&url).await.unwrap(),
+    ];
     let job = one_task_job();
-    let submissions = (0..20).map(|i| {
-        let (store, job) = (store.clone(), job.clone());
-        tokio::spawn(async move { store.submit(&format!("j{i}"), &job, 5).await })
-    });
-    let (mut stored, mut full) = (0, 0);
-    for submission in submissions.collect::<Vec<_>>() {
-        match submission.await.unwrap() {
-            Ok(_) => stored += 1,
-            Err(StoreError::Full(5)) => full += 1,
-            Err(other) => panic!("{other}"),
+    let submit_all = |first: usize, count: usize| {
+        let handles: Vec<_> = (first..first + count)
+            .map(|i| {
+                let (store, job) = (stores[i % 2].clone(), job.clone());
+                tokio::spawn(async move { store.submit(&format!("j{i}"), &job, 5).await })
+            })
+            .collect();
+        async move {
+            let (mut stored, mut full) = (0, 0);
+            for handle in handles {
+                match handle.await.unwrap() {
+                    Ok(_) => stored += 1,
+                    Err(StoreError::Full(5)) => full += 1,
+                    Err(other) => panic!("{other}"),
+                }
+            }
+            (stored, full)
         }
+    };
+    assert_eq!(submit_all(0, 20).await, (5, 15));
+    // A job's end makes room for exactly one more.
+    let lease = Duration::from_secs(30);
+    let task = stores[0].claim("r1", lease, 3).await.unwrap().unwrap();
+    let answer = TaskOutcome::Succeeded(json!({"cost": 1.5}));
+    assert!(
+        stores[0]
+            .complete(&task, "r1", &answer, None)
+            .await
+            .unwrap()
+    );
+    assert_eq!(submit_all(20, 10).await, (1, 9));
+}
+
+/// Submissions with one `Idempotency-Key` and body at once, through two replicas, committed in
+/// the same groups or in others: one job is stored, and every submission answers with it.
+async fn one_key_submitted_at_once_stores_one_job(url: String) {
+    use sdmc_codesign::jobs::Store;
+    let stores = [
+        Store::open(&url).await.unwrap(),
+        Store::open(&url).await.unwrap(),
+    ];
+    let mut job = one_task_job();
+    job.idempotency = Some(("plan-7".into(), "hash-a".into()));
+    let handles: Vec<_> = (0..16)
+        .map(|i| {
+            let (store, job) = (stores[i % 2].clone(), job.clone());
+            tokio::spawn(async move { store.submit(&format!("k{i}"), &job, 100).await })
+        })
+        .collect();
+    let mut answers = Vec::new();
+    for handle in handles {
+        answers.push(handle.await.unwrap().unwrap());
     }
-    assert_eq!((stored, full), (5, 15));
+    let created: Vec<_> = answers.iter().filter(|(_, created)| *created).collect();
+    assert_eq!(created.len(), 1);
+    let id = &created[0].0.id;
+    assert!(answers.iter().all(|(job, _)| &job.id == id));
+    let page = stores[0].list("", None, 100, None).await.unwrap();
+    assert_eq!(page.jobs.len(), 1);
+    // The same key with another body is refused.
+    job.idempotency = Some(("plan-7".into(), "hash-b".into()));
+    assert!(matches!(
+        stores[1].submit("k99", &job, 100).await,
+        Err(sdmc_codesign::jobs::StoreError::KeyReused)
+    ));
 }
 
 /// Every change a store makes reaches the job's followers, in order and none skipped, however
@@ -1177,6 +1234,22 @@ struct FrontDoor {
     body: Value,
 }
 
+/// That `door` answers as the route did: the same status and body, each number at the accuracy
+/// it is computed to (an interior point's numbers differ in their last digits from run to run
+/// with the BLAS kernel's alignment; `support::golden::tolerance`).
+fn assert_alike(route: &FrontDoor, door: &FrontDoor, what: &str) {
+    let response = |d: &FrontDoor| support::golden::GoldenResponse {
+        status: d.status,
+        content_type: "application/json".into(),
+        body: d.body.clone(),
+    };
+    let differences = support::golden::diff(&response(route), &response(door));
+    assert!(
+        differences.is_empty(),
+        "{what} answers otherwise than the route: {differences:#?}"
+    );
+}
+
 /// The CLI's answer to `body` as a request of the operation `name`: its standard output on
 /// success, else the problem on standard error, whose status must match the exit code.
 fn through_the_cli(name: &str, body: &[u8]) -> FrontDoor {
@@ -1287,17 +1360,11 @@ async fn every_golden_request_answers_alike_through_the_route_the_cli_and_a_job(
             body: untimed(&route.body),
         };
         let cli = through_the_cli(op.name(), &bytes);
-        assert_eq!(
-            cli, route,
-            "{name}: the CLI answers otherwise than the route"
-        );
+        assert_alike(&route, &cli, &format!("{name}: the CLI"));
         compared.0 += 1;
         if let (true, Some(body)) = (op.is_job_kind(), &req.body) {
             let job = through_a_job(&app, op.name(), body).await;
-            assert_eq!(
-                job, route,
-                "{name}: the job answers otherwise than the route"
-            );
+            assert_alike(&route, &job, &format!("{name}: the job"));
             compared.1 += 1;
         }
     }

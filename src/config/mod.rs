@@ -109,8 +109,9 @@ pub struct Settings {
     /// for a fleet of replicas. Default `sqlite://` + `SDMC_DATA_DIR/jobs.db`;
     /// `SDMC_DATABASE_URL`.
     pub database_url: Option<String>,
-    /// Connections this replica opens to the job store at most. Default 0: 4 for SQLite, 8
-    /// for PostgreSQL; `SDMC_DATABASE_POOL`.
+    /// Connections this replica opens to the job store at most (on SQLite for reads, with one
+    /// more for every change: the database's single writer). Default 0: 4 for SQLite, 8 for
+    /// PostgreSQL; `SDMC_DATABASE_POOL`.
     pub database_pool: usize,
     /// Folder of the default SQLite job store, created when missing. Default `data`;
     /// `SDMC_DATA_DIR`.

@@ -13,6 +13,7 @@ pub mod events;
 mod id;
 mod model;
 mod store;
+mod submissions;
 mod worker;
 
 pub use id::new_id;

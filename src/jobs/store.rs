@@ -1,10 +1,15 @@
 //! The job store: jobs and tasks in SQLite (one file, the default) or PostgreSQL (a fleet),
 //! through `sqlx`'s `Any` driver, so one set of queries serves both.
 //!
-//! A task is claimed by an `UPDATE` of one row that is queued, or running under a lease that has
-//! run out; on PostgreSQL the row is picked `FOR UPDATE SKIP LOCKED`, so replicas claiming at
-//! once take different tasks, and on SQLite the database's single writer does the same. A
-//! task's answer is written only by the holder of its lease, once.
+//! A task is claimed by an `UPDATE` of one queued row (a task whose lease ran out is queued
+//! again by every replica's sweep); on PostgreSQL the row is picked `FOR UPDATE SKIP LOCKED`,
+//! so replicas claiming at once take different tasks, and on SQLite the database's single
+//! writer does the same. A task's answer is written only by the holder of its lease, once.
+//!
+//! Every change is one transaction, announced with its commit: a submission; a claim with its
+//! job's start; a renewal with its progress; a task's answer with its job's count and, after
+//! its last task, the job's end. Claims and renewals commit without waiting for the log's flush
+//! (a crash may lose them: the lease protocol recovers what it loses); the rest wait for it.
 
 use std::borrow::Cow;
 use std::future::Future;
@@ -15,12 +20,14 @@ use std::time::Duration;
 use serde_json::Value;
 use sqlx::any::{AnyPoolOptions, AnyRow};
 use sqlx::migrate::{Migration, MigrationSource, MigrationType, Migrator};
-use sqlx::{AnyPool, Row};
+use sqlx::pool::PoolConnection;
+use sqlx::{Any, AnyConnection, AnyPool, Row, Transaction};
 use thiserror::Error;
 
 use super::events::{CHANNEL, JobEvents, MAX_NOTICE, Notice};
 use super::model::{JobRecord, JobState, NewJob, Page, TaskOutcome};
 use super::now_ms;
+use super::submissions::{Stored, Submission, Submissions};
 
 /// Why the store could not do what was asked.
 #[derive(Debug, Error)]
@@ -84,6 +91,13 @@ impl<'s> MigrationSource<'s> for Embedded {
                     Cow::Borrowed(include_str!("../../migrations/0003_task_points.sql")),
                     false,
                 ),
+                Migration::new(
+                    4,
+                    Cow::Borrowed("open count"),
+                    MigrationType::Simple,
+                    Cow::Borrowed(include_str!("../../migrations/0004_open_count.sql")),
+                    false,
+                ),
             ])
         })
     }
@@ -133,9 +147,6 @@ const JOB_COLUMNS: &str = concat!(job_fields!(), ", result");
 /// returns.
 const CHANGE_COLUMNS: &str = concat!(job_fields!(), ", CAST(NULL AS TEXT) AS result");
 
-/// The PostgreSQL advisory lock submissions take in turn, so that the open-jobs cap is exact.
-const SUBMIT_LOCK: i64 = 0x5d3c_0001;
-
 /// How a job's answer is made from its kind, its request and its tasks' outcomes, in order;
 /// `None` when there is none to make.
 pub type Merge = dyn Fn(&str, &Value, &[TaskOutcome]) -> Option<TaskOutcome> + Send + Sync;
@@ -143,10 +154,14 @@ pub type Merge = dyn Fn(&str, &Value, &[TaskOutcome]) -> Option<TaskOutcome> + S
 /// The job store.
 #[derive(Clone)]
 pub struct Store {
+    /// Reads.
     pool: AnyPool,
+    /// Changes: on SQLite one connection of its own, on PostgreSQL the pool.
+    writer: AnyPool,
     backend: Backend,
     merge: Arc<Merge>,
     events: Arc<JobEvents>,
+    submissions: Submissions,
 }
 
 impl std::fmt::Debug for Store {
@@ -168,6 +183,22 @@ pub fn single_task(_kind: &str, _request: &Value, outcomes: &[TaskOutcome]) -> O
 /// The answer a failed job keeps: the one its problem carries (an unmet `require`), if any.
 fn kept_answer(problem: &Value) -> Option<Value> {
     problem.get("answer").cloned()
+}
+
+/// The `NOTIFY` payload announcing `job`'s change: the job, or its id alone when the job is
+/// too large for a notice.
+fn notice(job: JobRecord) -> String {
+    let id = job.id.clone();
+    let whole = serde_json::to_string(&Notice {
+        id: id.clone(),
+        job: Some(job),
+    })
+    .unwrap_or_default();
+    if whole.len() <= MAX_NOTICE {
+        whole
+    } else {
+        serde_json::to_string(&Notice { id, job: None }).unwrap_or_default()
+    }
 }
 
 fn json(text: Option<String>) -> Option<Value> {
@@ -195,6 +226,90 @@ fn job_from(row: &AnyRow) -> Result<JobRecord, sqlx::Error> {
         cancel_requested: row.try_get::<i64, _>("cancel_requested")? != 0,
         version: row.try_get("version")?,
     })
+}
+
+/// A writer connection whose commits do not wait for the disk ([`Store::unflushed`]). One
+/// dropped before [`Unflushed::release`] (an error on the way) is closed, not given back: no
+/// other change may commit on it unflushed.
+struct Unflushed {
+    conn: Option<PoolConnection<Any>>,
+    sqlite: bool,
+}
+
+impl Unflushed {
+    /// A transaction on it.
+    async fn begin(&mut self) -> Result<Transaction<'_, Any>, StoreError> {
+        let conn = self.conn.as_mut().expect("held until released");
+        let mut tx = sqlx::Connection::begin(&mut **conn).await?;
+        if !self.sqlite {
+            sqlx::query("SET LOCAL synchronous_commit = off")
+                .execute(&mut *tx)
+                .await?;
+        }
+        Ok(tx)
+    }
+
+    /// Gives the connection back to the pool, its commits waiting for the disk again.
+    async fn release(mut self) {
+        let Some(mut conn) = self.conn.take() else {
+            return;
+        };
+        if self.sqlite
+            && let Err(err) = sqlx::query("PRAGMA synchronous = FULL")
+                .execute(&mut *conn)
+                .await
+        {
+            tracing::warn!(%err, "setting a job store connection back to synchronous commits");
+            conn.close_on_drop();
+        }
+    }
+}
+
+impl Drop for Unflushed {
+    fn drop(&mut self) {
+        if let Some(conn) = self.conn.as_mut()
+            && self.sqlite
+        {
+            conn.close_on_drop();
+        }
+    }
+}
+
+/// What the caller of [`Store::finish_in`] has read already, so that it is not read again.
+#[derive(Clone, Copy)]
+struct Known<'a> {
+    /// The job as it stands in this transaction ([`CHANGE_COLUMNS`] and `request`).
+    job: Option<&'a AnyRow>,
+    /// How its task ended, when the job may have only one.
+    outcome: Option<&'a TaskOutcome>,
+}
+
+impl Known<'_> {
+    const NOTHING: Known<'static> = Known {
+        job: None,
+        outcome: None,
+    };
+}
+
+/// How job `id`'s tasks ended, in order.
+async fn task_outcomes(conn: &mut AnyConnection, id: &str) -> Result<Vec<TaskOutcome>, StoreError> {
+    let rows =
+        sqlx::query("SELECT state, result, problem FROM tasks WHERE job_id = $1 ORDER BY idx")
+            .bind(id)
+            .fetch_all(&mut *conn)
+            .await?;
+    let mut outcomes = Vec::with_capacity(rows.len());
+    for row in &rows {
+        let state: String = row.try_get("state")?;
+        let result = json(row.try_get("result")?);
+        let problem = json(row.try_get("problem")?);
+        outcomes.push(match state.as_str() {
+            "succeeded" => TaskOutcome::Succeeded(result.unwrap_or(Value::Null)),
+            "failed" => TaskOutcome::Failed(problem.unwrap_or(Value::Null)),
+            _ => TaskOutcome::Cancelled(result),
+        });
+    }
+    Ok(outcomes)
 }
 
 impl Store {
@@ -239,9 +354,13 @@ impl Store {
                 .await?;
             sqlx::Connection::close(conn).await?;
         }
+        // A SQLite connection is a file handle in this process: it is not pinged before each
+        // use (a round trip to its thread per statement is what SQLite costs here).
+        let sqlite = backend == Backend::Sqlite;
         let pool = AnyPoolOptions::new()
-            .max_connections(pool.unwrap_or(if backend == Backend::Sqlite { 4 } else { 8 }))
+            .max_connections(pool.unwrap_or(if sqlite { 4 } else { 8 }))
             .acquire_timeout(Duration::from_secs(3))
+            .test_before_acquire(!sqlite)
             .connect(&url)
             .await?;
         let migrator = Migrator::new(Embedded)
@@ -251,7 +370,23 @@ impl Store {
             .run(&pool)
             .await
             .map_err(|e| StoreError::Unavailable(e.to_string()))?;
+        // Every change goes through `writer`. On SQLite that is one connection: the database
+        // has one writer at a time, and writers that contend for it sleep in SQLite's busy
+        // handler (a millisecond and more each time) where here they queue for the connection
+        // and go the moment it is free. Reads (a job, a listing, the counts) have the pool.
+        let writer = if sqlite {
+            AnyPoolOptions::new()
+                .max_connections(1)
+                .acquire_timeout(Duration::from_secs(3))
+                .test_before_acquire(false)
+                .connect(&url)
+                .await?
+        } else {
+            pool.clone()
+        };
         let store = Self {
+            submissions: Submissions::start(writer.clone()),
+            writer,
             pool,
             backend,
             merge: Arc::new(single_task),
@@ -275,38 +410,63 @@ impl Store {
         &self.events
     }
 
-    /// Announces the change that returned `row` (its [`CHANGE_COLUMNS`]; none when nothing
-    /// changed): on SQLite to this replica's followers, on PostgreSQL by `NOTIFY` to every
-    /// replica's. A failure is logged, not returned: the change itself is stored, and a
-    /// follower that hears nothing for a while reads its job again.
-    async fn announce(&self, row: Option<&AnyRow>) {
-        let Some(row) = row else { return };
-        let job = match job_from(row) {
-            Ok(job) => job,
-            Err(err) => return tracing::warn!(%err, "reading a changed job"),
-        };
-        if self.backend == Backend::Sqlite {
-            return self.events.changed(job);
-        }
-        let id = job.id.clone();
-        let whole = serde_json::to_string(&Notice {
-            id: id.clone(),
-            job: Some(job),
-        })
-        .unwrap_or_default();
-        let payload = if whole.len() <= MAX_NOTICE {
-            whole
+    /// Commits `tx` and announces its changes, each the row a change statement returned
+    /// ([`CHANGE_COLUMNS`]; none when nothing changed), in the order made: on PostgreSQL by
+    /// `NOTIFY` inside the transaction, so that every replica hears a change exactly when it is
+    /// committed, and never one that was rolled back; on SQLite to this replica's followers
+    /// once it is committed.
+    async fn commit(
+        &self,
+        mut tx: Transaction<'_, Any>,
+        changes: &[Option<AnyRow>],
+    ) -> Result<(), StoreError> {
+        let jobs = changes
+            .iter()
+            .flatten()
+            .map(job_from)
+            .collect::<Result<Vec<_>, _>>()?;
+        if self.backend == Backend::Postgres {
+            if !jobs.is_empty() {
+                // Every notice in one statement: `pg_notify($1, $2), pg_notify($1, $3), ...`.
+                let calls = (2..jobs.len() + 2)
+                    .map(|i| format!("pg_notify($1, ${i})"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                let sql = format!("SELECT {calls}");
+                let mut query = sqlx::query(&sql).bind(CHANNEL);
+                for job in jobs {
+                    query = query.bind(notice(job));
+                }
+                query.execute(&mut *tx).await?;
+            }
+            tx.commit().await?;
         } else {
-            serde_json::to_string(&Notice { id, job: None }).unwrap_or_default()
-        };
-        if let Err(err) = sqlx::query("SELECT pg_notify($1, $2)")
-            .bind(CHANNEL)
-            .bind(payload)
-            .execute(&self.pool)
-            .await
-        {
-            tracing::warn!(%err, "announcing a job's change");
+            tx.commit().await?;
+            jobs.into_iter().for_each(|job| self.events.changed(job));
         }
+        Ok(())
+    }
+
+    /// The writer's connection for changes whose commits need not wait for the log to reach
+    /// the disk: those a crash may lose because the lease protocol recovers them (a claim, a
+    /// lease renewal: the task is claimed again once its lease runs out, and a holder whose
+    /// claim was lost finds its lease gone and drops its answer). A later waiting commit
+    /// flushes these with it, so an answer is never durable while its claim is not. On SQLite
+    /// the connection's `synchronous` is NORMAL until [`Unflushed::release`] (in write-ahead
+    /// logging a commit then appends to the log and returns); on PostgreSQL each transaction
+    /// begun by [`Unflushed::begin`] sets `synchronous_commit = off` for itself.
+    async fn unflushed(&self) -> Result<Unflushed, StoreError> {
+        let mut conn = self.writer.acquire().await?;
+        let sqlite = self.backend == Backend::Sqlite;
+        if sqlite {
+            sqlx::query("PRAGMA synchronous = NORMAL")
+                .execute(&mut *conn)
+                .await?;
+        }
+        Ok(Unflushed {
+            conn: Some(conn),
+            sqlite,
+        })
     }
 
     /// The store with `merge` making jobs' answers from their tasks' (by default a job of one
@@ -344,70 +504,19 @@ impl Store {
         {
             return Ok((existing, false));
         }
-        let now = now_ms();
-        let (key, hash) = idempotency.map_or((None, None), |(k, h)| (Some(k), Some(h)));
-        let mut tx = self.pool.begin().await?;
-        // The cap exact under concurrency: the count and the insert are one statement (SQLite
-        // runs a statement under its single writer lock), and on PostgreSQL submissions take a
-        // transaction lock in turn, so two cannot both see room for one more.
-        if self.backend == Backend::Postgres {
-            sqlx::query("SELECT pg_advisory_xact_lock($1)")
-                .bind(SUBMIT_LOCK)
-                .execute(&mut *tx)
-                .await?;
-        }
-        let inserted = sqlx::query(
-            "INSERT INTO jobs (id, kind, request, state, created_ms, tasks_total, \
-             idempotency_key, body_hash, owner, points_total) \
-             SELECT $1, $2, $3, 'queued', $4, $5, $6, $7, $8, $10 \
-             WHERE (SELECT COUNT(*) FROM jobs WHERE state IN ('queued', 'running')) < $9",
-        )
-        .bind(id)
-        .bind(&job.kind)
-        .bind(job.request.to_string())
-        .bind(now)
-        .bind(job.tasks.len() as i64)
-        .bind(key.clone())
-        .bind(hash.clone())
-        .bind(&job.owner)
-        .bind(max_open as i64)
-        .bind(job.tasks.iter().map(|t| t.points).sum::<i64>())
-        .execute(&mut *tx)
-        .await;
-        if let Ok(done) = &inserted
-            && done.rows_affected() == 0
-        {
-            return Err(StoreError::Full(max_open));
-        }
-        if let Err(e) = inserted {
-            drop(tx);
+        let submission = Submission::new(id, job, idempotency.clone(), now_ms(), max_open);
+        match self.submissions.store(submission).await? {
+            Stored::New(record) => Ok((*record, true)),
+            Stored::Full => Err(StoreError::Full(max_open)),
             // Another submission with the same key got there first.
-            if let (Some(k), Some(h)) = (&key, &hash)
-                && let Some(existing) = self.by_key(k, h).await?
-            {
-                return Ok((existing, false));
+            Stored::KeyTaken => {
+                let (key, hash) = idempotency.unwrap_or_default();
+                let existing = self.by_key(&key, &hash).await?;
+                existing.map(|job| (job, false)).ok_or_else(|| {
+                    StoreError::Unavailable("a job's Idempotency-Key vanished".into())
+                })
             }
-            return Err(e.into());
         }
-        for (idx, task) in job.tasks.iter().enumerate() {
-            sqlx::query(
-                "INSERT INTO tasks (job_id, idx, created_ms, request, state, points) \
-                 VALUES ($1, $2, $3, $4, 'queued', $5)",
-            )
-            .bind(id)
-            .bind(idx as i64)
-            .bind(now)
-            .bind(task.request.to_string())
-            .bind(task.points)
-            .execute(&mut *tx)
-            .await?;
-        }
-        // The job as accepted, read before the commit: a worker may claim it the moment it is
-        // committed, and the answer to the submission is the job as it was stored.
-        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1");
-        let stored = job_from(&sqlx::query(&sql).bind(id).fetch_one(&mut *tx).await?)?;
-        tx.commit().await?;
-        Ok((stored, true))
     }
 
     /// The job stored under `key`, when its body hash is `hash`; [`StoreError::KeyReused`]
@@ -478,16 +587,19 @@ impl Store {
     /// their next lease renewal. The job as it then stands, if stored.
     pub async fn cancel(&self, id: &str) -> Result<Option<JobRecord>, StoreError> {
         let now = now_ms();
-        // The request, the queued tasks' end and the job's count of ended tasks in one
-        // transaction, so that the count always says when every task has ended.
-        let mut tx = self.pool.begin().await?;
-        let sql = format!(
-            "UPDATE jobs SET cancel_requested = 1, version = version + 1 \
-             WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0 \
-             RETURNING {CHANGE_COLUMNS}"
-        );
-        let mut changed = sqlx::query(&sql).bind(id).fetch_optional(&mut *tx).await?;
-        if changed.is_some() {
+        let open = sqlx::query(
+            "SELECT 1 AS n FROM jobs \
+             WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0",
+        )
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?;
+        if open.is_some() {
+            // The queued tasks' end, the request and the job's count of ended tasks in one
+            // transaction, so that the count always says when every task has ended. The tasks
+            // are locked before their job, as a claim and an answer lock them: two
+            // transactions never wait on each other's rows.
+            let mut tx = self.writer.begin().await?;
             let ended = sqlx::query(
                 "UPDATE tasks SET state = 'cancelled' WHERE job_id = $1 AND state = 'queued' \
                  RETURNING idx",
@@ -496,22 +608,42 @@ impl Store {
             .fetch_all(&mut *tx)
             .await?;
             // Their points were never computed: the count of points done stays as it is.
-            if !ended.is_empty() {
-                let sql = format!(
-                    "UPDATE jobs SET tasks_done = tasks_done + $2, version = version + 1 \
-                     WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
-                );
-                changed = sqlx::query(&sql)
-                    .bind(id)
-                    .bind(ended.len() as i64)
-                    .fetch_optional(&mut *tx)
-                    .await?;
+            let sql = format!(
+                "UPDATE jobs SET cancel_requested = 1, tasks_done = tasks_done + $2, \
+                 version = version + 1 \
+                 WHERE id = $1 AND state IN ('queued', 'running') AND cancel_requested = 0 \
+                 RETURNING {CHANGE_COLUMNS}"
+            );
+            let requested = sqlx::query(&sql)
+                .bind(id)
+                .bind(ended.len() as i64)
+                .fetch_optional(&mut *tx)
+                .await?;
+            if requested.is_some() {
+                let finished = self.finish_in(&mut tx, id, now, Known::NOTHING).await?;
+                self.commit(tx, &[requested, finished]).await?;
+            } else {
+                // Ended, or cancelled by another request, since it was read: nothing to do.
+                tx.rollback().await?;
             }
-            tx.commit().await?;
-            self.announce(changed.as_ref()).await;
-            self.finish_if_done(id, now).await?;
         }
         self.get(id).await
+    }
+
+    /// Queues again the tasks whose lease ran out with fewer than `max_attempts` claims (their
+    /// replica stopped renewing it: it died, or lost the database), for any replica to claim;
+    /// how many. Their holder, should it come back, finds its lease gone and drops its answer.
+    /// Each replica's sweep does this once a second, so a claim never reads the running tasks.
+    pub async fn requeue_expired(&self, max_attempts: u32) -> Result<u64, StoreError> {
+        Ok(sqlx::query(
+            "UPDATE tasks SET state = 'queued', lease_owner = NULL, lease_until_ms = NULL \
+             WHERE state = 'running' AND lease_until_ms < $1 AND attempts < $2",
+        )
+        .bind(now_ms())
+        .bind(max_attempts as i64)
+        .execute(&self.writer)
+        .await?
+        .rows_affected())
     }
 
     /// Fails the tasks whose lease ran out after `max_attempts` claims (their replica kept
@@ -519,7 +651,7 @@ impl Store {
     /// had no other task left then end by [`Store::finish_ended`]. The number failed.
     pub async fn fail_abandoned(&self, max_attempts: u32) -> Result<u64, StoreError> {
         let now = now_ms();
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.writer.begin().await?;
         let abandoned: Vec<(String, i64)> = sqlx::query(
             "UPDATE tasks SET state = 'failed', problem = $3, lease_owner = NULL \
              WHERE state = 'running' AND lease_until_ms < $1 AND attempts >= $2 \
@@ -557,15 +689,12 @@ impl Store {
                     .await?,
             );
         }
-        tx.commit().await?;
-        for row in &changed {
-            self.announce(row.as_ref()).await;
-        }
+        self.commit(tx, &changed).await?;
         Ok(abandoned.len() as u64)
     }
 
-    /// Claims a task for `owner` under a lease of `lease`: a queued one, or one whose lease
-    /// ran out with fewer than `max_attempts` claims.
+    /// Claims a queued task for `owner` under a lease of `lease`, the oldest first. (A task
+    /// whose lease ran out is queued again by [`Store::requeue_expired`].)
     pub async fn claim(
         &self,
         owner: &str,
@@ -578,37 +707,28 @@ impl Store {
         } else {
             ""
         };
-        // A task whose lease ran out first, then the oldest queued one: two queries, each an
-        // index range read in claim order (`tasks_to_claim`), where one query with an `OR` of
-        // the two read and sorted every open task.
-        let claim = |open: &str| {
-            format!(
-                "UPDATE tasks SET state = 'running', lease_owner = $1, lease_until_ms = $2, \
-                 attempts = attempts + 1 \
-                 WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
-                     WHERE {open} ORDER BY state, created_ms, job_id, idx LIMIT 1 {lock}) \
-                 RETURNING job_id, idx, request, attempts, points"
-            )
-        };
-        let until = now + lease.as_millis() as i64;
-        let expired = claim("state = 'running' AND lease_until_ms < $3 AND attempts < $4");
-        let mut row = sqlx::query(&expired)
+        // One index range read in claim order (`tasks_to_claim`), stopping at the first task
+        // it may take. The claim and the job's start are one transaction: one commit,
+        // announced with it.
+        let sql = format!(
+            "UPDATE tasks SET state = 'running', lease_owner = $1, lease_until_ms = $2, \
+             attempts = attempts + 1 \
+             WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
+                 WHERE state = 'queued' AND attempts < $3 \
+                 ORDER BY state, created_ms, job_id, idx LIMIT 1 {lock}) \
+             RETURNING job_id, idx, request, attempts, points"
+        );
+        let mut conn = self.unflushed().await?;
+        let mut tx = conn.begin().await?;
+        let row = sqlx::query(&sql)
             .bind(owner)
-            .bind(until)
-            .bind(now)
+            .bind(now + lease.as_millis() as i64)
             .bind(max_attempts as i64)
-            .fetch_optional(&self.pool)
+            .fetch_optional(&mut *tx)
             .await?;
-        if row.is_none() {
-            let queued = claim("state = 'queued' AND attempts < $3");
-            row = sqlx::query(&queued)
-                .bind(owner)
-                .bind(until)
-                .bind(max_attempts as i64)
-                .fetch_optional(&self.pool)
-                .await?;
-        }
         let Some(row) = row else {
+            tx.rollback().await?;
+            conn.release().await;
             return Ok(None);
         };
         let claimed = Claimed {
@@ -625,9 +745,10 @@ impl Store {
         let started = sqlx::query(&sql)
             .bind(&claimed.job_id)
             .bind(now)
-            .fetch_optional(&self.pool)
+            .fetch_optional(&mut *tx)
             .await?;
-        self.announce(started.as_ref()).await;
+        self.commit(tx, &[started]).await?;
+        conn.release().await;
         Ok(Some(claimed))
     }
 
@@ -642,6 +763,8 @@ impl Store {
     ) -> Result<Renewal, StoreError> {
         let now = now_ms();
         let progress = progress.map(Value::to_string);
+        let mut conn = self.unflushed().await?;
+        let mut tx = conn.begin().await?;
         let held = sqlx::query(
             "UPDATE tasks SET lease_until_ms = $1, progress = COALESCE($2, progress) \
              WHERE job_id = $3 AND idx = $4 AND lease_owner = $5 AND state = 'running'",
@@ -651,30 +774,34 @@ impl Store {
         .bind(&task.job_id)
         .bind(task.idx)
         .bind(owner)
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?
         .rows_affected();
         if held == 0 {
+            tx.rollback().await?;
+            conn.release().await;
             return Ok(Renewal::Lost);
         }
+        let mut reported = None;
         if let Some(p) = progress {
             let sql = format!(
                 "UPDATE jobs SET progress = $1, version = version + 1 \
                  WHERE id = $2 AND tasks_total = 1 AND (progress IS NULL OR progress <> $1) \
                  RETURNING {CHANGE_COLUMNS}"
             );
-            let reported = sqlx::query(&sql)
+            reported = sqlx::query(&sql)
                 .bind(p)
                 .bind(&task.job_id)
-                .fetch_optional(&self.pool)
+                .fetch_optional(&mut *tx)
                 .await?;
-            self.announce(reported.as_ref()).await;
         }
         let cancel: i64 = sqlx::query("SELECT cancel_requested FROM jobs WHERE id = $1")
             .bind(&task.job_id)
-            .fetch_one(&self.pool)
+            .fetch_one(&mut *tx)
             .await?
             .try_get("cancel_requested")?;
+        self.commit(tx, &[reported]).await?;
+        conn.release().await;
         Ok(if cancel != 0 {
             Renewal::Cancel
         } else {
@@ -700,7 +827,7 @@ impl Store {
         let progress = progress.map(Value::to_string);
         // The task's answer and its job's count of ended tasks in one transaction: either both
         // are written or neither, so a retry after an error starts from a consistent store.
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.writer.begin().await?;
         let written = sqlx::query(
             "UPDATE tasks SET state = $1, result = $2, problem = $3, lease_until_ms = NULL, \
              progress = COALESCE($7, progress) \
@@ -739,7 +866,7 @@ impl Store {
             "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $3, \
              version = version + 1, \
              progress = CASE WHEN tasks_total = 1 THEN COALESCE($2, progress) ELSE progress END \
-             WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
+             WHERE id = $1 RETURNING {CHANGE_COLUMNS}, request"
         );
         let counted = sqlx::query(&sql)
             .bind(&task.job_id)
@@ -747,9 +874,17 @@ impl Store {
             .bind(task.points)
             .fetch_optional(&mut *tx)
             .await?;
-        tx.commit().await?;
-        self.announce(counted.as_ref()).await;
-        self.finish_if_done(&task.job_id, now_ms()).await?;
+        // The job's end too, when this was its last task: a job whose tasks have all ended has
+        // ended, in the same commit. The job is as the count left it, and a job of one task
+        // has this outcome: neither is read again.
+        let known = Known {
+            job: counted.as_ref(),
+            outcome: Some(outcome),
+        };
+        let ended = self
+            .finish_in(&mut tx, &task.job_id, now_ms(), known)
+            .await?;
+        self.commit(tx, &[counted, ended]).await?;
         Ok(true)
     }
 
@@ -777,43 +912,52 @@ impl Store {
     /// asked for (with what the tasks found), failed with the first failed task's problem,
     /// else succeeded with the merged answer. Idempotent: only a job still open is ended.
     pub async fn finish_if_done(&self, id: &str, now: i64) -> Result<(), StoreError> {
+        let mut tx = self.writer.begin().await?;
+        let ended = self.finish_in(&mut tx, id, now, Known::NOTHING).await?;
+        self.commit(tx, &[ended]).await
+    }
+
+    /// [`Store::finish_if_done`] inside the caller's transaction: the ending change's row, if
+    /// the job ended.
+    async fn finish_in(
+        &self,
+        conn: &mut AnyConnection,
+        id: &str,
+        now: i64,
+        known: Known<'_>,
+    ) -> Result<Option<AnyRow>, StoreError> {
         let merge = &self.merge;
         // The job's count of ended tasks is written with each task's end (one transaction), so
         // it says whether any task is left without reading the tasks.
-        let row = sqlx::query(
-            "SELECT kind, request, state, tasks_total, tasks_done, cancel_requested \
-             FROM jobs WHERE id = $1",
-        )
-        .bind(id)
-        .fetch_optional(&self.pool)
-        .await?;
-        let Some(row) = row else {
-            return Ok(());
+        let read;
+        let row = match known.job {
+            Some(row) => row,
+            None => {
+                read = sqlx::query(
+                    "SELECT kind, request, state, tasks_total, tasks_done, cancel_requested \
+                     FROM jobs WHERE id = $1",
+                )
+                .bind(id)
+                .fetch_optional(&mut *conn)
+                .await?;
+                let Some(row) = read.as_ref() else {
+                    return Ok(None);
+                };
+                row
+            }
         };
         let state: String = row.try_get("state")?;
         let (total, done): (i64, i64) = (row.try_get("tasks_total")?, row.try_get("tasks_done")?);
         if JobState::parse(&state).is_none_or(JobState::is_final) || done < total {
-            return Ok(());
+            return Ok(None);
         }
         let kind: String = row.try_get("kind")?;
         let cancel_requested = row.try_get::<i64, _>("cancel_requested")? != 0;
         let request = json(row.try_get("request")?).unwrap_or(Value::Null);
-        let rows =
-            sqlx::query("SELECT state, result, problem FROM tasks WHERE job_id = $1 ORDER BY idx")
-                .bind(id)
-                .fetch_all(&self.pool)
-                .await?;
-        let mut outcomes = Vec::with_capacity(rows.len());
-        for row in &rows {
-            let state: String = row.try_get("state")?;
-            let result = json(row.try_get("result")?);
-            let problem = json(row.try_get("problem")?);
-            outcomes.push(match state.as_str() {
-                "succeeded" => TaskOutcome::Succeeded(result.unwrap_or(Value::Null)),
-                "failed" => TaskOutcome::Failed(problem.unwrap_or(Value::Null)),
-                _ => TaskOutcome::Cancelled(result),
-            });
-        }
+        let outcomes = match known.outcome {
+            Some(outcome) if total == 1 => vec![outcome.clone()],
+            _ => task_outcomes(conn, id).await?,
+        };
         let first_problem = outcomes.iter().find_map(|o| match o {
             TaskOutcome::Failed(p) => Some(p.clone()),
             _ => None,
@@ -845,10 +989,15 @@ impl Store {
             .bind(problem.map(|v| v.to_string()))
             .bind(now)
             .bind(id)
-            .fetch_optional(&self.pool)
+            .fetch_optional(&mut *conn)
             .await?;
-        self.announce(ended.as_ref()).await;
-        Ok(())
+        if ended.is_some() {
+            // Last in the transaction: the counter stays locked only until the commit.
+            sqlx::query("UPDATE job_counts SET n = n + 1 WHERE name = 'ended'")
+                .execute(&mut *conn)
+                .await?;
+        }
+        Ok(ended)
     }
 
     /// Deletes the jobs that ended before `before_ms`, with their tasks; how many.
@@ -858,12 +1007,12 @@ impl Store {
              (SELECT id FROM jobs WHERE finished_ms IS NOT NULL AND finished_ms < $1)",
         )
         .bind(before_ms)
-        .execute(&self.pool)
+        .execute(&self.writer)
         .await?;
         Ok(
             sqlx::query("DELETE FROM jobs WHERE finished_ms IS NOT NULL AND finished_ms < $1")
                 .bind(before_ms)
-                .execute(&self.pool)
+                .execute(&self.writer)
                 .await?
                 .rows_affected(),
         )

@@ -18,10 +18,10 @@ use super::store::{Claimed, Renewal, Store};
 /// cancellation looked for: a job cancelled from another replica stops within about this.
 pub const HEARTBEAT: Duration = Duration::from_millis(40);
 
-/// How often a replica fails the tasks whose replica kept dying and looks for open jobs whose
-/// tasks have all ended (a job is ended by the replica that records its last answer; this ends
-/// it when that replica stopped or lost the database in between, and ends the jobs of failed
-/// abandoned tasks).
+/// How often a replica queues again the tasks whose lease ran out, fails those whose replica
+/// kept dying, and looks for open jobs whose tasks have all ended (a job is ended by the
+/// replica that records its last answer; this ends it when that replica stopped or lost the
+/// database in between, and ends the jobs of failed abandoned tasks).
 pub const FINISH_SWEEP: Duration = Duration::from_secs(1);
 
 /// How a replica runs jobs.
@@ -94,9 +94,12 @@ impl Worker {
         &self.store
     }
 
-    /// Starts the workers, the expiry of ended jobs and the sweep for jobs left open.
+    /// Starts the workers, the expiry of ended jobs and the sweep for jobs left open. Each of
+    /// the `workers` computations has two claiming loops: while one loop's task computes, the
+    /// other claims the next task and records the last answer, so a computation slot does not
+    /// wait on the database between tasks (the runner's slots bound what computes at once).
     pub fn start(&self) {
-        for _ in 0..self.settings.workers.max(1) {
+        for _ in 0..2 * self.settings.workers.max(1) {
             let worker = self.clone();
             tokio::spawn(async move { worker.work().await });
         }
@@ -234,10 +237,15 @@ impl Worker {
         }
     }
 
-    /// Once a second: fails the tasks whose replica kept dying, and ends the jobs whose tasks
-    /// have all ended (those, and any whose last answer's replica stopped before ending it).
+    /// Once a second: queues again the tasks whose lease ran out, fails those whose replica
+    /// kept dying, and ends the jobs whose tasks have all ended (those, and any whose last answer's replica stopped before ending it).
     async fn finish_ended(&self) {
         while !self.stopping.load(Ordering::Relaxed) {
+            match self.store.requeue_expired(self.settings.max_attempts).await {
+                Ok(0) => {}
+                Ok(n) => tracing::warn!(n, "tasks queued again: their leases ran out"),
+                Err(err) => tracing::warn!(%err, "queueing tasks whose leases ran out"),
+            }
             match self.store.fail_abandoned(self.settings.max_attempts).await {
                 Ok(0) => {}
                 Ok(n) => tracing::warn!(n, "tasks failed: their replicas kept dying"),

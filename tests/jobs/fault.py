@@ -17,7 +17,7 @@
 Each submits a 40-point sweep (a random 6-rate instance at 40 weights of the control cost, in
 TASKS tasks of 3 points), kills a replica while tasks run, and checks that the job then succeeds
 with every task's result exactly once, in order, equal to the synchronous /v1/sweep answer, and that the killed replica's tasks
-were claimed again within the lease time (plus one renewal and one poll). Everything is bounded
+were claimed again within the lease time (plus one renewal, one sweep and one poll). Everything is bounded
 in time; every server listens on 127.0.0.1.
 """
 import json
@@ -231,11 +231,12 @@ def run(mode, binary, where):
                f"AND result IS NOT NULL"
         if db_count(mode, where, once) != TASKS:
             survivor.fail("not every task holds exactly one answer")
-        # The lease, one renewal period, one idle poll, one task's run (the survivor's workers
-        # are busy with tasks of their own and claim the expired ones when they finish), a
-        # restart for SQLite, and half a second of margin.
+        # The lease, one renewal period, one sweep (once a second, it queues the expired tasks
+        # again), one idle poll, one task's run (the survivor's workers are busy with tasks of
+        # their own and claim the queued ones when they finish), a restart for SQLite, and half
+        # a second of margin.
         task_s = sync_s * 2 / TASKS
-        allowed = (LEASE_MS / 1000 + 0.04 + 0.25 + task_s
+        allowed = (LEASE_MS / 1000 + 0.04 + 1.0 + 0.25 + task_s
                    + (restart_s if mode == "sqlite" else 0.0) + 0.5)
         if takeover is None or takeover > allowed:
             survivor.fail(f"the killed replica's tasks were taken over after {takeover} s, "
