@@ -1,66 +1,88 @@
-"""Jobs done per second: submits N worked co-design jobs from 8 threads to each BASE_URL in turn
-(replicas sharing one store), waits for every one to end, and prints jobs/s from the first
-acceptance to the last end (the store's own timestamps) and the ms the job path adds to each.
+"""Jobs done per second: submits about N worked co-design jobs with wrk (benches/jobs/submit.lua,
+2 threads x 4 connections to each BASE_URL, replicas sharing one store), waits for every one to
+end, and prints jobs/s from the first acceptance to the last end (the store's own timestamps)
+and the ms the job path adds to each.
+
+The client stays out of the way of what it measures: wrk submits (in C, on keep-alive
+connections); while the jobs run, only the store's counts are read (`/metrics`, every 50 ms);
+the jobs are listed once, after the last has ended, to check their states and take their
+timestamps. wrk may have one request in flight per connection when it is stopped, so a few more
+than N jobs may be stored: all of them are counted.
 
 Usage: python3 throughput.py N BASE_URL [BASE_URL...]
-Bounded: at most N submissions, and at most 600 s of waiting.
+Bounded: wrk runs at most 120 s, and the jobs are waited for at most 600 s.
 """
 
 import json
+import os
+import re
+import signal
+import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
-from concurrent.futures import ThreadPoolExecutor
+from datetime import datetime
 from pathlib import Path
 
 n, bases = int(sys.argv[1]), sys.argv[2:]
-root = Path(__file__).resolve().parents[2]
-body = json.dumps({"kind": "codesign", "request": json.loads((root / "tests/fixtures/worked-instance.json").read_text())}).encode()
+here = Path(__file__).resolve().parent
+root = here.parents[1]
+body = {"kind": "codesign", "request": json.loads((root / "tests/fixtures/worked-instance.json").read_text())}
 
 
-def call(url, data=None):
-    req = urllib.request.Request(url, data=data, headers={"content-type": "application/json"})
-    with urllib.request.urlopen(req, timeout=60) as r:
-        return json.load(r)
+def get(url):
+    with urllib.request.urlopen(url, timeout=60) as r:
+        return r.read()
 
 
-def submit(i):
-    return bases[i % len(bases)], call(bases[i % len(bases)] + "/v1/jobs", body)["id"]
+def counts():
+    text = get(bases[0] + "/metrics").decode()
+    return {s: int(c) for s, c in re.findall(r'^sdmc_jobs\{state="(\w+)"\} (\d+)', text, re.M)}
 
 
-started = time.monotonic()
-with ThreadPoolExecutor(8) as pool:
-    ids = list(pool.map(submit, range(n)))
+with tempfile.NamedTemporaryFile("w", suffix=".json") as f:
+    json.dump(body, f)
+    f.flush()
+    env = dict(os.environ, JOBS_BODY=f.name, JOBS_PER_THREAD=str(-(-n // (2 * len(bases)))))
+    started = time.monotonic()
+    wrks = [subprocess.Popen(["wrk", "-t2", "-c4", "-d120s", "-s", str(here / "submit.lua"), base + "/v1/jobs"],
+                             env=env, stdout=subprocess.PIPE, text=True) for base in bases]
+    while sum(counts().values()) < n and all(w.poll() is None for w in wrks):
+        assert time.monotonic() < started + 120, "the jobs were not submitted within 120 s"
+        time.sleep(0.05)
+    for w in wrks:
+        w.send_signal(signal.SIGINT)
+    outputs = [w.communicate(timeout=30)[0] for w in wrks]
 submitted = time.monotonic() - started
+refused = sum(int(re.search(r"refused (\d+)", out).group(1)) for out in outputs)
+assert refused == 0, f"{refused} submissions were refused: {outputs}"
 deadline = time.monotonic() + 600
-pending = list(ids)
-jobs = {}
-while pending:
-    assert time.monotonic() < deadline, f"{len(pending)} jobs did not end within 600 s"
-    still = []
-    with ThreadPoolExecutor(8) as pool:
-        for (base, id_), job in zip(pending, pool.map(lambda b: call(f"{b[0]}/v1/jobs/{b[1]}"), pending)):
-            if job["state"] in ("succeeded", "failed", "cancelled"):
-                jobs[id_] = job
-            else:
-                still.append((base, id_))
-    pending = still
-    if pending:
-        time.sleep(0.2)
+while (c := counts()).get("queued", 0) + c.get("running", 0) > 0:
+    assert time.monotonic() < deadline, "the jobs did not end within 600 s"
+    time.sleep(0.05)
+jobs, cursor = [], None
+while True:
+    page = json.loads(get(bases[0] + "/v1/jobs?limit=100" + (f"&cursor={cursor}" if cursor else "")))
+    jobs += page["jobs"]
+    cursor = page.get("next_cursor")
+    if not cursor:
+        break
 states = {}
-for job in jobs.values():
+for job in jobs:
     states[job["state"]] = states.get(job["state"], 0) + 1
-assert states == {"succeeded": n}, states
+assert len(jobs) >= n and states == {"succeeded": len(jobs)}, states
 
 
 def ms(stamp):
-    from datetime import datetime
     return datetime.fromisoformat(stamp.replace("Z", "+00:00")).timestamp() * 1000
 
 
-first = min(ms(j["created_at"]) for j in jobs.values())
-last = max(ms(j["finished_at"]) for j in jobs.values())
-solve = sum(j["result"]["solver"]["elapsed_ms"] for j in jobs.values()) / n
+first = min(ms(j["created_at"]) for j in jobs)
+last = max(ms(j["finished_at"]) for j in jobs)
+solve = sum(j["result"]["solver"]["elapsed_ms"] for j in jobs) / len(jobs)
 span = (last - first) / 1000
-print(f"{n} jobs in {span:.2f} s: {n / span:.0f} jobs/s; submitted in {submitted:.2f} s; "
-      f"solve {solve:.2f} ms per job, the job path adds {span * 1000 / n - solve:.2f} ms per job")
+running = sorted(ms(j["finished_at"]) - ms(j["started_at"]) for j in jobs)
+print(f"{len(jobs)} jobs in {span:.2f} s: {len(jobs) / span:.0f} jobs/s; submitted in {submitted:.2f} s; "
+      f"solve {solve:.2f} ms per job, the job path adds {span * 1000 / len(jobs) - solve:.2f} ms per job; "
+      f"claimed to ended {running[len(running) // 2]:.1f} ms (median), {running[len(running) * 9 // 10]:.1f} ms (p90)")
