@@ -385,7 +385,7 @@ impl Store {
             pool.clone()
         };
         let store = Self {
-            submissions: Submissions::start(writer.clone()),
+            submissions: Submissions::start(writer.clone(), !sqlite),
             writer,
             pool,
             backend,

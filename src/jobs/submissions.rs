@@ -52,10 +52,13 @@ pub struct Submissions {
 }
 
 impl Submissions {
-    /// Starts the writer of `pool`'s groups; it stops when the last handle is dropped.
-    pub fn start(pool: AnyPool) -> Self {
+    /// Starts the writer of `pool`'s groups; it stops when the last handle is dropped. With
+    /// `keep`, it keeps its connection from one group to the next while submissions keep
+    /// coming; without (a pool of one connection, SQLite's writer), it gives it back after each
+    /// group, so that claims and answers get their turn.
+    pub fn start(pool: AnyPool, keep: bool) -> Self {
         let (queue, waiting) = mpsc::channel(WAITING);
-        tokio::spawn(write_groups(pool, waiting));
+        tokio::spawn(write_groups(pool, waiting, keep));
         Self { queue }
     }
 
@@ -89,10 +92,11 @@ impl Submission {
     }
 }
 
-/// Writes the waiting submissions a group at a time until every sender is gone. The connection
-/// is kept from one group to the next while submissions keep coming (a busy replica's writer
-/// does not queue for a connection before each group), and given back when none waits.
-async fn write_groups(pool: AnyPool, mut waiting: mpsc::Receiver<Submission>) {
+/// Writes the waiting submissions a group at a time until every sender is gone. With `keep`
+/// the connection is kept from one group to the next while submissions keep coming (a busy
+/// replica's writer does not queue for a connection before each group, which under connection
+/// pressure took most of a submission's time), and given back when none waits.
+async fn write_groups(pool: AnyPool, mut waiting: mpsc::Receiver<Submission>, keep: bool) {
     let mut group = Vec::with_capacity(GROUP);
     let mut held: Option<PoolConnection<Any>> = None;
     while waiting.recv_many(&mut group, GROUP).await > 0 {
@@ -111,7 +115,7 @@ async fn write_groups(pool: AnyPool, mut waiting: mpsc::Receiver<Submission>) {
                 for (submission, stored) in group.drain(..).zip(stored) {
                     answer(submission, Ok(stored));
                 }
-                if !waiting.is_empty() {
+                if keep && !waiting.is_empty() {
                     held = Some(conn);
                 }
             }
