@@ -4,7 +4,8 @@
 //! each loop needing up to half the log-contraction of its fastest rate. One solve each, with a
 //! 60 s limit: status, nodes, LP solves, gap, seconds and whether every loop's check passed,
 //! then the median and the slowest. Runs under `cargo bench --bench floor_loops`; does nothing
-//! under `cargo test`, which passes no `--bench`.
+//! under `cargo test`, which passes no `--bench`. `SDMC_FLOOR_COUNT=N` stops at seed `N`,
+//! `SDMC_FLOOR_FIRST=K` starts at seed `K` (both 15: the slowest floor alone).
 
 #[path = "support/random_floor.rs"]
 mod random_floor;
@@ -20,13 +21,19 @@ fn main() {
     if !std::env::args().any(|a| a == "--bench") {
         return;
     }
-    let count: u64 = std::env::var("SDMC_FLOOR_COUNT")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(20);
+    let seed_from = |name: &str, default: u64| -> u64 {
+        std::env::var(name)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let (first, count) = (
+        seed_from("SDMC_FLOOR_FIRST", 1),
+        seed_from("SDMC_FLOOR_COUNT", 20),
+    );
     println!("seed variables status nodes lp_solves gap seconds verified");
     let mut times = Vec::new();
-    for seed in 1..=count {
+    for seed in first..=count {
         let body = random_floor::random_floor(random_floor::EIGHT_LOOPS, seed, 0.5);
         let req: FloorCodesignRequest = serde_json::from_value(body).expect("a floor");
         let (floor, method, mut options) = req

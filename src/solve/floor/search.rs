@@ -22,6 +22,12 @@ use crate::solve::outcome::{Solver, Status};
 /// the node's point is decentralised.
 const DECENTRALISED: f64 = 1e-10;
 
+/// A node is split at its own `pi(a | s)` unless that lies within this fraction of the box's
+/// width from an end; then at the middle, so that no child is a sliver that cuts nothing off.
+/// Measured by node counts on the bench's 20 random floors: 3,048 at 1%, 3,248 at 5%, 3,938 at
+/// 20%.
+const EDGE: f64 = 0.01;
+
 /// A design: its cost, environment policy (`pi[s][a]`) and occupation measures.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Incumbent {
@@ -392,7 +398,7 @@ pub fn branch_and_bound(
         let (lo, hi) = (node.boxes[s].lower[a], node.boxes[s].upper[a]);
         let width = hi - lo;
         let at = pi[s][a];
-        let at = if at > lo + 0.05 * width && at < hi - 0.05 * width {
+        let at = if at > lo + EDGE * width && at < hi - EDGE * width {
             at
         } else {
             0.5 * (lo + hi)
