@@ -4,6 +4,7 @@
 
 mod support;
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use axum::Router;
@@ -158,6 +159,8 @@ on_both_stores!(
     one_key_submitted_at_once_stores_one_job,
     every_change_is_pushed_to_the_jobs_followers_in_order,
     a_jobs_result_is_drawn_and_tabled_from_its_stored_answer,
+    tasks_are_claimed_and_answered_in_batches,
+    answers_written_at_once_are_all_recorded,
 );
 
 /// `GET links.result` in each form: JSON is the job's `result`, CSV and SVG are what the
@@ -420,6 +423,153 @@ async fn every_change_is_pushed_to_the_jobs_followers_in_order(url: String) {
         );
     }
     assert_eq!(store.get("f").await.unwrap().unwrap().version, 4);
+}
+
+/// The ended jobs' counter, read from the database.
+async fn ended_count(url: &str) -> i64 {
+    use sqlx::Row;
+    let mut db = <sqlx::AnyConnection as sqlx::Connection>::connect(url)
+        .await
+        .unwrap();
+    sqlx::query("SELECT n FROM job_counts WHERE name = 'ended'")
+        .fetch_one(&mut db)
+        .await
+        .unwrap()
+        .try_get("n")
+        .unwrap()
+}
+
+/// A batch claim takes the oldest queued tasks in claim order and starts each job once; a task
+/// given back is queued again with its attempt taken back; one group of answers records each
+/// held answer (a repeat counts as written, another holder's is dropped), ends a job of two
+/// tasks answered in the same group, and counts every ended job once.
+async fn tasks_are_claimed_and_answered_in_batches(url: String) {
+    use sdmc_codesign::jobs::{Answer, JobState, Merge, NewTask, Store, TaskOutcome};
+    let count: Arc<Merge> =
+        Arc::new(|_, _, outcomes| Some(TaskOutcome::Succeeded(json!({"tasks": outcomes.len()}))));
+    let store = Store::open(&url).await.unwrap().with_merge(count);
+    for id in ["a", "b", "c"] {
+        store.submit(id, &one_task_job(), 10).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    let mut two = one_task_job();
+    two.tasks = vec![NewTask::single(json!({})), NewTask::single(json!({}))];
+    store.submit("d", &two, 10).await.unwrap();
+    let lease = Duration::from_secs(30);
+    let names = |tasks: &[sdmc_codesign::jobs::Claimed]| -> Vec<(String, i64)> {
+        tasks.iter().map(|t| (t.job_id.clone(), t.idx)).collect()
+    };
+    let first = store.claim_many("r1", lease, 3, 4).await.unwrap();
+    assert_eq!(
+        names(&first),
+        [
+            ("a".into(), 0),
+            ("b".into(), 0),
+            ("c".into(), 0),
+            ("d".into(), 0)
+        ]
+    );
+    for id in ["a", "b", "c", "d"] {
+        let job = store.get(id).await.unwrap().unwrap();
+        assert_eq!(
+            (job.state, job.version, job.attempts),
+            (JobState::Running, 1, 1)
+        );
+    }
+    assert_eq!(store.unclaim(&first[2..3], "r1").await.unwrap(), 1);
+    assert_eq!(store.unclaim(&first[2..3], "r1").await.unwrap(), 0);
+    assert_eq!(store.get("c").await.unwrap().unwrap().attempts, 0);
+    let second = store.claim_many("r1", lease, 3, 10).await.unwrap();
+    assert_eq!(names(&second), [("c".into(), 0), ("d".into(), 1)]);
+    assert!(
+        store
+            .claim_many("r1", lease, 3, 10)
+            .await
+            .unwrap()
+            .is_empty()
+    );
+
+    let answer = |task: &sdmc_codesign::jobs::Claimed, owner: &str, cost: f64| Answer {
+        task: task.clone(),
+        owner: owner.into(),
+        outcome: TaskOutcome::Succeeded(json!({"cost": cost})),
+        progress: None,
+    };
+    let group = vec![
+        answer(&first[0], "r2", 1.0),
+        answer(&first[1], "r1", 2.0),
+        answer(&first[1], "r1", 2.0),
+        answer(&first[3], "r1", 4.0),
+        answer(&second[0], "r1", 3.0),
+        answer(&second[1], "r1", 5.0),
+    ];
+    let recorded: Vec<bool> = store
+        .complete_all(group)
+        .await
+        .into_iter()
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(recorded, [false, true, true, true, true, true]);
+    assert_eq!(ended_count(&url).await, 3);
+    let a = store.get("a").await.unwrap().unwrap();
+    assert_eq!((a.state, a.tasks_done), (JobState::Running, 0));
+    for (id, tasks) in [("b", 1), ("c", 1), ("d", 2)] {
+        let job = store.get(id).await.unwrap().unwrap();
+        assert_eq!(
+            (job.state, job.tasks_done),
+            (JobState::Succeeded, tasks),
+            "{id}"
+        );
+        assert_eq!(job.result, Some(json!({"tasks": tasks})), "{id}");
+    }
+    assert_eq!(store.get("c").await.unwrap().unwrap().attempts, 1);
+    assert!(
+        store
+            .complete(&first[0], "r1", &TaskOutcome::Succeeded(json!({})), None)
+            .await
+            .unwrap()
+    );
+    assert_eq!(
+        store.get("a").await.unwrap().unwrap().state,
+        JobState::Succeeded
+    );
+    assert_eq!(ended_count(&url).await, 4);
+}
+
+/// Forty answers written at once from as many tasks: each is recorded, in groups, and every
+/// job ends, counted once.
+async fn answers_written_at_once_are_all_recorded(url: String) {
+    use sdmc_codesign::jobs::{JobState, Store, TaskOutcome};
+    let store = Store::open(&url).await.unwrap();
+    for i in 0..40 {
+        store
+            .submit(&format!("j{i:02}"), &one_task_job(), 100)
+            .await
+            .unwrap();
+    }
+    let tasks = store
+        .claim_many("r1", Duration::from_secs(30), 3, 64)
+        .await
+        .unwrap();
+    assert_eq!(tasks.len(), 40);
+    let mut writers = tokio::task::JoinSet::new();
+    for task in tasks {
+        let store = store.clone();
+        writers.spawn(async move {
+            let answer = TaskOutcome::Succeeded(json!({"job": task.job_id}));
+            store.complete(&task, "r1", &answer, None).await.unwrap()
+        });
+    }
+    while let Some(recorded) = writers.join_next().await {
+        assert!(recorded.unwrap());
+    }
+    for i in 0..40 {
+        let id = format!("j{i:02}");
+        let job = store.get(&id).await.unwrap().unwrap();
+        assert_eq!(job.state, JobState::Succeeded, "{id}");
+        assert_eq!(job.result, Some(json!({"job": id})));
+    }
+    assert_eq!(ended_count(&url).await, 40);
 }
 
 /// A job of one task, as the store-level scenarios submit it.

@@ -9,6 +9,7 @@
 //! job is announced to the replica's event streams that follow it ([`events`]). What a task does
 //! is the [`Runner`]'s business: the store and the worker know requests only as JSON.
 
+mod answers;
 pub mod events;
 mod id;
 mod model;
@@ -16,9 +17,10 @@ mod store;
 mod submissions;
 mod worker;
 
+pub use answers::Answer;
 pub use id::new_id;
 pub use model::{JobRecord, JobState, NewJob, NewTask, Page, TaskOutcome};
-pub use store::{Store, StoreError, single_task};
+pub use store::{Claimed, Merge, Store, StoreError, single_task};
 pub use worker::{Runner, TaskRun, Worker, WorkerSettings};
 
 /// Milliseconds since the Unix epoch.

@@ -24,6 +24,7 @@ use sqlx::pool::PoolConnection;
 use sqlx::{Any, AnyConnection, AnyPool, Row, Transaction};
 use thiserror::Error;
 
+use super::answers::{Answer, AnswerGroups, Written};
 use super::events::{CHANNEL, JobEvents, MAX_NOTICE, Notice};
 use super::model::{JobRecord, JobState, NewJob, Page, TaskOutcome};
 use super::now_ms;
@@ -162,6 +163,7 @@ pub struct Store {
     merge: Arc<Merge>,
     events: Arc<JobEvents>,
     submissions: Submissions,
+    answers: Arc<AnswerGroups>,
 }
 
 impl std::fmt::Debug for Store {
@@ -291,6 +293,18 @@ impl Known<'_> {
     };
 }
 
+/// Counts `n` more ended jobs, last in the caller's transaction: the counter stays locked
+/// only until the commit.
+async fn count_ended(conn: &mut AnyConnection, n: i64) -> Result<(), StoreError> {
+    if n > 0 {
+        sqlx::query("UPDATE job_counts SET n = n + $1 WHERE name = 'ended'")
+            .bind(n)
+            .execute(&mut *conn)
+            .await?;
+    }
+    Ok(())
+}
+
 /// How job `id`'s tasks ended, in order.
 async fn task_outcomes(conn: &mut AnyConnection, id: &str) -> Result<Vec<TaskOutcome>, StoreError> {
     let rows =
@@ -391,6 +405,7 @@ impl Store {
             backend,
             merge: Arc::new(single_task),
             events: Arc::new(JobEvents::default()),
+            answers: Arc::new(AnswerGroups::default()),
         };
         if backend == Backend::Sqlite {
             store.events.set_live(true);
@@ -701,55 +716,115 @@ impl Store {
         lease: Duration,
         max_attempts: u32,
     ) -> Result<Option<Claimed>, StoreError> {
+        Ok(self
+            .claim_many(owner, lease, max_attempts, 1)
+            .await?
+            .into_iter()
+            .next())
+    }
+
+    /// Claims up to `limit` queued tasks for `owner` under a lease of `lease` each, the oldest
+    /// first, in claim order; none when none is queued.
+    pub async fn claim_many(
+        &self,
+        owner: &str,
+        lease: Duration,
+        max_attempts: u32,
+        limit: usize,
+    ) -> Result<Vec<Claimed>, StoreError> {
         let now = now_ms();
         let lock = if self.backend == Backend::Postgres {
             "FOR UPDATE SKIP LOCKED"
         } else {
             ""
         };
-        // One index range read in claim order (`tasks_to_claim`), stopping at the first task
-        // it may take. The claim and the job's start are one transaction: one commit,
+        // One index range read in claim order (`tasks_to_claim`), stopping at the `limit`th
+        // task it may take. The claim and its jobs' start are one transaction: one commit,
         // announced with it.
         let sql = format!(
             "UPDATE tasks SET state = 'running', lease_owner = $1, lease_until_ms = $2, \
              attempts = attempts + 1 \
              WHERE (job_id, idx) IN (SELECT job_id, idx FROM tasks \
                  WHERE state = 'queued' AND attempts < $3 \
-                 ORDER BY state, created_ms, job_id, idx LIMIT 1 {lock}) \
-             RETURNING job_id, idx, request, attempts, points"
+                 ORDER BY state, created_ms, job_id, idx LIMIT $4 {lock}) \
+             RETURNING job_id, idx, request, attempts, points, created_ms"
         );
         let mut conn = self.unflushed().await?;
         let mut tx = conn.begin().await?;
-        let row = sqlx::query(&sql)
+        let rows = sqlx::query(&sql)
             .bind(owner)
             .bind(now + lease.as_millis() as i64)
             .bind(max_attempts as i64)
-            .fetch_optional(&mut *tx)
+            .bind(limit.max(1) as i64)
+            .fetch_all(&mut *tx)
             .await?;
-        let Some(row) = row else {
+        if rows.is_empty() {
             tx.rollback().await?;
             conn.release().await;
-            return Ok(None);
-        };
-        let claimed = Claimed {
-            job_id: row.try_get("job_id")?,
-            idx: row.try_get("idx")?,
-            request: json(row.try_get("request")?).unwrap_or(Value::Null),
-            attempts: row.try_get("attempts")?,
-            points: row.try_get("points")?,
-        };
+            return Ok(Vec::new());
+        }
+        let mut claimed = Vec::with_capacity(rows.len());
+        for row in &rows {
+            let created: i64 = row.try_get("created_ms")?;
+            let task = Claimed {
+                job_id: row.try_get("job_id")?,
+                idx: row.try_get("idx")?,
+                request: json(row.try_get("request")?).unwrap_or(Value::Null),
+                attempts: row.try_get("attempts")?,
+                points: row.try_get("points")?,
+            };
+            claimed.push((created, task));
+        }
+        // `RETURNING` gives the rows in no promised order: the claim order again.
+        claimed.sort_by(|(a, x), (b, y)| (a, &x.job_id, x.idx).cmp(&(b, &y.job_id, y.idx)));
+        let claimed: Vec<Claimed> = claimed.into_iter().map(|(_, task)| task).collect();
+        // Each job started once, in the order of their ids, as answers lock them: two
+        // replicas' transactions never wait on each other's jobs in a circle.
+        let mut jobs: Vec<&str> = claimed.iter().map(|t| t.job_id.as_str()).collect();
+        jobs.sort_unstable();
+        jobs.dedup();
         let sql = format!(
             "UPDATE jobs SET state = 'running', started_ms = COALESCE(started_ms, $2), \
              version = version + 1 WHERE id = $1 AND state = 'queued' RETURNING {CHANGE_COLUMNS}"
         );
-        let started = sqlx::query(&sql)
-            .bind(&claimed.job_id)
-            .bind(now)
-            .fetch_optional(&mut *tx)
-            .await?;
-        self.commit(tx, &[started]).await?;
+        let mut started = Vec::with_capacity(jobs.len());
+        for job in jobs {
+            started.push(
+                sqlx::query(&sql)
+                    .bind(job)
+                    .bind(now)
+                    .fetch_optional(&mut *tx)
+                    .await?,
+            );
+        }
+        self.commit(tx, &started).await?;
         conn.release().await;
-        Ok(Some(claimed))
+        Ok(claimed)
+    }
+
+    /// Gives `owner`'s claims of `tasks` back to the queue before any of them started (a
+    /// batch that ran long): they are claimed again as if never claimed. How many were still
+    /// `owner`'s.
+    pub async fn unclaim(&self, tasks: &[Claimed], owner: &str) -> Result<u64, StoreError> {
+        let mut conn = self.unflushed().await?;
+        let mut tx = conn.begin().await?;
+        let mut given = 0;
+        for task in tasks {
+            given += sqlx::query(
+                "UPDATE tasks SET state = 'queued', lease_owner = NULL, lease_until_ms = NULL, \
+                 attempts = attempts - 1 \
+                 WHERE job_id = $1 AND idx = $2 AND lease_owner = $3 AND state = 'running'",
+            )
+            .bind(&task.job_id)
+            .bind(task.idx)
+            .bind(owner)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        }
+        tx.commit().await?;
+        conn.release().await;
+        Ok(given)
     }
 
     /// Renews `owner`'s lease on the task for `lease` more, with its latest `progress`
@@ -819,73 +894,133 @@ impl Store {
         outcome: &TaskOutcome,
         progress: Option<&Value>,
     ) -> Result<bool, StoreError> {
-        let (state, result, problem) = match outcome {
-            TaskOutcome::Succeeded(v) => ("succeeded", Some(v.to_string()), None),
-            TaskOutcome::Failed(p) => ("failed", None, Some(p.to_string())),
-            TaskOutcome::Cancelled(v) => ("cancelled", v.as_ref().map(Value::to_string), None),
+        let answer = Answer {
+            task: task.clone(),
+            owner: owner.to_string(),
+            outcome: outcome.clone(),
+            progress: progress.cloned(),
         };
-        let progress = progress.map(Value::to_string);
-        // The task's answer and its job's count of ended tasks in one transaction: either both
-        // are written or neither, so a retry after an error starts from a consistent store.
-        let mut tx = self.writer.begin().await?;
-        let written = sqlx::query(
-            "UPDATE tasks SET state = $1, result = $2, problem = $3, lease_until_ms = NULL, \
-             progress = COALESCE($7, progress) \
-             WHERE job_id = $4 AND idx = $5 AND lease_owner = $6 AND state = 'running'",
+        self.complete_all(vec![answer])
+            .await
+            .pop()
+            .expect("one answer, one outcome")
+    }
+
+    /// [`Store::complete`] for each of `answers`, committed with every other answer written to
+    /// this store meanwhile ([`AnswerGroups`]): whether each was recorded, in order.
+    pub async fn complete_all(&self, answers: Vec<Answer>) -> Vec<Result<bool, StoreError>> {
+        let tasks: Vec<(Claimed, String)> = answers
+            .iter()
+            .map(|a| (a.task.clone(), a.owner.clone()))
+            .collect();
+        let written = self
+            .answers
+            .write(answers, |group| self.write_answers(group))
+            .await;
+        let mut recorded = Vec::with_capacity(written.len());
+        for ((task, owner), written) in tasks.iter().zip(written) {
+            recorded.push(match written {
+                Ok(Written::Recorded) => Ok(true),
+                Ok(Written::NotHeld) => self.written_before(task, owner).await,
+                Err(err) => Err(err),
+            });
+        }
+        recorded
+    }
+
+    /// Whether `owner`'s answer to `task` was written already, by an earlier try whose commit
+    /// went through but whose reply was lost; then the job may still have to end, and is ended
+    /// if so.
+    async fn written_before(&self, task: &Claimed, owner: &str) -> Result<bool, StoreError> {
+        let ended = sqlx::query(
+            "SELECT 1 AS n FROM tasks WHERE job_id = $1 AND idx = $2 AND lease_owner = $3 \
+             AND state IN ('succeeded', 'failed', 'cancelled')",
         )
-        .bind(state)
-        .bind(result)
-        .bind(problem)
         .bind(&task.job_id)
         .bind(task.idx)
         .bind(owner)
-        .bind(progress.clone())
-        .execute(&mut *tx)
+        .fetch_optional(&self.pool)
         .await?
-        .rows_affected();
-        if written == 0 {
-            drop(tx);
-            // Written already, by an earlier try whose commit went through but whose reply was
-            // lost: the job may still have to end.
-            let ended = sqlx::query(
-                "SELECT 1 AS n FROM tasks WHERE job_id = $1 AND idx = $2 AND lease_owner = $3 \
-                 AND state IN ('succeeded', 'failed', 'cancelled')",
-            )
-            .bind(&task.job_id)
-            .bind(task.idx)
-            .bind(owner)
-            .fetch_optional(&self.pool)
-            .await?
-            .is_some();
-            if ended {
-                self.finish_if_done(&task.job_id, now_ms()).await?;
-            }
-            return Ok(ended);
+        .is_some();
+        if ended {
+            self.finish_if_done(&task.job_id, now_ms()).await?;
         }
-        let sql = format!(
+        Ok(ended)
+    }
+
+    /// A group of answers in one transaction: each task's answer and its job's count of ended
+    /// tasks (and, after its last task, the job's end), so that either all are written or none
+    /// and a retry starts from a consistent store; then one bump of the count of ended jobs,
+    /// one announcement and one commit. The group is written in the order of its jobs' ids, so
+    /// that two replicas' groups lock the jobs they share in the same order.
+    async fn write_answers(&self, group: Vec<Answer>) -> Result<Vec<Written>, StoreError> {
+        let mut order: Vec<usize> = (0..group.len()).collect();
+        order.sort_by(|&a, &b| {
+            let (a, b) = (&group[a].task, &group[b].task);
+            (&a.job_id, a.idx).cmp(&(&b.job_id, b.idx))
+        });
+        let mut written = vec![Written::NotHeld; group.len()];
+        let mut changes = Vec::with_capacity(2 * group.len());
+        let mut ended_jobs = 0_i64;
+        let mut tx = self.writer.begin().await?;
+        let count_sql = format!(
             "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $3, \
              version = version + 1, \
              progress = CASE WHEN tasks_total = 1 THEN COALESCE($2, progress) ELSE progress END \
              WHERE id = $1 RETURNING {CHANGE_COLUMNS}, request"
         );
-        let counted = sqlx::query(&sql)
+        for i in order {
+            let Answer {
+                task,
+                owner,
+                outcome,
+                progress,
+            } = &group[i];
+            let (state, result, problem) = match outcome {
+                TaskOutcome::Succeeded(v) => ("succeeded", Some(v.to_string()), None),
+                TaskOutcome::Failed(p) => ("failed", None, Some(p.to_string())),
+                TaskOutcome::Cancelled(v) => ("cancelled", v.as_ref().map(Value::to_string), None),
+            };
+            let progress = progress.as_ref().map(Value::to_string);
+            let held = sqlx::query(
+                "UPDATE tasks SET state = $1, result = $2, problem = $3, lease_until_ms = NULL, \
+                 progress = COALESCE($7, progress) \
+                 WHERE job_id = $4 AND idx = $5 AND lease_owner = $6 AND state = 'running'",
+            )
+            .bind(state)
+            .bind(result)
+            .bind(problem)
             .bind(&task.job_id)
-            .bind(progress)
-            .bind(task.points)
-            .fetch_optional(&mut *tx)
-            .await?;
-        // The job's end too, when this was its last task: a job whose tasks have all ended has
-        // ended, in the same commit. The job is as the count left it, and a job of one task
-        // has this outcome: neither is read again.
-        let known = Known {
-            job: counted.as_ref(),
-            outcome: Some(outcome),
-        };
-        let ended = self
-            .finish_in(&mut tx, &task.job_id, now_ms(), known)
-            .await?;
-        self.commit(tx, &[counted, ended]).await?;
-        Ok(true)
+            .bind(task.idx)
+            .bind(owner)
+            .bind(progress.clone())
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+            if held == 0 {
+                continue;
+            }
+            let counted = sqlx::query(&count_sql)
+                .bind(&task.job_id)
+                .bind(progress)
+                .bind(task.points)
+                .fetch_optional(&mut *tx)
+                .await?;
+            // The job is as the count left it, and a job of one task has this outcome:
+            // neither is read again.
+            let known = Known {
+                job: counted.as_ref(),
+                outcome: Some(outcome),
+            };
+            let ended = self.end_in(&mut tx, &task.job_id, now_ms(), known).await?;
+            ended_jobs += i64::from(ended.is_some());
+            changes.push(counted);
+            changes.push(ended);
+            written[i] = Written::Recorded;
+        }
+        count_ended(&mut tx, ended_jobs).await?;
+        self.commit(tx, &changes).await?;
+        Ok(written)
     }
 
     /// Ends every open job whose tasks have all ended (see [`Store::finish_if_done`]): those
@@ -918,8 +1053,21 @@ impl Store {
     }
 
     /// [`Store::finish_if_done`] inside the caller's transaction: the ending change's row, if
-    /// the job ended.
+    /// the job ended, counted among the ended jobs.
     async fn finish_in(
+        &self,
+        conn: &mut AnyConnection,
+        id: &str,
+        now: i64,
+        known: Known<'_>,
+    ) -> Result<Option<AnyRow>, StoreError> {
+        let ended = self.end_in(conn, id, now, known).await?;
+        count_ended(conn, i64::from(ended.is_some())).await?;
+        Ok(ended)
+    }
+
+    /// [`Store::finish_in`] without the count of ended jobs, which the caller bumps.
+    async fn end_in(
         &self,
         conn: &mut AnyConnection,
         id: &str,
@@ -991,12 +1139,6 @@ impl Store {
             .bind(id)
             .fetch_optional(&mut *conn)
             .await?;
-        if ended.is_some() {
-            // Last in the transaction: the counter stays locked only until the commit.
-            sqlx::query("UPDATE job_counts SET n = n + 1 WHERE name = 'ended'")
-                .execute(&mut *conn)
-                .await?;
-        }
         Ok(ended)
     }
 

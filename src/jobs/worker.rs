@@ -10,6 +10,7 @@ use std::time::Duration;
 use serde_json::Value;
 use tokio::sync::Notify;
 
+use super::answers::Answer;
 use super::model::TaskOutcome;
 use super::now_ms;
 use super::store::{Claimed, Renewal, Store};
@@ -23,6 +24,25 @@ pub const HEARTBEAT: Duration = Duration::from_millis(40);
 /// replica that records its last answer; this ends it when that replica stopped or lost the
 /// database in between, and ends the jobs of failed abandoned tasks).
 pub const FINISH_SWEEP: Duration = Duration::from_secs(1);
+
+/// How long a batch of claimed tasks may run before the tasks it has not started go back to
+/// the queue; a batch that ends within it is followed by a larger one.
+pub const BATCH_BUDGET: Duration = Duration::from_millis(20);
+
+/// Most tasks claimed at once.
+pub const MAX_BATCH: usize = 16;
+
+/// The next batch's size after `ran` tasks of a batch of `batch` took `took`: as many tasks as
+/// fill [`BATCH_BUDGET`] at the batch's mean time per task, at most twice the batch (a queue
+/// that had fewer is not read as fast tasks) and [`MAX_BATCH`], at least one.
+pub fn next_batch(batch: usize, ran: usize, took: Duration) -> usize {
+    if ran == 0 {
+        return 1;
+    }
+    let per_task = took.as_secs_f64() / ran as f64;
+    let fits = (BATCH_BUDGET.as_secs_f64() / per_task.max(1e-6)).floor() as usize;
+    fits.clamp(1, (2 * batch).min(MAX_BATCH))
+}
 
 /// How a replica runs jobs.
 #[derive(Debug, Clone)]
@@ -131,23 +151,64 @@ impl Worker {
         self.wake.notify_waiters();
     }
 
+    /// Claims tasks in batches and runs each batch's tasks one after another, their answers
+    /// recorded together. A batch starts at one task and is sized by the last one's tasks to
+    /// fill [`BATCH_BUDGET`] ([`next_batch`]): short tasks share their claims' and answers'
+    /// commits, and a long task is never held by a replica busy with another. A batch that
+    /// runs past its budget gives its tasks not yet started back to the queue, for any replica.
     async fn work(&self) {
+        let mut batch = 1;
         while !self.stopping.load(Ordering::Relaxed) {
             let s = &self.settings;
-            match self.store.claim(&s.owner, s.lease, s.max_attempts).await {
-                Ok(Some(task)) => self.run(task).await,
-                Ok(None) => {
+            match self
+                .store
+                .claim_many(&s.owner, s.lease, s.max_attempts, batch)
+                .await
+            {
+                Ok(tasks) if tasks.is_empty() => {
+                    batch = 1;
                     let _ = tokio::time::timeout(s.poll, self.wake.notified()).await;
+                }
+                Ok(tasks) => {
+                    let claimed = tasks.len();
+                    let started = tokio::time::Instant::now();
+                    let mut answers = Vec::with_capacity(claimed);
+                    let mut given_back = 0;
+                    let mut tasks = tasks.into_iter();
+                    while let Some(task) = tasks.next() {
+                        if let Some(answer) = self.run(task).await {
+                            answers.push(answer);
+                        }
+                        if started.elapsed() > BATCH_BUDGET && !tasks.as_slice().is_empty() {
+                            given_back = tasks.len();
+                            self.give_back(tasks.by_ref().collect()).await;
+                        }
+                    }
+                    let ran = claimed - given_back;
+                    let took = started.elapsed();
+                    self.record(answers).await;
+                    batch = next_batch(batch, ran, took);
                 }
                 Err(err) => {
                     tracing::warn!(%err, "claiming a task");
+                    batch = 1;
                     tokio::time::sleep(s.poll.max(Duration::from_millis(500))).await;
                 }
             }
         }
     }
 
-    async fn run(&self, task: Claimed) {
+    /// Gives a batch's tasks not yet started back to the queue; where that fails, their
+    /// leases run out and they are queued again by the sweep.
+    async fn give_back(&self, tasks: Vec<Claimed>) {
+        if let Err(err) = self.store.unclaim(&tasks, &self.settings.owner).await {
+            tracing::warn!(%err, n = tasks.len(), "giving claimed tasks back");
+        }
+    }
+
+    /// Runs `task` under its renewed lease: its answer to record, or none (the lease was
+    /// lost, or this replica is stopping).
+    async fn run(&self, task: Claimed) -> Option<Answer> {
         let s = &self.settings;
         tracing::info!(
             job = task.job_id,
@@ -195,36 +256,54 @@ impl Worker {
         self.forget(&task.job_id, &run.cancel);
         let Some(outcome) = outcome else {
             tracing::warn!(job = task.job_id, task = task.idx, lost, "task given up");
-            return;
+            return None;
         };
         if self.stopping.load(Ordering::Relaxed) && matches!(outcome, TaskOutcome::Cancelled(_)) {
             // Stopped by this replica's shutdown, not by a cancellation: leave the task to be
             // claimed again once its lease runs out.
-            return;
+            return None;
         }
         let progress = run.progress.lock().expect("not poisoned").clone();
+        Some(Answer {
+            task,
+            owner: s.owner.clone(),
+            outcome,
+            progress,
+        })
+    }
+
+    /// Records a batch's answers in one group, trying again those that failed (each answer
+    /// is safe to retry: a try that was written counts as done).
+    async fn record(&self, mut answers: Vec<Answer>) {
         for attempt in 0..5u32 {
-            match self
-                .store
-                .complete(&task, &s.owner, &outcome, progress.as_ref())
-                .await
-            {
-                Ok(true) => break,
-                Ok(false) => {
-                    tracing::warn!(
-                        job = task.job_id,
-                        task = task.idx,
-                        "lease lost before the answer"
-                    );
-                    break;
-                }
-                Err(err) => {
-                    tracing::warn!(%err, attempt, "recording a task's answer");
-                    tokio::time::sleep(Duration::from_millis(200 << attempt)).await;
+            if answers.is_empty() {
+                return;
+            }
+            let recorded = self.store.complete_all(answers.clone()).await;
+            let mut failed = Vec::new();
+            for (answer, recorded) in answers.into_iter().zip(recorded) {
+                let (job, task) = (&answer.task.job_id, answer.task.idx);
+                match recorded {
+                    Ok(true) => tracing::info!(job, task, "task ended"),
+                    Ok(false) => tracing::warn!(job, task, "lease lost before the answer"),
+                    Err(err) => {
+                        tracing::warn!(%err, attempt, job, task, "recording a task's answer");
+                        failed.push(answer);
+                    }
                 }
             }
+            answers = failed;
+            if !answers.is_empty() {
+                tokio::time::sleep(Duration::from_millis(200 << attempt)).await;
+            }
         }
-        tracing::info!(job = task.job_id, task = task.idx, "task ended");
+        for answer in &answers {
+            tracing::warn!(
+                job = answer.task.job_id,
+                task = answer.task.idx,
+                "answer not recorded: the task's lease runs out and it is claimed again"
+            );
+        }
     }
 
     fn forget(&self, job: &str, flag: &Arc<AtomicBool>) {
@@ -271,5 +350,23 @@ impl Worker {
             let period = Duration::from_millis((ttl / 10).clamp(100, 60_000) as u64);
             tokio::time::sleep(period).await;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_batch_fills_its_budget_and_grows_at_most_twofold() {
+        let ms = Duration::from_millis;
+        // 20 ms at 1 ms a task: twice the batch, not 20 at once.
+        assert_eq!(next_batch(1, 1, ms(1)), 2);
+        assert_eq!(next_batch(8, 8, ms(8)), MAX_BATCH);
+        // 3 ms a task: six fill the budget.
+        assert_eq!(next_batch(8, 8, ms(24)), 6);
+        // A long task, or none run: one at a time.
+        assert_eq!(next_batch(4, 2, ms(100)), 1);
+        assert_eq!(next_batch(4, 0, ms(1)), 1);
     }
 }
