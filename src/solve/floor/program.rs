@@ -7,7 +7,7 @@
 use super::problem::{Floor, FloorLoop};
 use super::vertices::ActionBox;
 use crate::model::Environment;
-use crate::solve::lp::{LinearProgram, Sense};
+use crate::solve::lp::{Basis, LinearProgram, Sense};
 
 /// What a floor's program minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +74,34 @@ pub struct FloorLp {
     pub cost_scale: f64,
     columns: Vec<Column>,
     vertices: Vec<Vec<Vec<f64>>>,
+    /// Per loop, the first column of each `(r, s, p)` at `(r * S + s) * P + p`: its vertices'
+    /// columns follow in order.
+    blocks: Vec<Vec<usize>>,
+}
+
+/// A column named by what it stands for rather than where it sits, so that the basis of a
+/// node's program can start its children's: a child's program has the same rows and the same
+/// columns but at the split state, where the vertices its box shares with its parent's keep
+/// theirs and those cut off give way to the new vertices on the cut.
+#[derive(Debug, Clone, PartialEq)]
+enum Named {
+    /// `Y(s, a)`, at `s * A + a`.
+    Environment(usize),
+    /// Loop `i`'s weight at `(r, s, p)` (at `(r * S + s) * P + p`) on this vertex.
+    Loop {
+        i: usize,
+        rsp: usize,
+        vertex: Vec<f64>,
+    },
+    /// Row `k`'s logical.
+    Logical(usize),
+}
+
+/// An optimal basis of a node's program, column by column by name ([`FloorLp::named`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NamedBasis {
+    head: Vec<Named>,
+    at_upper: Vec<Named>,
 }
 
 /// A row being assembled: its terms, sense and right-hand side.
@@ -143,9 +171,11 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox], objective: Objective) -> Flo
                 .collect()
         })
         .collect();
+    let mut blocks = Vec::with_capacity(floor.loops.len());
     for (i, lp_loop) in floor.loops.iter().enumerate() {
         let spec = &lp_loop.spec;
         let (m, np) = (spec.n_rates(), spec.n_powers());
+        let mut starts = Vec::with_capacity(m * ns * np);
         let link = rows.len();
         for s in 0..ns {
             for a in 0..na {
@@ -165,6 +195,7 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox], objective: Objective) -> Flo
             for s in 0..ns {
                 for p in 0..np {
                     let cost = objective.mass(i, lp_loop, r, s, p);
+                    starts.push(columns.len());
                     for (k, v) in vertices[s].iter().enumerate() {
                         let col = lp.add_var(cost, 0.0, 1.0);
                         columns.push(Column::Loop { i, r, s, p, k });
@@ -191,6 +222,7 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox], objective: Objective) -> Flo
                 }
             }
         }
+        blocks.push(starts);
     }
     for (terms, sense, rhs) in rows {
         lp.add_row(terms, sense, rhs);
@@ -203,10 +235,83 @@ pub fn floor_lp(floor: &Floor, boxes: &[ActionBox], objective: Objective) -> Flo
         cost_scale,
         columns,
         vertices,
+        blocks,
     }
 }
 
 impl FloorLp {
+    /// Column or logical `j` by name.
+    fn name(&self, floor: &Floor, j: usize) -> Named {
+        let n = self.columns.len();
+        if j >= n {
+            return Named::Logical(j - n);
+        }
+        let na = floor.environment().n_actions();
+        let ns = floor.environment().n_states();
+        match self.columns[j] {
+            Column::Environment { s, a } => Named::Environment(s * na + a),
+            Column::Loop { i, r, s, p, k } => Named::Loop {
+                i,
+                rsp: (r * ns + s) * floor.loops[i].spec.n_powers() + p,
+                vertex: self.vertices[s][k].clone(),
+            },
+        }
+    }
+
+    /// The column `name` stands for in this program: a loop's weight on a vertex this box
+    /// lacks (one its parent's box had, cut off by the split) stands for its weight on the
+    /// nearest vertex this box has, which lies on the cut. A basis so carried over to a child
+    /// keeps the parent's structure and is often primal feasible at once, where leaving those
+    /// columns out (logicals in their place) cost about 200 dual simplex iterations a program
+    /// on the bench's floors.
+    fn column(&self, floor: &Floor, name: &Named) -> usize {
+        match name {
+            Named::Environment(sa) => *sa,
+            Named::Logical(k) => self.columns.len() + k,
+            Named::Loop { i, rsp, vertex } => {
+                let s = (rsp / floor.loops[*i].spec.n_powers()) % floor.environment().n_states();
+                let distance = |v: &[f64]| -> f64 {
+                    v.iter()
+                        .zip(vertex)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max)
+                };
+                let nearest = (0..self.vertices[s].len())
+                    .min_by(|&x, &y| {
+                        distance(&self.vertices[s][x]).total_cmp(&distance(&self.vertices[s][y]))
+                    })
+                    .expect("a box has a vertex");
+                self.blocks[*i][*rsp] + nearest
+            }
+        }
+    }
+
+    /// `basis`, of this program, by name.
+    pub fn named(&self, floor: &Floor, basis: &Basis) -> NamedBasis {
+        NamedBasis {
+            head: basis.head.iter().map(|&j| self.name(floor, j)).collect(),
+            at_upper: (0..self.columns.len())
+                .filter(|&j| basis.at_upper.get(j) == Some(&true))
+                .map(|j| self.name(floor, j))
+                .collect(),
+        }
+    }
+
+    /// A start for this program from a parent's `named` basis, column by column
+    /// ([`FloorLp::column`]). A column named twice is made basic once; the simplex keeps a
+    /// logical in the row it leaves.
+    pub fn start(&self, floor: &Floor, named: &NamedBasis) -> Basis {
+        let mut at_upper = vec![false; self.columns.len() + self.lp.rows.len()];
+        for n in &named.at_upper {
+            at_upper[self.column(floor, n)] = true;
+        }
+        Basis {
+            head: named.head.iter().map(|n| self.column(floor, n)).collect(),
+            at_upper,
+            factor: None,
+        }
+    }
+
     /// `x` read as occupation measures.
     pub fn point(&self, floor: &Floor, x: &[f64]) -> FloorPoint {
         let env = floor.environment();

@@ -9,8 +9,10 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+use rayon::prelude::*;
+
 use super::problem::Floor;
-use super::program::{FloorPoint, Objective, floor_lp, loop_lp};
+use super::program::{FloorPoint, NamedBasis, Objective, floor_lp, loop_lp};
 use super::vertices::{ActionBox, MIN_WIDTH};
 use crate::control::Progress;
 use crate::solve::branch::relative_gap;
@@ -58,6 +60,8 @@ struct Node {
     bound: f64,
     boxes: Vec<ActionBox>,
     point: FloorPoint,
+    /// Its program's optimal basis, where the engine gave one: its children start from it.
+    basis: Option<NamedBasis>,
 }
 
 impl PartialEq for Node {
@@ -80,7 +84,7 @@ impl Ord for Node {
 
 /// An LP's answer as the search sees it.
 enum Solve {
-    Optimal(f64, FloorPoint),
+    Optimal(f64, FloorPoint, Option<NamedBasis>),
     Infeasible,
     /// Cut short by the deadline or a cancellation.
     Stopped,
@@ -117,7 +121,7 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
         let na = env.n_actions();
         let boxes = vec![ActionBox::simplex(na); env.n_states()];
         match self.solve(&boxes) {
-            Solve::Optimal(bound, point) => {
+            Solve::Optimal(bound, point, basis) => {
                 self.try_policy(policy_of(&point, &boxes), &point.nu(na));
                 if let Some(start) = start {
                     self.try_policy(start.pi.clone(), &start.point.nu(na));
@@ -126,6 +130,7 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
                     bound,
                     boxes,
                     point,
+                    basis,
                 })
             }
             Solve::Infeasible => Err(Status::Infeasible),
@@ -135,30 +140,23 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
     }
 
     fn solve(&mut self, boxes: &[ActionBox]) -> Solve {
-        let solved = solve_program(self.floor, self.objective, self.solver, boxes);
+        let solved = solve_program(self.floor, self.objective, self.solver, boxes, None);
         self.note(&solved);
         solved
     }
 
-    /// The programs over the boxes of both children of a node, side by side (each a solve of
-    /// its own, so the two cores of a small machine share a node's work), in order.
-    fn solve_pair(&mut self, children: &[Vec<ActionBox>]) -> Vec<Solve> {
-        let solved = match children {
-            [a, b] => {
-                let (floor, objective) = (self.floor, self.objective);
-                let mut other = self.solver.fork();
-                let (x, y) = rayon::join(
-                    || solve_program(floor, objective, self.solver, a),
-                    || solve_program(floor, objective, &mut other, b),
-                );
-                self.solver.solves += other.solves;
-                vec![x, y]
-            }
-            _ => children
-                .iter()
-                .map(|boxes| solve_program(self.floor, self.objective, self.solver, boxes))
-                .collect(),
-        };
+    /// The programs over `children`'s boxes, each started from its parent's basis, side by
+    /// side (each a solve of its own, so that the cores of a small machine share the work), in
+    /// order.
+    fn solve_children(&mut self, children: &[(&[ActionBox], Option<&NamedBasis>)]) -> Vec<Solve> {
+        let (floor, objective) = (self.floor, self.objective);
+        let mut solvers: Vec<Solver> = children.iter().map(|_| self.solver.fork()).collect();
+        let solved: Vec<Solve> = solvers
+            .par_iter_mut()
+            .zip(children.par_iter())
+            .map(|(solver, (boxes, start))| solve_program(floor, objective, solver, boxes, *start))
+            .collect();
+        self.solver.solves += solvers.iter().map(|s| s.solves).sum::<u64>();
         solved.iter().for_each(|s| self.note(s));
         solved
     }
@@ -221,18 +219,62 @@ impl<'f, 's, 'a> Search<'f, 's, 'a> {
     }
 }
 
-/// The program over `boxes` under `objective`, solved by `solver`.
+/// The children of `node`: its boxes split at the state and action where the loops disagree
+/// most with the node's `pi`, at `pi`'s value (at the middle when that lies within [`EDGE`] of
+/// an end); `None` when the node's point is decentralised already (its design is its bound) or
+/// every box with disagreement is too small to split.
+fn branch(floor: &Floor, node: &Node) -> Option<Vec<Vec<ActionBox>>> {
+    let na = floor.environment().n_actions();
+    let pi = policy_of(&node.point, &node.boxes);
+    let gaps = disagreement(floor, &node.point, &pi);
+    let sa = (0..gaps.len())
+        .filter(|&sa| {
+            let bx = &node.boxes[sa / na];
+            bx.upper[sa % na] - bx.lower[sa % na] > MIN_WIDTH
+        })
+        .max_by(|x, y| gaps[*x].total_cmp(&gaps[*y]))
+        .filter(|&sa| gaps[sa] > DECENTRALISED)?;
+    let (s, a) = (sa / na, sa % na);
+    let (lo, hi) = (node.boxes[s].lower[a], node.boxes[s].upper[a]);
+    let width = hi - lo;
+    let at = pi[s][a];
+    let at = if at > lo + EDGE * width && at < hi - EDGE * width {
+        at
+    } else {
+        0.5 * (lo + hi)
+    };
+    Some(
+        node.boxes[s]
+            .split(a, at)
+            .into_iter()
+            .flatten()
+            .map(|child| {
+                let mut boxes = node.boxes.clone();
+                boxes[s] = child;
+                boxes
+            })
+            .collect(),
+    )
+}
+
+/// The program over `boxes` under `objective`, solved by `solver` from `start` (the parent's
+/// basis), with its optimal basis by name.
 fn solve_program(
     floor: &Floor,
     objective: Objective,
     solver: &mut Solver,
     boxes: &[ActionBox],
+    start: Option<&NamedBasis>,
 ) -> Solve {
     let program = floor_lp(floor, boxes, objective);
-    match solver.solve(&program.lp) {
-        LpOutcome::Optimal { x, objective } => {
-            Solve::Optimal(objective * program.cost_scale, program.point(floor, &x))
-        }
+    let start = start.map(|named| program.start(floor, named));
+    let solved = solver.solve_from(&program.lp, start.as_ref());
+    match solved.outcome {
+        LpOutcome::Optimal { x, objective } => Solve::Optimal(
+            objective * program.cost_scale,
+            program.point(floor, &x),
+            solved.basis.map(|b| program.named(floor, &b)),
+        ),
         LpOutcome::Infeasible => Solve::Infeasible,
         LpOutcome::Failed(LpFailure::TimeLimit) => Solve::Stopped,
         LpOutcome::Failed(_) => Solve::Failed,
@@ -327,8 +369,7 @@ pub fn branch_and_bound(
     options: &SolveOptions,
     solver: &mut Solver,
 ) -> SearchResult {
-    let env = floor.environment();
-    let (ns, na) = (env.n_states(), env.n_actions());
+    let na = floor.environment().n_actions();
     let mut search = Search::new(floor, objective, solver);
     let mut nodes = 1u64;
     let first = match search.root(start) {
@@ -379,63 +420,62 @@ pub fn branch_and_bound(
             closed = closed.min(node.bound);
             continue;
         }
-        let pi = policy_of(&node.point, &node.boxes);
-        let gaps = disagreement(floor, &node.point, &pi);
-        let split = (0..ns * na)
-            .filter(|&sa| {
-                let bx = &node.boxes[sa / na];
-                bx.upper[sa % na] - bx.lower[sa % na] > MIN_WIDTH
-            })
-            .max_by(|x, y| gaps[*x].total_cmp(&gaps[*y]))
-            .filter(|&sa| gaps[sa] > DECENTRALISED);
-        let Some(sa) = split else {
+        let Some(children) = branch(floor, &node) else {
             // Decentralised already (its design is its bound), or too small to split.
             closed = closed.min(node.bound);
             unproven |= search.incumbent.is_none();
             continue;
         };
-        let (s, a) = (sa / na, sa % na);
-        let (lo, hi) = (node.boxes[s].lower[a], node.boxes[s].upper[a]);
-        let width = hi - lo;
-        let at = pi[s][a];
-        let at = if at > lo + EDGE * width && at < hi - EDGE * width {
-            at
-        } else {
-            0.5 * (lo + hi)
-        };
-        let children: Vec<Vec<ActionBox>> = node.boxes[s]
-            .split(a, at)
-            .into_iter()
-            .flatten()
-            .map(|child| {
-                let mut boxes = node.boxes.clone();
-                boxes[s] = child;
-                boxes
+        let mut branched = vec![(node, children)];
+        // The next node by bound is branched with this one, when it is not closed already: the
+        // programs of both nodes' children are solved side by side, so that the cores stay busy
+        // while the longest of them runs.
+        if let Some(next) = open.peek()
+            && !(upper.is_finite() && relative_gap(upper, next.bound) <= options.gap)
+        {
+            let next = open.pop().expect("peeked");
+            match branch(floor, &next) {
+                Some(children) => branched.push((next, children)),
+                None => {
+                    closed = closed.min(next.bound);
+                    unproven |= search.incumbent.is_none();
+                }
+            }
+        }
+        let programs: Vec<(&[ActionBox], Option<&NamedBasis>)> = branched
+            .iter()
+            .flat_map(|(node, children)| {
+                children
+                    .iter()
+                    .map(|boxes| (boxes.as_slice(), node.basis.as_ref()))
             })
             .collect();
-        let solved = search.solve_pair(&children);
-        for (boxes, solved) in children.into_iter().zip(solved) {
-            nodes += 1;
-            match solved {
-                Solve::Optimal(bound, point) => {
-                    if relative_gap(search.upper(), bound) > options.gap {
-                        search.try_policy(policy_of(&point, &boxes), &point.nu(na));
+        let mut solved = search.solve_children(&programs).into_iter();
+        for (node, children) in branched {
+            for (boxes, solved) in children.into_iter().zip(solved.by_ref()) {
+                nodes += 1;
+                match solved {
+                    Solve::Optimal(bound, point, basis) => {
+                        if relative_gap(search.upper(), bound) > options.gap {
+                            search.try_policy(policy_of(&point, &boxes), &point.nu(na));
+                        }
+                        if search.upper().is_finite()
+                            && relative_gap(search.upper(), bound) <= options.gap
+                        {
+                            closed = closed.min(bound);
+                        } else {
+                            open.push(Node {
+                                bound,
+                                boxes,
+                                point,
+                                basis,
+                            });
+                        }
                     }
-                    if search.upper().is_finite()
-                        && relative_gap(search.upper(), bound) <= options.gap
-                    {
-                        closed = closed.min(bound);
-                    } else {
-                        open.push(Node {
-                            bound,
-                            boxes,
-                            point,
-                        });
-                    }
+                    Solve::Infeasible => {}
+                    // The node is lost; its parent's bound holds it.
+                    Solve::Stopped | Solve::Failed => closed = closed.min(node.bound),
                 }
-                Solve::Infeasible => {}
-                // The node is lost; its parent's bound holds it.
-                Solve::Stopped | Solve::Failed => closed = closed.min(node.bound),
             }
         }
     };
