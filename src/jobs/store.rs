@@ -293,6 +293,26 @@ impl Known<'_> {
     };
 }
 
+/// Runs `sql`, a change of one job that binds its id and one number and returns the job's row,
+/// for each `(id, number)` in order: the rows, as [`Store::commit`] announces them.
+async fn change_each(
+    conn: &mut AnyConnection,
+    sql: &str,
+    jobs: &[(&str, i64)],
+) -> Result<Vec<Option<AnyRow>>, StoreError> {
+    let mut changed = Vec::with_capacity(jobs.len());
+    for (job, number) in jobs {
+        changed.push(
+            sqlx::query(sql)
+                .bind(*job)
+                .bind(*number)
+                .fetch_optional(&mut *conn)
+                .await?,
+        );
+    }
+    Ok(changed)
+}
+
 /// Counts `n` more ended jobs, last in the caller's transaction: the counter stays locked
 /// only until the commit.
 async fn count_ended(conn: &mut AnyConnection, n: i64) -> Result<(), StoreError> {
@@ -694,16 +714,8 @@ impl Store {
             "UPDATE jobs SET tasks_done = tasks_done + 1, points_done = points_done + $2, \
              version = version + 1 WHERE id = $1 RETURNING {CHANGE_COLUMNS}"
         );
-        let mut changed = Vec::with_capacity(abandoned.len());
-        for (job, points) in &abandoned {
-            changed.push(
-                sqlx::query(&sql)
-                    .bind(job)
-                    .bind(points)
-                    .fetch_optional(&mut *tx)
-                    .await?,
-            );
-        }
+        let jobs: Vec<(&str, i64)> = abandoned.iter().map(|(j, p)| (j.as_str(), *p)).collect();
+        let changed = change_each(&mut tx, &sql, &jobs).await?;
         self.commit(tx, &changed).await?;
         Ok(abandoned.len() as u64)
     }
@@ -787,16 +799,8 @@ impl Store {
             "UPDATE jobs SET state = 'running', started_ms = COALESCE(started_ms, $2), \
              version = version + 1 WHERE id = $1 AND state = 'queued' RETURNING {CHANGE_COLUMNS}"
         );
-        let mut started = Vec::with_capacity(jobs.len());
-        for job in jobs {
-            started.push(
-                sqlx::query(&sql)
-                    .bind(job)
-                    .bind(now)
-                    .fetch_optional(&mut *tx)
-                    .await?,
-            );
-        }
+        let jobs: Vec<(&str, i64)> = jobs.into_iter().map(|job| (job, now)).collect();
+        let started = change_each(&mut tx, &sql, &jobs).await?;
         self.commit(tx, &started).await?;
         conn.release().await;
         Ok(claimed)
