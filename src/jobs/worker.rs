@@ -155,7 +155,8 @@ impl Worker {
     /// recorded together. A batch starts at one task and is sized by the last one's tasks to
     /// fill [`BATCH_BUDGET`] ([`next_batch`]): short tasks share their claims' and answers'
     /// commits, and a long task is never held by a replica busy with another. A batch that
-    /// runs past its budget gives its tasks not yet started back to the queue, for any replica.
+    /// runs past its budget gives its tasks not yet started back to the queue at once (a long
+    /// task still running), for any replica.
     async fn work(&self) {
         let mut batch = 1;
         while !self.stopping.load(Ordering::Relaxed) {
@@ -176,13 +177,25 @@ impl Worker {
                     let mut given_back = 0;
                     let mut tasks = tasks.into_iter();
                     while let Some(task) = tasks.next() {
-                        if let Some(answer) = self.run(task).await {
-                            answers.push(answer);
-                        }
-                        if started.elapsed() > BATCH_BUDGET && !tasks.as_slice().is_empty() {
-                            given_back = tasks.len();
-                            self.give_back(tasks.by_ref().collect()).await;
-                        }
+                        let run = self.run(task);
+                        tokio::pin!(run);
+                        // The tasks not started yet go back the moment the budget runs out,
+                        // even while a long task runs: their leases are not renewed until they
+                        // start, and must not run out in the batch.
+                        let answer = if tasks.as_slice().is_empty() {
+                            run.await
+                        } else {
+                            tokio::select! {
+                                biased;
+                                answer = &mut run => answer,
+                                _ = tokio::time::sleep_until(started + BATCH_BUDGET) => {
+                                    given_back = tasks.len();
+                                    self.give_back(tasks.by_ref().collect()).await;
+                                    run.await
+                                }
+                            }
+                        };
+                        answers.extend(answer);
                     }
                     let ran = claimed - given_back;
                     let took = started.elapsed();
