@@ -3,8 +3,9 @@
 //! whose `pi` lies in them from below; the fixed-policy program at the node's own `pi` is a
 //! design, an upper bound. Nodes are split at the state and action where the loops' occupations
 //! disagree most with the node's `pi`, at `pi`'s value, which cuts the node's point off in both
-//! children. The two children's programs are solved side by side (`rayon::join`), each with a
-//! solver of its own, and read in order, so the search is the same on one core or many.
+//! children. The two nodes of lowest bound are branched together; their children's programs,
+//! each started from its parent's basis, are solved side by side (rayon), each with a solver of
+//! its own, and read in order, so the search is the same on one core or many.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
